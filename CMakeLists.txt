@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.25)
+project(thermoform VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Coloring 3D-printed objects by thermoforming")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+option(THERMOFORM_BUILD_TESTS "Build the test suite" ON)
+
+include(GNUInstallDirs)
+include(ThermoformWarnings)
+include(ThermoformDependencies)
+
+add_subdirectory(sim)
+add_subdirectory(protocol)
+add_subdirectory(drivers)
+add_subdirectory(daemon)
+
+if(THERMOFORM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

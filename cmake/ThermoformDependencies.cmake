@@ -1,0 +1,30 @@
+# Every dependency comes from a Debian 12 package (tools/install-deps);
+# nothing is downloaded at configure or build time.
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(SQLite3 REQUIRED)
+# OpenMesh ships unnamespaced targets and no version file.
+find_package(OpenMesh CONFIG REQUIRED)
+
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(GPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx)
+pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+# Standalone Asio is header-only and has no CMake config in Debian.
+find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
+add_library(thermoform_asio INTERFACE)
+add_library(thermoform::asio ALIAS thermoform_asio)
+target_include_directories(thermoform_asio SYSTEM INTERFACE ${ASIO_INCLUDE_DIR})
+target_compile_definitions(thermoform_asio INTERFACE ASIO_STANDALONE ASIO_NO_DEPRECATED)
+target_link_libraries(thermoform_asio INTERFACE Threads::Threads)
+
+if(THERMOFORM_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()

@@ -1,0 +1,24 @@
+# thermoform::daemon_core: the service that plans with sim and forms through drivers.
+# The only component allowed to depend on the others.
+add_library(thermoform_daemon_core
+  src/version.cpp
+)
+add_library(thermoform::daemon_core ALIAS thermoform_daemon_core)
+target_include_directories(thermoform_daemon_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_compile_definitions(thermoform_daemon_core PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(thermoform_daemon_core
+  PUBLIC thermoform::sim thermoform::drivers thermoform::protocol
+  PRIVATE thermoform::warnings thermoform::asio spdlog::spdlog fmt::fmt SQLite::SQLite3
+          PkgConfig::SYSTEMD)
+
+add_executable(thermoformd apps/thermoformd_main.cpp)
+target_link_libraries(thermoformd PRIVATE thermoform::daemon_core thermoform::warnings
+  CLI11::CLI11 spdlog::spdlog)
+
+# The operator CLI speaks only the protocol; it never links the daemon's internals.
+add_executable(thermoformctl apps/thermoformctl_main.cpp)
+target_link_libraries(thermoformctl PRIVATE thermoform::protocol thermoform::warnings
+  CLI11::CLI11 fmt::fmt)
+
+install(TARGETS thermoformd thermoformctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

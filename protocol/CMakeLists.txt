@@ -1,0 +1,12 @@
+# thermoform::protocol: the JSON-RPC wire format shared by daemon and clients.
+# Depends on no other component.
+add_library(thermoform_protocol
+  src/version.cpp
+)
+add_library(thermoform::protocol ALIAS thermoform_protocol)
+target_include_directories(thermoform_protocol PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_compile_definitions(thermoform_protocol PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(thermoform_protocol
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE thermoform::warnings)

@@ -1,0 +1,10 @@
+#include "thermoform/sim/version.hpp"
+
+namespace thermoform::sim {
+
+std::string_view version() noexcept
+{
+  return THERMOFORM_VERSION;
+}
+
+}  // namespace thermoform::sim

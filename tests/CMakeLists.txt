@@ -1,0 +1,35 @@
+# Every test binary is a GoogleTest executable; each case is registered with
+# gtest_discover_tests and carries one label: unit, hil (real processes and
+# sockets) or slow.
+function(thermoform_add_test name)
+  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  if(NOT ARG_LABEL)
+    message(FATAL_ERROR "thermoform_add_test(${name}): LABEL unit|hil|slow is required")
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} thermoform::warnings GTest::gtest GTest::gtest_main
+                                        GTest::gmock)
+  target_compile_definitions(${name} PRIVATE
+    THERMOFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    THERMOFORM_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    THERMOFORM_PROJECT_VERSION="${PROJECT_VERSION}")
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(sim)
+add_subdirectory(protocol)
+add_subdirectory(drivers)
+add_subdirectory(daemon)
+
+# The tree passes clang-format (tools/check-format); clang-tidy runs on demand.
+find_program(CLANG_FORMAT_EXE clang-format)
+if(CLANG_FORMAT_EXE)
+  add_test(NAME Style.ClangFormatClean COMMAND ${PROJECT_SOURCE_DIR}/tools/check-format
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Style.ClangFormatClean PROPERTIES LABELS unit)
+endif()
