@@ -10,6 +10,13 @@ find_package(CLI11 REQUIRED)
 find_package(SQLite3 REQUIRED)
 # OpenMesh ships unnamespaced targets and no version file.
 find_package(OpenMesh CONFIG REQUIRED)
+# CGAL 5.5 is header-only: keep its includes in few translation units of sim/.
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
+find_package(CGAL CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
+find_package(TIFF REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(GPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx)

@@ -1,7 +1,8 @@
 # thermoform::daemon_core: the service that plans with sim and forms through drivers.
 # The only component allowed to depend on the others.
+file(GLOB THERMOFORM_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(thermoform_daemon_core
-  src/version.cpp
+  ${THERMOFORM_DAEMON_SOURCES}
 )
 add_library(thermoform::daemon_core ALIAS thermoform_daemon_core)
 target_include_directories(thermoform_daemon_core PUBLIC

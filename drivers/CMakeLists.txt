@@ -1,6 +1,7 @@
 # thermoform::drivers: the vacuum former's hardware layer. Depends on no other component.
+file(GLOB THERMOFORM_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(thermoform_drivers
-  src/version.cpp
+  ${THERMOFORM_DRIVERS_SOURCES}
 )
 add_library(thermoform::drivers ALIAS thermoform_drivers)
 target_include_directories(thermoform_drivers PUBLIC

@@ -1,7 +1,8 @@
 # thermoform::protocol: the JSON-RPC wire format shared by daemon and clients.
 # Depends on no other component.
+file(GLOB THERMOFORM_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(thermoform_protocol
-  src/version.cpp
+  ${THERMOFORM_PROTOCOL_SOURCES}
 )
 add_library(thermoform::protocol ALIAS thermoform_protocol)
 target_include_directories(thermoform_protocol PUBLIC

@@ -1,15 +1,19 @@
 # thermoform::sim: the offline simulation. Depends on no other component.
-add_library(thermoform_sim
-  src/version.cpp
-)
+# Sources are globbed so that adding a file never touches this list.
+file(GLOB THERMOFORM_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(thermoform_sim ${THERMOFORM_SIM_SOURCES})
 add_library(thermoform::sim ALIAS thermoform_sim)
 target_include_directories(thermoform_sim PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(thermoform_sim PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_sim
-  PUBLIC Eigen3::Eigen
-  PRIVATE thermoform::warnings OpenMeshCore nlohmann_json::nlohmann_json fmt::fmt)
+  PUBLIC Eigen3::Eigen Threads::Threads
+  PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL nlohmann_json::nlohmann_json fmt::fmt
+          PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO)
 
-add_executable(thermoform-sim apps/thermoform_sim_main.cpp)
-target_link_libraries(thermoform-sim PRIVATE thermoform::sim thermoform::warnings CLI11::CLI11 fmt::fmt)
+file(GLOB THERMOFORM_SIM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
+add_executable(thermoform-sim ${THERMOFORM_SIM_APP_SOURCES})
+target_link_libraries(thermoform-sim PRIVATE thermoform::sim thermoform::warnings CLI11::CLI11 fmt::fmt
+  nlohmann_json::nlohmann_json)
 install(TARGETS thermoform-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

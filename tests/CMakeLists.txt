@@ -21,6 +21,8 @@ function(thermoform_add_test name)
     DISCOVERY_TIMEOUT 60)
 endfunction()
 
+include(component_tests.cmake)
+
 add_subdirectory(sim)
 add_subdirectory(protocol)
 add_subdirectory(drivers)

@@ -1,3 +1,1 @@
-thermoform_add_test(test_daemon_unit LABEL unit
-  SOURCES version_test.cpp
-  LIBS thermoform::daemon_core)
+thermoform_component_tests(daemon LIBS thermoform::daemon_core)

@@ -1,3 +1,1 @@
-thermoform_add_test(test_drivers_unit LABEL unit
-  SOURCES version_test.cpp
-  LIBS thermoform::drivers)
+thermoform_component_tests(drivers LIBS thermoform::drivers)

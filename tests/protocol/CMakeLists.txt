@@ -1,3 +1,1 @@
-thermoform_add_test(test_protocol_unit LABEL unit
-  SOURCES version_test.cpp
-  LIBS thermoform::protocol)
+thermoform_component_tests(protocol LIBS thermoform::protocol)

@@ -1,3 +1,1 @@
-thermoform_add_test(test_sim_unit LABEL unit
-  SOURCES version_test.cpp
-  LIBS thermoform::sim)
+thermoform_component_tests(sim LIBS thermoform::sim)

@@ -1,0 +1,46 @@
+#pragma once
+// Machine and material profiles (config/machines/*.json, config/materials/*.json).
+
+#include <string>
+
+namespace thermoform::sim {
+
+enum class MoldSurface { smooth, rough };
+
+/// The sheet material and the heat recipe its parameters were calibrated for (SI units).
+struct MaterialProfile {
+  std::string name;
+  double youngs_modulus_pa = 1.0e6;           ///< Y
+  double poisson_ratio = 0.5;                 ///< nu, in (0, 0.5]
+  double yield_stress_pa = 220.0;             ///< sigma0
+  double hardening_pa = 1000.0;               ///< K
+  double thickness_mm = 1.0;                  ///< h0
+  double repulsion_n_per_m3 = 5.0e8;          ///< k_r
+  double friction = 0.8;                      ///< mu
+  MoldSurface surface = MoldSurface::smooth;  ///< rough: a vertex sticks as soon as it touches
+  double heat_seconds = 300.0;                ///< the recipe: heater on-time
+  double transfer_limit_seconds = 20.0;       ///< heater off -> clip down on the container
+  double vacuum_hold_seconds = 30.0;          ///< pump on-time after forming
+  std::string content_hash;                   ///< hash of the profile file's canonical content
+};
+
+/// One vacuum former (SI units where not in mm).
+struct MachineProfile {
+  std::string name;
+  double working_area_x_mm = 110.0;  ///< the clamped sheet boundary
+  double working_area_y_mm = 110.0;
+  double sheet_x_mm = 130.0;
+  double sheet_y_mm = 130.0;
+  double sheet_start_height_mm = 60.0;  ///< clip height above the bed before loading
+  double max_draw_depth_mm = 50.0;      ///< tallest model the machine can form
+  double max_pressure_pa = 80000.0;     ///< largest pressure difference the pump reaches
+  double plate_hole_pitch_mm = 10.0;    ///< fixing-plate hole grid (Sec. 6.2)
+  double plate_hole_diameter_mm = 2.0;
+  double vent_opening_mm = 1.0;        ///< vent hole: narrow channel diameter
+  double vent_channel_mm = 3.0;        ///< wide channel diameter
+  double vent_channel_depth_mm = 3.0;  ///< wide channel starts this far below the surface
+  double vent_flow_cm3_per_s = 100.0;  ///< flow capacity per hole
+  std::string content_hash;
+};
+
+}  // namespace thermoform::sim

@@ -1,0 +1,20 @@
+# Test files of a component folder, sorted by label through their name:
+#   *_test.cpp -> unit, *_hil_test.cpp -> hil, *_slow_test.cpp -> slow
+# one binary per label, so a slow or hil case never runs under the unit label.
+function(thermoform_component_tests component)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  file(GLOB all_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+  file(GLOB hil_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_hil_test.cpp)
+  file(GLOB slow_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_slow_test.cpp)
+  file(GLOB support CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+  set(unit_tests ${all_tests})
+  if(hil_tests OR slow_tests)
+    list(REMOVE_ITEM unit_tests ${hil_tests} ${slow_tests})
+  endif()
+  foreach(label unit hil slow)
+    if(${label}_tests)
+      thermoform_add_test(test_${component}_${label} LABEL ${label}
+        SOURCES ${${label}_tests} ${support} LIBS ${ARG_LIBS})
+    endif()
+  endforeach()
+endfunction()
