@@ -1,0 +1,58 @@
+#pragma once
+// Membrane elasticity, Eq. 1-2 of the paper, on the elastic part F_e = F F_p^-1.
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "thermoform/sim/energy.hpp"
+#include "thermoform/sim/geometry.hpp"
+#include "thermoform/sim/profiles.hpp"
+
+namespace thermoform::sim {
+
+/// Eq. 1-2 stress of an elastic deformation gradient `fe` (3x2): the 2x2 tensor
+/// stiffness * ((1 - nu) G + nu tr(G) I) with G = (F_e^T F_e - I) / 2. With
+/// `stiffness` = Y / (1 - nu^2) in Pa it is the paper's sigma divided by the
+/// sheet thickness h, i.e. a stress in Pa comparable with sigma0.
+[[nodiscard]] Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio);
+
+/// Energy of one triangle (N mm) with current corners `corners` (columns 0..2,
+/// mm) and `elastic_map` = Dm^-1 F_p^-1, so that F_e = [x1-x0, x2-x0] elastic_map.
+/// The energy is rest_volume * stiffness / 2 * ((1-nu) G:G + nu tr(G)^2): its
+/// derivative with respect to G is Eq. 2. `stiffness_n_per_mm2` = Y/(1-nu^2).
+/// Writes the gradient / Hessian (added to) when `what` asks for them; the
+/// Hessian is projected to PSD when `project_psd`. Allocates nothing.
+double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
+                         double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
+                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian);
+
+/// The sheet's membrane energy over all triangles.
+class MembraneEnergy : public TriangleEnergy {
+ public:
+  /// Rest shape from the flat `sheet`; stiffness from `material` (Y, nu, h0).
+  /// Throws InputError when a rest triangle is degenerate.
+  MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material);
+
+  /// Per-triangle plastic deformation gradients F_p (2x2, rest frame); size must match.
+  void set_plastic(const std::vector<Eigen::Matrix2d>& plastic);
+
+  void element(int t, const Positions3& x, Derivatives what, bool project_psd, double& value,
+               Vector9d& gradient, Matrix9d& hessian) const override;
+
+  /// Dm^-1 of triangle `t` (rest edge matrix inverse, 1/mm).
+  [[nodiscard]] const Eigen::Matrix2d& rest_inverse(int t) const { return rest_inverse_[t]; }
+  /// Flat rest area of triangle `t` (mm^2).
+  [[nodiscard]] double rest_area_mm2(int t) const { return rest_area_mm2_[t]; }
+  /// Y / (1 - nu^2) in N/mm^2.
+  [[nodiscard]] double stiffness_n_per_mm2() const { return stiffness_n_per_mm2_; }
+
+ private:
+  std::vector<Eigen::Matrix2d> rest_inverse_;
+  std::vector<Eigen::Matrix2d> elastic_map_;
+  std::vector<double> rest_area_mm2_;
+  double thickness_mm_;
+  double stiffness_n_per_mm2_;
+  double poisson_ratio_;
+};
+
+}  // namespace thermoform::sim

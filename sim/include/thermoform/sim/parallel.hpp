@@ -1,0 +1,36 @@
+#pragma once
+// Deterministic fork-join over index ranges: the range [0, n) is cut into
+// `threads` fixed contiguous pieces, so every index is always handled by the
+// same piece and reductions can be summed in a fixed order.
+
+#include <algorithm>
+#include <thread>
+#include <vector>
+
+namespace thermoform::sim {
+
+/// Calls `body(begin, end, piece)` for `threads` contiguous pieces of [0, n),
+/// piece 0 on the calling thread. Exceptions from other pieces are not
+/// supported: `body` must not throw.
+template <class Body>
+void parallel_for(int n, int threads, Body&& body)
+{
+  threads = std::max(1, std::min(threads, n / 256 + 1));
+  if (threads == 1) {
+    body(0, n, 0);
+    return;
+  }
+  std::vector<std::thread> workers;
+  workers.reserve(static_cast<std::size_t>(threads - 1));
+  for (int piece = 1; piece < threads; ++piece) {
+    const int begin = static_cast<int>(static_cast<long long>(n) * piece / threads);
+    const int end = static_cast<int>(static_cast<long long>(n) * (piece + 1) / threads);
+    workers.emplace_back([&body, begin, end, piece] { body(begin, end, piece); });
+  }
+  body(0, static_cast<int>(static_cast<long long>(n) / threads), 0);
+  for (auto& worker : workers) {
+    worker.join();
+  }
+}
+
+}  // namespace thermoform::sim

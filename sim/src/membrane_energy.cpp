@@ -1,0 +1,138 @@
+#include "thermoform/sim/membrane_energy.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <string>
+
+#include "thermoform/sim/errors.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+// d vec(F_e) / d x_m = a(m, j) I3 for column j of F_e: the rest map is linear.
+Eigen::Matrix<double, 3, 2> corner_weights(const Eigen::Matrix2d& elastic_map)
+{
+  Eigen::Matrix<double, 3, 2> a;
+  a.row(0) = -(elastic_map.row(0) + elastic_map.row(1));
+  a.row(1) = elastic_map.row(0);
+  a.row(2) = elastic_map.row(1);
+  return a;
+}
+
+}  // namespace
+
+Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio)
+{
+  const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
+  return stiffness *
+         ((1.0 - poisson_ratio) * green + poisson_ratio * green.trace() * Eigen::Matrix2d::Identity());
+}
+
+double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
+                         double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
+                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian)
+{
+  Matrix32d edges;
+  edges.col(0) = corners.col(1) - corners.col(0);
+  edges.col(1) = corners.col(2) - corners.col(0);
+  const Matrix32d fe = edges * elastic_map;
+  const double c = stiffness_n_per_mm2;
+  const double nu = poisson_ratio;
+  const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
+  const Eigen::Matrix2d stress = c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity());
+  const double value = rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
+  if (what == Derivatives::value) {
+    return value;
+  }
+  const Eigen::Matrix<double, 3, 2> a = corner_weights(elastic_map);
+  const Matrix32d piola = fe * stress;
+  for (int m = 0; m < 3; ++m) {
+    gradient.segment<3>(3 * m) += rest_volume_mm3 * (a(m, 0) * piola.col(0) + a(m, 1) * piola.col(1));
+  }
+  if (what == Derivatives::gradient) {
+    return value;
+  }
+  // d^2 psi / dF^2 column by column: dP = dF S + F dS(dG(dF)).
+  Matrix6d dpsi;
+  for (int j = 0; j < 2; ++j) {
+    for (int r = 0; r < 3; ++r) {
+      Eigen::Matrix2d d_green = Eigen::Matrix2d::Zero();
+      d_green.row(j) += 0.5 * fe.row(r);
+      d_green.col(j) += 0.5 * fe.row(r).transpose();
+      const Eigen::Matrix2d d_stress =
+          c * ((1.0 - nu) * d_green + nu * d_green.trace() * Eigen::Matrix2d::Identity());
+      Matrix32d d_piola = fe * d_stress;
+      d_piola.row(r) += stress.row(j);
+      dpsi.col(3 * j + r) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(d_piola.data());
+    }
+  }
+  Matrix9d local;
+  for (int m = 0; m < 3; ++m) {
+    for (int n = 0; n < 3; ++n) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int j = 0; j < 2; ++j) {
+        for (int l = 0; l < 2; ++l) {
+          block += a(m, j) * a(n, l) * dpsi.block<3, 3>(3 * j, 3 * l);
+        }
+      }
+      local.block<3, 3>(3 * m, 3 * n) = rest_volume_mm3 * block;
+    }
+  }
+  if (project_psd) {
+    project_to_psd(local);
+  }
+  hessian += local;
+  return value;
+}
+
+MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material)
+    : TriangleEnergy(sheet.triangles),
+      thickness_mm_(material.thickness_mm),
+      stiffness_n_per_mm2_(material.youngs_modulus_pa * 1e-6 /
+                           (1.0 - material.poisson_ratio * material.poisson_ratio)),
+      poisson_ratio_(material.poisson_ratio)
+{
+  const auto count = static_cast<std::size_t>(sheet.triangles.rows());
+  rest_inverse_.resize(count);
+  rest_area_mm2_.resize(count);
+  for (std::size_t t = 0; t < count; ++t) {
+    const auto tri = sheet.triangles.row(static_cast<Eigen::Index>(t));
+    Eigen::Matrix2d dm;
+    dm.col(0) = (sheet.rest_mm.row(tri(1)) - sheet.rest_mm.row(tri(0))).transpose();
+    dm.col(1) = (sheet.rest_mm.row(tri(2)) - sheet.rest_mm.row(tri(0))).transpose();
+    const double det = dm.determinant();
+    if (!(det > 0.0)) {
+      throw InputError("sheet mesh: triangle " + std::to_string(t) + " is degenerate or clockwise");
+    }
+    rest_inverse_[t] = dm.inverse();
+    rest_area_mm2_[t] = 0.5 * det;
+  }
+  elastic_map_ = rest_inverse_;
+}
+
+void MembraneEnergy::set_plastic(const std::vector<Eigen::Matrix2d>& plastic)
+{
+  for (std::size_t t = 0; t < elastic_map_.size(); ++t) {
+    elastic_map_[t] = rest_inverse_[t] * plastic[t].inverse();
+  }
+}
+
+void MembraneEnergy::element(int t, const Positions3& x, Derivatives what, bool project_psd, double& value,
+                             Vector9d& gradient, Matrix9d& hessian) const
+{
+  const auto tri = triangles().row(t);
+  Eigen::Matrix3d corners;
+  for (int c = 0; c < 3; ++c) {
+    corners.col(c) = x.row(tri(c)).transpose();
+  }
+  // The elastic energy per unit volume is measured on the rest volume A0 h0:
+  // plastic flow conserves volume, so this is also the volume of the plastically
+  // deformed intermediate shape.
+  value += membrane_triangle(corners, elastic_map_[t], rest_area_mm2_[t] * thickness_mm_,
+                             stiffness_n_per_mm2_, poisson_ratio_, what, project_psd, gradient, hessian);
+}
+
+}  // namespace thermoform::sim

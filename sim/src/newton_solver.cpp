@@ -1,0 +1,307 @@
+#include "thermoform/sim/newton_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "thermoform/sim/parallel.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
+{
+  const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
+  const int* end = m.innerIndexPtr() + m.outerIndexPtr()[col + 1];
+  const int* it = std::lower_bound(begin, end, row);
+  return static_cast<int>(it - m.innerIndexPtr());
+}
+
+}  // namespace
+
+NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonSettings settings)
+    : triangles_(triangles), vertex_count_(vertex_count), settings_(settings)
+{
+  const int dofs = 3 * vertex_count;
+  const auto tcount = static_cast<std::size_t>(triangles.rows());
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(tcount * 81 + static_cast<std::size_t>(dofs) * 3);
+  for (Eigen::Index t = 0; t < triangles.rows(); ++t) {
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        for (int i = 0; i < 3; ++i) {
+          for (int j = 0; j < 3; ++j) {
+            triplets.emplace_back(3 * triangles(t, a) + i, 3 * triangles(t, b) + j, 1.0);
+          }
+        }
+      }
+    }
+  }
+  for (int v = 0; v < vertex_count; ++v) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        triplets.emplace_back(3 * v + i, 3 * v + j, 1.0);
+      }
+    }
+  }
+  hessian_.resize(dofs, dofs);
+  hessian_.setFromTriplets(triplets.begin(), triplets.end());
+  hessian_.makeCompressed();
+
+  triangle_slots_.resize(tcount * 81);
+  for (Eigen::Index t = 0; t < triangles.rows(); ++t) {
+    for (int r = 0; r < 9; ++r) {
+      for (int c = 0; c < 9; ++c) {
+        triangle_slots_[static_cast<std::size_t>(t) * 81 + static_cast<std::size_t>(9 * r + c)] =
+            slot_of(hessian_, 3 * triangles(t, r / 3) + r % 3, 3 * triangles(t, c / 3) + c % 3);
+      }
+    }
+  }
+  vertex_slots_.resize(static_cast<std::size_t>(vertex_count) * 9);
+  diagonal_slots_.resize(static_cast<std::size_t>(dofs));
+  for (int v = 0; v < vertex_count; ++v) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot_of(hessian_, 3 * v + i, 3 * v + j);
+      }
+      diagonal_slots_[static_cast<std::size_t>(3 * v + i)] = slot_of(hessian_, 3 * v + i, 3 * v + i);
+    }
+  }
+  slot_row_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+  slot_col_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+  for (int col = 0; col < dofs; ++col) {
+    for (int k = hessian_.outerIndexPtr()[col]; k < hessian_.outerIndexPtr()[col + 1]; ++k) {
+      slot_row_[static_cast<std::size_t>(k)] = hessian_.innerIndexPtr()[k];
+      slot_col_[static_cast<std::size_t>(k)] = col;
+    }
+  }
+  ldlt_.analyzePattern(hessian_);
+
+  triangle_value_.resize(tcount);
+  triangle_gradient_.resize(tcount);
+  triangle_hessian_.resize(tcount);
+  vertex_value_.resize(static_cast<std::size_t>(vertex_count));
+  vertex_gradient_.resize(static_cast<std::size_t>(vertex_count));
+  vertex_hessian_.resize(static_cast<std::size_t>(vertex_count));
+  gradient_.resize(dofs);
+}
+
+double NewtonSolver::evaluate(const Positions3& x, Derivatives what)
+{
+  for (TriangleEnergy* term : *triangle_terms_) {
+    term->prepare(x);
+  }
+  for (VertexEnergy* term : *vertex_terms_) {
+    term->prepare(x);
+  }
+  const int tcount = static_cast<int>(triangles_.rows());
+  parallel_for(tcount, settings_.threads, [&](int begin, int end, int /*piece*/) {
+    for (int t = begin; t < end; ++t) {
+      double value = 0.0;
+      Vector9d& g = triangle_gradient_[static_cast<std::size_t>(t)];
+      Matrix9d& h = triangle_hessian_[static_cast<std::size_t>(t)];
+      if (what != Derivatives::value) {
+        g.setZero();
+      }
+      if (what == Derivatives::hessian) {
+        h.setZero();
+      }
+      for (const TriangleEnergy* term : *triangle_terms_) {
+        term->element(t, x, what, true, value, g, h);
+      }
+      triangle_value_[static_cast<std::size_t>(t)] = value;
+    }
+  });
+  parallel_for(vertex_count_, settings_.threads, [&](int begin, int end, int /*piece*/) {
+    for (int v = begin; v < end; ++v) {
+      double value = 0.0;
+      Eigen::Vector3d& g = vertex_gradient_[static_cast<std::size_t>(v)];
+      Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
+      g.setZero();
+      h.setZero();
+      for (const VertexEnergy* term : *vertex_terms_) {
+        term->vertex(v, x, what, value, g, h);
+      }
+      vertex_value_[static_cast<std::size_t>(v)] = value;
+    }
+  });
+  // Fixed-order reductions keep the result independent of the thread count.
+  double total = 0.0;
+  for (double v : triangle_value_) {
+    total += v;
+  }
+  for (double v : vertex_value_) {
+    total += v;
+  }
+  if (what == Derivatives::value) {
+    return total;
+  }
+  gradient_.setZero();
+  for (int t = 0; t < tcount; ++t) {
+    for (int c = 0; c < 3; ++c) {
+      gradient_.segment<3>(3 * triangles_(t, c)) +=
+          triangle_gradient_[static_cast<std::size_t>(t)].segment<3>(3 * c);
+    }
+  }
+  for (int v = 0; v < vertex_count_; ++v) {
+    gradient_.segment<3>(3 * v) += vertex_gradient_[static_cast<std::size_t>(v)];
+  }
+  if (what == Derivatives::gradient) {
+    return total;
+  }
+  double* values = hessian_.valuePtr();
+  std::fill(values, values + hessian_.nonZeros(), 0.0);
+  for (int t = 0; t < tcount; ++t) {
+    const Matrix9d& h = triangle_hessian_[static_cast<std::size_t>(t)];
+    const int* slots = &triangle_slots_[static_cast<std::size_t>(t) * 81];
+    for (int r = 0; r < 9; ++r) {
+      for (int c = 0; c < 9; ++c) {
+        values[slots[9 * r + c]] += h(r, c);
+      }
+    }
+  }
+  for (int v = 0; v < vertex_count_; ++v) {
+    const Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
+    const int* slots = &vertex_slots_[static_cast<std::size_t>(9 * v)];
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        values[slots[3 * i + j]] += h(i, j);
+      }
+    }
+  }
+  return total;
+}
+
+double NewtonSolver::max_residual(const std::vector<char>& fixed) const
+{
+  double worst = 0.0;
+  for (int v = 0; v < vertex_count_; ++v) {
+    if (fixed[static_cast<std::size_t>(v)] == 0) {
+      worst = std::max(worst, gradient_.segment<3>(3 * v).norm());
+    }
+  }
+  return worst;
+}
+
+void NewtonSolver::apply_fixed(const std::vector<char>& fixed, double shift)
+{
+  double* values = hessian_.valuePtr();
+  for (std::size_t k = 0; k < slot_row_.size(); ++k) {
+    const int r = slot_row_[k];
+    const int c = slot_col_[k];
+    if (fixed[static_cast<std::size_t>(r / 3)] != 0 || fixed[static_cast<std::size_t>(c / 3)] != 0) {
+      values[k] = r == c ? 1.0 : 0.0;
+    }
+  }
+  if (shift > 0.0) {
+    for (std::size_t dof = 0; dof < diagonal_slots_.size(); ++dof) {
+      if (fixed[dof / 3] == 0) {
+        values[diagonal_slots_[dof]] += shift;
+      }
+    }
+  }
+}
+
+NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
+                                const std::vector<TriangleEnergy*>& triangle_terms,
+                                const std::vector<VertexEnergy*>& vertex_terms, StepLimiter* limiter,
+                                IterateHook* hook)
+{
+  triangle_terms_ = &triangle_terms;
+  vertex_terms_ = &vertex_terms;
+  NewtonStats stats;
+  const int dofs = 3 * vertex_count_;
+  Eigen::VectorXd rhs(dofs);
+  Positions3 direction(vertex_count_, 3);
+  Positions3 trial(vertex_count_, 3);
+  double shift = 0.0;
+  for (;;) {
+    const double energy = evaluate(x, Derivatives::hessian);
+    stats.energy = energy;
+    stats.residual_n = max_residual(fixed);
+    if (stats.residual_n <= settings_.residual_tolerance_n) {
+      stats.converged = true;
+      break;
+    }
+    if (stats.iterations >= settings_.max_iterations) {
+      break;
+    }
+    for (int dof = 0; dof < dofs; ++dof) {
+      rhs[dof] = fixed[static_cast<std::size_t>(dof / 3)] != 0 ? 0.0 : -gradient_[dof];
+    }
+    // Regularise (H + mu I) only when the factorisation is not positive
+    // definite: the exact pressure Hessian is indefinite, a flat unstressed
+    // membrane has no out-of-plane stiffness.
+    double mean_diagonal = 0.0;
+    int free_dofs = 0;
+    for (int dof = 0; dof < dofs; ++dof) {
+      if (fixed[static_cast<std::size_t>(dof / 3)] == 0) {
+        mean_diagonal += std::abs(hessian_.valuePtr()[diagonal_slots_[static_cast<std::size_t>(dof)]]);
+        ++free_dofs;
+      }
+    }
+    mean_diagonal = free_dofs > 0 ? mean_diagonal / free_dofs : 1.0;
+    if (mean_diagonal <= 0.0) {
+      mean_diagonal = 1.0;
+    }
+    const std::vector<double> assembled(hessian_.valuePtr(), hessian_.valuePtr() + hessian_.nonZeros());
+    shift = shift > 0.0 ? shift * 0.1 : 0.0;
+    if (shift < 1e-10 * mean_diagonal) {
+      shift = 0.0;
+    }
+    Eigen::VectorXd step;
+    bool solved = false;
+    for (int attempt = 0; attempt < 25; ++attempt) {
+      std::copy(assembled.begin(), assembled.end(), hessian_.valuePtr());
+      apply_fixed(fixed, shift);
+      ldlt_.factorize(hessian_);
+      ++stats.factorizations;
+      if (ldlt_.info() == Eigen::Success && ldlt_.vectorD().minCoeff() > 0.0) {
+        step = ldlt_.solve(rhs);
+        if (step.allFinite() && step.dot(rhs) > 0.0) {
+          solved = true;
+          break;
+        }
+      }
+      shift = shift > 0.0 ? shift * 10.0 : 1e-8 * mean_diagonal;
+    }
+    if (!solved) {
+      break;
+    }
+    for (int v = 0; v < vertex_count_; ++v) {
+      direction.row(v) = step.segment<3>(3 * v).transpose();
+    }
+    double alpha = 1.0;
+    if (limiter != nullptr) {
+      alpha = std::min(1.0, limiter->max_step(x, direction, fixed));
+    }
+    const double slope = -step.dot(rhs);  // g . d < 0
+    bool accepted = false;
+    for (int ls = 0; ls < settings_.max_line_search; ++ls) {
+      trial = x + alpha * direction;
+      const double trial_energy = evaluate(trial, Derivatives::value);
+      // The small absolute slack absorbs round-off in the energy sum near convergence.
+      const double slack = 1e-14 * (std::abs(energy) + 1.0);
+      if (trial_energy <= energy + settings_.armijo * alpha * slope + slack) {
+        accepted = true;
+        break;
+      }
+      alpha *= 0.5;
+    }
+    ++stats.iterations;
+    if (!accepted) {
+      break;
+    }
+    const Positions3 previous = x;
+    x = trial;
+    if (hook != nullptr) {
+      hook->after_iterate(previous, x, fixed);
+    }
+  }
+  triangle_terms_ = nullptr;
+  vertex_terms_ = nullptr;
+  return stats;
+}
+
+}  // namespace thermoform::sim
