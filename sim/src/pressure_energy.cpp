@@ -51,7 +51,7 @@ void PressureEnergy::element(int t, const Positions3& x, Derivatives what, bool 
   const auto tri = triangles().row(t);
   Eigen::Matrix3d corners;
   for (int c = 0; c < 3; ++c) {
-    corners.col(c) = x.row(tri(c)).transpose();
+    corners.col(c) = x.row(tri(c)).transpose() - reference_mm_;
   }
   value += pressure_triangle(corners, pressure_n_per_mm2_, what, gradient, hessian);
 }

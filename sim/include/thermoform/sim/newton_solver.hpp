@@ -60,6 +60,8 @@ class NewtonSolver {
                     IterateHook* hook = nullptr);
 
   [[nodiscard]] const NewtonSettings& settings() const { return settings_; }
+  /// Settings may change between solves (e.g. the tolerance per step).
+  NewtonSettings& settings() { return settings_; }
 
  private:
   double evaluate(const Positions3& x, Derivatives what);

@@ -25,12 +25,17 @@ class PressureEnergy : public TriangleEnergy {
   /// Pressure difference across the sheet in Pa (>= 0 pushes down).
   void set_pressure_pa(double pressure_pa) { pressure_n_per_mm2_ = pressure_pa * 1e-6; }
   [[nodiscard]] double pressure_pa() const { return pressure_n_per_mm2_ * 1e6; }
+  /// The volume is measured relative to `reference_mm` (default the origin):
+  /// interior forces do not depend on it; a point near the sheet keeps the
+  /// energy small, which keeps the line search's energy comparisons accurate.
+  void set_reference(const Eigen::Vector3d& reference_mm) { reference_mm_ = reference_mm; }
 
   void element(int t, const Positions3& x, Derivatives what, bool project_psd, double& value,
                Vector9d& gradient, Matrix9d& hessian) const override;
 
  private:
   double pressure_n_per_mm2_ = 0.0;
+  Eigen::Vector3d reference_mm_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace thermoform::sim
