@@ -81,7 +81,11 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
       local.block<3, 3>(3 * m, 3 * n) = rest_volume_mm3 * block;
     }
   }
-  if (project_psd) {
+  // The material part c((1-nu) dG:dG + nu tr(dG)^2) is PSD, the geometric part
+  // dF S dF^T is PSD when S is: then the exact Hessian is already its own
+  // projection and the 9x9 eigen-decomposition can be skipped.
+  const bool stress_psd = stress.trace() >= 0.0 && stress.determinant() >= 0.0;
+  if (project_psd && !stress_psd) {
     project_to_psd(local);
   }
   hessian += local;

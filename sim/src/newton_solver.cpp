@@ -10,6 +10,13 @@ namespace thermoform::sim {
 
 namespace {
 
+bool triangle_skipped(int t, const Triangles& triangles, const std::vector<char>& fixed)
+{
+  return fixed[static_cast<std::size_t>(triangles(t, 0))] != 0 &&
+         fixed[static_cast<std::size_t>(triangles(t, 1))] != 0 &&
+         fixed[static_cast<std::size_t>(triangles(t, 2))] != 0;
+}
+
 int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
 {
   const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
@@ -23,53 +30,90 @@ int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
 NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonSettings settings)
     : triangles_(triangles), vertex_count_(vertex_count), settings_(settings)
 {
-  const int dofs = 3 * vertex_count;
   const auto tcount = static_cast<std::size_t>(triangles.rows());
+  triangle_slots_.resize(tcount * 81);
+  vertex_slots_.resize(static_cast<std::size_t>(vertex_count) * 9);
+  triangle_value_.resize(tcount);
+  triangle_gradient_.resize(tcount);
+  triangle_hessian_.resize(tcount);
+  vertex_value_.resize(static_cast<std::size_t>(vertex_count));
+  vertex_gradient_.resize(static_cast<std::size_t>(vertex_count));
+  vertex_hessian_.resize(static_cast<std::size_t>(vertex_count));
+  gradient_.resize(3 * vertex_count);
+}
+
+void NewtonSolver::rebuild(const std::vector<char>& fixed)
+{
+  // The system holds only the vertices free at the start of a solve: attached
+  // vertices would otherwise keep their (zero) couplings in the symbolic
+  // factorisation and cost fill-in for nothing.
+  pattern_fixed_ = fixed;
+  dof_index_.assign(static_cast<std::size_t>(3 * vertex_count_), -1);
+  int dofs = 0;
+  for (int v = 0; v < vertex_count_; ++v) {
+    if (fixed[static_cast<std::size_t>(v)] == 0) {
+      for (int i = 0; i < 3; ++i) {
+        dof_index_[static_cast<std::size_t>(3 * v + i)] = dofs++;
+      }
+    }
+  }
   std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(tcount * 81 + static_cast<std::size_t>(dofs) * 3);
-  for (Eigen::Index t = 0; t < triangles.rows(); ++t) {
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) {
-        for (int i = 0; i < 3; ++i) {
-          for (int j = 0; j < 3; ++j) {
-            triplets.emplace_back(3 * triangles(t, a) + i, 3 * triangles(t, b) + j, 1.0);
-          }
+  triplets.reserve(static_cast<std::size_t>(triangles_.rows()) * 81 + static_cast<std::size_t>(dofs) * 3);
+  for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
+    for (int r = 0; r < 9; ++r) {
+      const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
+      for (int c = 0; c < 9 && row >= 0; ++c) {
+        const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
+        if (col >= 0) {
+          triplets.emplace_back(row, col, 1.0);
         }
       }
     }
   }
-  for (int v = 0; v < vertex_count; ++v) {
-    for (int i = 0; i < 3; ++i) {
+  for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+    const int row = dof_index_[static_cast<std::size_t>(dof)];
+    if (row >= 0) {
       for (int j = 0; j < 3; ++j) {
-        triplets.emplace_back(3 * v + i, 3 * v + j, 1.0);
+        triplets.emplace_back(row, dof_index_[static_cast<std::size_t>(3 * (dof / 3) + j)], 1.0);
       }
     }
   }
   hessian_.resize(dofs, dofs);
   hessian_.setFromTriplets(triplets.begin(), triplets.end());
   hessian_.makeCompressed();
-
-  triangle_slots_.resize(tcount * 81);
-  for (Eigen::Index t = 0; t < triangles.rows(); ++t) {
+  for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
     for (int r = 0; r < 9; ++r) {
       for (int c = 0; c < 9; ++c) {
+        const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
+        const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
         triangle_slots_[static_cast<std::size_t>(t) * 81 + static_cast<std::size_t>(9 * r + c)] =
-            slot_of(hessian_, 3 * triangles(t, r / 3) + r % 3, 3 * triangles(t, c / 3) + c % 3);
+            row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
       }
     }
   }
-  vertex_slots_.resize(static_cast<std::size_t>(vertex_count) * 9);
-  diagonal_slots_.resize(static_cast<std::size_t>(dofs));
-  for (int v = 0; v < vertex_count; ++v) {
+  diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
+  for (int v = 0; v < vertex_count_; ++v) {
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot_of(hessian_, 3 * v + i, 3 * v + j);
+        const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
+        const int col = dof_index_[static_cast<std::size_t>(3 * v + j)];
+        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] =
+            row >= 0 ? slot_of(hessian_, row, col) : -1;
       }
-      diagonal_slots_[static_cast<std::size_t>(3 * v + i)] = slot_of(hessian_, 3 * v + i, 3 * v + i);
+      const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
+      if (row >= 0) {
+        diagonal_slots_[static_cast<std::size_t>(row)] = slot_of(hessian_, row, row);
+      }
     }
   }
   slot_row_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
   slot_col_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+  row_vertex_.assign(static_cast<std::size_t>(dofs), 0);
+  for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+    if (dof_index_[static_cast<std::size_t>(dof)] >= 0) {
+      row_vertex_[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(dof)])] = dof / 3;
+    }
+  }
   for (int col = 0; col < dofs; ++col) {
     for (int k = hessian_.outerIndexPtr()[col]; k < hessian_.outerIndexPtr()[col + 1]; ++k) {
       slot_row_[static_cast<std::size_t>(k)] = hessian_.innerIndexPtr()[k];
@@ -77,17 +121,10 @@ NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonS
     }
   }
   ldlt_.analyzePattern(hessian_);
-
-  triangle_value_.resize(tcount);
-  triangle_gradient_.resize(tcount);
-  triangle_hessian_.resize(tcount);
-  vertex_value_.resize(static_cast<std::size_t>(vertex_count));
-  vertex_gradient_.resize(static_cast<std::size_t>(vertex_count));
-  vertex_hessian_.resize(static_cast<std::size_t>(vertex_count));
-  gradient_.resize(dofs);
+  ++analyses_;
 }
 
-double NewtonSolver::evaluate(const Positions3& x, Derivatives what)
+double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixed, Derivatives what)
 {
   for (TriangleEnergy* term : *triangle_terms_) {
     term->prepare(x);
@@ -99,6 +136,12 @@ double NewtonSolver::evaluate(const Positions3& x, Derivatives what)
   parallel_for(tcount, settings_.threads, [&](int begin, int end, int /*piece*/) {
     for (int t = begin; t < end; ++t) {
       double value = 0.0;
+      triangle_value_[static_cast<std::size_t>(t)] = 0.0;
+      if (fixed[static_cast<std::size_t>(triangles_(t, 0))] != 0 &&
+          fixed[static_cast<std::size_t>(triangles_(t, 1))] != 0 &&
+          fixed[static_cast<std::size_t>(triangles_(t, 2))] != 0) {
+        continue;  // a constant of this solve
+      }
       Vector9d& g = triangle_gradient_[static_cast<std::size_t>(t)];
       Matrix9d& h = triangle_hessian_[static_cast<std::size_t>(t)];
       if (what != Derivatives::value) {
@@ -120,6 +163,10 @@ double NewtonSolver::evaluate(const Positions3& x, Derivatives what)
       Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
       g.setZero();
       h.setZero();
+      vertex_value_[static_cast<std::size_t>(v)] = 0.0;
+      if (fixed[static_cast<std::size_t>(v)] != 0) {
+        continue;
+      }
       for (const VertexEnergy* term : *vertex_terms_) {
         term->vertex(v, x, what, value, g, h);
       }
@@ -139,6 +186,9 @@ double NewtonSolver::evaluate(const Positions3& x, Derivatives what)
   }
   gradient_.setZero();
   for (int t = 0; t < tcount; ++t) {
+    if (triangle_skipped(t, triangles_, fixed)) {
+      continue;
+    }
     for (int c = 0; c < 3; ++c) {
       gradient_.segment<3>(3 * triangles_(t, c)) +=
           triangle_gradient_[static_cast<std::size_t>(t)].segment<3>(3 * c);
@@ -153,20 +203,31 @@ double NewtonSolver::evaluate(const Positions3& x, Derivatives what)
   double* values = hessian_.valuePtr();
   std::fill(values, values + hessian_.nonZeros(), 0.0);
   for (int t = 0; t < tcount; ++t) {
+    if (triangle_skipped(t, triangles_, fixed)) {
+      continue;
+    }
     const Matrix9d& h = triangle_hessian_[static_cast<std::size_t>(t)];
     const int* slots = &triangle_slots_[static_cast<std::size_t>(t) * 81];
     for (int r = 0; r < 9; ++r) {
       for (int c = 0; c < 9; ++c) {
-        values[slots[9 * r + c]] += h(r, c);
+        const int slot = slots[9 * r + c];
+        if (slot >= 0) {
+          values[slot] += h(r, c);
+        }
       }
     }
   }
   for (int v = 0; v < vertex_count_; ++v) {
+    if (fixed[static_cast<std::size_t>(v)] != 0) {
+      continue;
+    }
     const Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
     const int* slots = &vertex_slots_[static_cast<std::size_t>(9 * v)];
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        values[slots[3 * i + j]] += h(i, j);
+        if (slots[3 * i + j] >= 0) {
+          values[slots[3 * i + j]] += h(i, j);
+        }
       }
     }
   }
@@ -186,18 +247,20 @@ double NewtonSolver::max_residual(const std::vector<char>& fixed) const
 
 void NewtonSolver::apply_fixed(const std::vector<char>& fixed, double shift)
 {
+  // Vertices fixed during this solve keep their rows: identity, no coupling.
   double* values = hessian_.valuePtr();
   for (std::size_t k = 0; k < slot_row_.size(); ++k) {
     const int r = slot_row_[k];
     const int c = slot_col_[k];
-    if (fixed[static_cast<std::size_t>(r / 3)] != 0 || fixed[static_cast<std::size_t>(c / 3)] != 0) {
+    if (fixed[static_cast<std::size_t>(row_vertex_[static_cast<std::size_t>(r)])] != 0 ||
+        fixed[static_cast<std::size_t>(row_vertex_[static_cast<std::size_t>(c)])] != 0) {
       values[k] = r == c ? 1.0 : 0.0;
     }
   }
   if (shift > 0.0) {
-    for (std::size_t dof = 0; dof < diagonal_slots_.size(); ++dof) {
-      if (fixed[dof / 3] == 0) {
-        values[diagonal_slots_[dof]] += shift;
+    for (std::size_t row = 0; row < diagonal_slots_.size(); ++row) {
+      if (fixed[static_cast<std::size_t>(row_vertex_[row])] == 0) {
+        values[diagonal_slots_[row]] += shift;
       }
     }
   }
@@ -211,13 +274,17 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
   triangle_terms_ = &triangle_terms;
   vertex_terms_ = &vertex_terms;
   NewtonStats stats;
-  const int dofs = 3 * vertex_count_;
+  const int analyses_before = analyses_;
+  if (pattern_fixed_ != fixed) {
+    rebuild(fixed);
+  }
+  const int dofs = static_cast<int>(hessian_.rows());
   Eigen::VectorXd rhs(dofs);
-  Positions3 direction(vertex_count_, 3);
+  Positions3 direction = Positions3::Zero(vertex_count_, 3);
   Positions3 trial(vertex_count_, 3);
   double shift = 0.0;
   for (;;) {
-    const double energy = evaluate(x, Derivatives::hessian);
+    const double energy = evaluate(x, fixed, Derivatives::hessian);
     stats.energy = energy;
     stats.residual_n = max_residual(fixed);
     if (stats.residual_n <= settings_.residual_tolerance_n) {
@@ -227,39 +294,37 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     if (stats.iterations >= settings_.max_iterations) {
       break;
     }
-    for (int dof = 0; dof < dofs; ++dof) {
-      rhs[dof] = fixed[static_cast<std::size_t>(dof / 3)] != 0 ? 0.0 : -gradient_[dof];
+    for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+      const int row = dof_index_[static_cast<std::size_t>(dof)];
+      if (row >= 0) {
+        rhs[row] = fixed[static_cast<std::size_t>(dof / 3)] != 0 ? 0.0 : -gradient_[dof];
+      }
     }
     // Regularise (H + mu I) only when the factorisation is not positive
     // definite: the exact pressure Hessian is indefinite, a flat unstressed
     // membrane has no out-of-plane stiffness.
     double mean_diagonal = 0.0;
-    int free_dofs = 0;
-    for (int dof = 0; dof < dofs; ++dof) {
-      if (fixed[static_cast<std::size_t>(dof / 3)] == 0) {
-        mean_diagonal += std::abs(hessian_.valuePtr()[diagonal_slots_[static_cast<std::size_t>(dof)]]);
-        ++free_dofs;
-      }
+    for (int row = 0; row < dofs; ++row) {
+      mean_diagonal += std::abs(hessian_.valuePtr()[diagonal_slots_[static_cast<std::size_t>(row)]]);
     }
-    mean_diagonal = free_dofs > 0 ? mean_diagonal / free_dofs : 1.0;
-    if (mean_diagonal <= 0.0) {
+    mean_diagonal = dofs > 0 ? mean_diagonal / dofs : 1.0;
+    if (!(mean_diagonal > 0.0)) {
       mean_diagonal = 1.0;
     }
-    const std::vector<double> assembled(hessian_.valuePtr(), hessian_.valuePtr() + hessian_.nonZeros());
+    assembled_.assign(hessian_.valuePtr(), hessian_.valuePtr() + hessian_.nonZeros());
     shift = shift > 0.0 ? shift * 0.1 : 0.0;
     if (shift < 1e-10 * mean_diagonal) {
       shift = 0.0;
     }
-    Eigen::VectorXd step;
     bool solved = false;
     for (int attempt = 0; attempt < 25; ++attempt) {
-      std::copy(assembled.begin(), assembled.end(), hessian_.valuePtr());
+      std::copy(assembled_.begin(), assembled_.end(), hessian_.valuePtr());
       apply_fixed(fixed, shift);
       ldlt_.factorize(hessian_);
       ++stats.factorizations;
       if (ldlt_.info() == Eigen::Success && ldlt_.vectorD().minCoeff() > 0.0) {
-        step = ldlt_.solve(rhs);
-        if (step.allFinite() && step.dot(rhs) > 0.0) {
+        step_ = ldlt_.solve(rhs);
+        if (step_.allFinite() && step_.dot(rhs) > 0.0) {
           solved = true;
           break;
         }
@@ -269,18 +334,22 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     if (!solved) {
       break;
     }
-    for (int v = 0; v < vertex_count_; ++v) {
-      direction.row(v) = step.segment<3>(3 * v).transpose();
+    direction.setZero();
+    for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+      const int row = dof_index_[static_cast<std::size_t>(dof)];
+      if (row >= 0) {
+        direction(dof / 3, dof % 3) = step_[row];
+      }
     }
     double alpha = 1.0;
     if (limiter != nullptr) {
       alpha = std::min(1.0, limiter->max_step(x, direction, fixed));
     }
-    const double slope = -step.dot(rhs);  // g . d < 0
+    const double slope = -step_.dot(rhs);  // g . d < 0
     bool accepted = false;
     for (int ls = 0; ls < settings_.max_line_search; ++ls) {
       trial = x + alpha * direction;
-      const double trial_energy = evaluate(trial, Derivatives::value);
+      const double trial_energy = evaluate(trial, fixed, Derivatives::value);
       // The small absolute slack absorbs round-off in the energy sum near convergence.
       const double slack = 1e-14 * (std::abs(energy) + 1.0);
       if (trial_energy <= energy + settings_.armijo * alpha * slope + slack) {
@@ -293,12 +362,13 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     if (!accepted) {
       break;
     }
-    const Positions3 previous = x;
+    previous_ = x;
     x = trial;
     if (hook != nullptr) {
-      hook->after_iterate(previous, x, fixed);
+      hook->after_iterate(previous_, x, fixed);
     }
   }
+  stats.analyses = analyses_ - analyses_before;
   triangle_terms_ = nullptr;
   vertex_terms_ = nullptr;
   return stats;

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <cstdio>
+#include <cstdlib>
 
 #include "thermoform/sim/contact_energy.hpp"
 #include "thermoform/sim/distance_cache.hpp"
@@ -167,6 +169,9 @@ Eigen::Vector3d attach_point(const CollisionTarget& target, const Eigen::Vector3
 
 // Fixes every free vertex that came within h0/2 of the mold during the last
 // Newton update at the point where d = h0/2 on its segment (Sec. 4.1.3, 4).
+// The segment is walked by conservative advancement (steps no longer than
+// the distance to the h0/2 shell plus a small overshoot), so a vertex cannot
+// tunnel through a thin part of the mold whatever the Newton step length.
 class AttachHook : public IterateHook {
  public:
   AttachHook(DistanceCache& cache, double half_thickness_mm, int step, std::vector<int>& attached_step,
@@ -182,26 +187,40 @@ class AttachHook : public IterateHook {
   bool after_iterate(const Positions3& previous, Positions3& x, std::vector<char>& fixed) override
   {
     const int n = static_cast<int>(x.rows());
-    std::vector<char> near(static_cast<std::size_t>(n), 0);
-    for (int v = 0; v < n; ++v) {
-      near[static_cast<std::size_t>(v)] = fixed[static_cast<std::size_t>(v)] == 0 ? 1 : 0;
-    }
-    cache_.update(x, near, half_thickness_mm_);
+    const CollisionTarget& target = cache_.target();
+    const double overshoot = 0.05 * half_thickness_mm_;
     bool changed = false;
     for (int v = 0; v < n; ++v) {
       if (fixed[static_cast<std::size_t>(v)] != 0) {
         continue;
       }
-      const Eigen::Vector3d p = x.row(v).transpose();
-      if (!cache_.exact_at(v, p) || cache_.sample(v).signed_distance_mm >= half_thickness_mm_) {
-        continue;
+      const Eigen::Vector3d to = x.row(v).transpose();
+      if (cache_.distance_lower_bound(v, to) >= half_thickness_mm_) {
+        continue;  // provably never within h0/2 on the way
       }
-      x.row(v) =
-          attach_point(cache_.target(), previous.row(v).transpose(), p, half_thickness_mm_).transpose();
-      fixed[static_cast<std::size_t>(v)] = 1;
-      attached_step_[static_cast<std::size_t>(v)] = step_;
-      newly_.push_back(v);
-      changed = true;
+      Eigen::Vector3d q = previous.row(v).transpose();
+      double d =
+          cache_.exact_at(v, q) ? cache_.sample(v).signed_distance_mm : target.nearest(q).signed_distance_mm;
+      for (int i = 0; i < 1000; ++i) {
+        const double remaining = (to - q).norm();
+        const double advance = std::max(d - half_thickness_mm_, 0.0) + overshoot;
+        const Eigen::Vector3d next =
+            advance >= remaining ? to : Eigen::Vector3d(q + advance / remaining * (to - q));
+        const SurfaceSample& s = cache_.refresh(v, next);
+        if (s.signed_distance_mm < half_thickness_mm_) {
+          x.row(v) = attach_point(target, q, next, half_thickness_mm_).transpose();
+          fixed[static_cast<std::size_t>(v)] = 1;
+          attached_step_[static_cast<std::size_t>(v)] = step_;
+          newly_.push_back(v);
+          changed = true;
+          break;
+        }
+        if (next == to) {
+          break;
+        }
+        q = next;
+        d = s.signed_distance_mm;
+      }
     }
     return changed;
   }
@@ -428,9 +447,12 @@ void Simulation::run_loading()
     std::vector<int> newly;
     AttachHook hook(s.cache, s.half_thickness_mm, s.step, s.attached_step, newly);
     s.solver.settings().residual_tolerance_n = s.tolerance_n(0.0);
-    const NewtonStats newton =
-        s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, &limiter, rough ? &hook : nullptr);
+    const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms,
+                                              rough ? nullptr : &limiter, rough ? &hook : nullptr);
     s.record(s.loading, newton);
+    if (std::getenv("TF_DEBUG") != nullptr) {
+      std::fprintf(stderr, "load step %d clip %.2f it %d fact %d res %.3g tol %.3g conv %d\n", s.step, s.clip_height_mm, newton.iterations, newton.factorizations, newton.residual_n, s.tolerance_n(0), newton.converged);
+    }
     s.plastic_update();
     notify(Stage::loading, newly);
     report(0.5 * (z_start - s.clip_height_mm) / std::max(z_start - z_end, 1e-9), "loading");
@@ -467,7 +489,6 @@ void Simulation::run_vacuum()
     }
   }
   s.pressure.set_reference(Eigen::Vector3d(0.0, 0.0, s.clip_height_mm));
-  DistanceStepLimiter limiter(s.cache, s.settings.step_fraction, 0.01 * s.material.thickness_mm);
   const std::vector<TriangleEnergy*> triangle_terms{&s.membrane, &s.pressure};
   const std::vector<VertexEnergy*> vertex_terms;
   const int ramp = std::max(1, s.settings.pressure_ramp_steps);
@@ -485,8 +506,11 @@ void Simulation::run_vacuum()
     }
     AttachHook hook(s.cache, s.half_thickness_mm, s.step, s.attached_step, newly);
     s.solver.settings().residual_tolerance_n = s.tolerance_n(s.pressure_pa);
-    const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, &limiter, &hook);
+    const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, nullptr, &hook);
     s.record(s.vacuum, newton);
+    if (std::getenv("TF_DEBUG") != nullptr) {
+      std::fprintf(stderr, "vac step %d p %.1f it %d fact %d res %.3g tol %.3g conv %d newly %zu\n", s.step, s.pressure_pa, newton.iterations, newton.factorizations, newton.residual_n, s.tolerance_n(s.pressure_pa), newton.converged, newly.size());
+    }
     s.plastic_update();
     notify(Stage::vacuum, newly);
     const bool all_attached = std::none_of(s.fixed.begin(), s.fixed.end(), [](char f) { return f == 0; });

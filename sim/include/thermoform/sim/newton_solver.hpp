@@ -24,7 +24,8 @@ struct NewtonStats {
   int iterations = 0;       ///< Newton updates taken
   int factorizations = 0;   ///< numeric LDL^T factorisations, including regularised retries
   double residual_n = 0.0;  ///< max net force on a free vertex at exit (N)
-  double energy = 0.0;      ///< total energy at exit (N mm)
+  double energy = 0.0;      ///< energy of the elements with a free corner at exit (N mm)
+  int analyses = 0;         ///< symbolic analyses in this solve (0 or 1: when the free set changed)
 };
 
 /// Bounds the step length along a search direction (e.g. so that no vertex can
@@ -45,8 +46,10 @@ class IterateHook {
   virtual bool after_iterate(const Positions3& previous, Positions3& x, std::vector<char>& fixed) = 0;
 };
 
-/// One solver per sheet mesh: the sparsity pattern and its symbolic
-/// factorisation are computed in the constructor and reused by every solve.
+/// One solver per sheet mesh. The system holds the vertices free at the start
+/// of a solve; its sparsity pattern and symbolic factorisation are computed
+/// when that set changes (once per quasi-static step at most) and reused by
+/// every factorisation until then.
 class NewtonSolver {
  public:
   NewtonSolver(const Triangles& triangles, int vertex_count, NewtonSettings settings);
@@ -64,7 +67,8 @@ class NewtonSolver {
   NewtonSettings& settings() { return settings_; }
 
  private:
-  double evaluate(const Positions3& x, Derivatives what);
+  double evaluate(const Positions3& x, const std::vector<char>& fixed, Derivatives what);
+  void rebuild(const std::vector<char>& fixed);
   double max_residual(const std::vector<char>& fixed) const;
   void apply_fixed(const std::vector<char>& fixed, double shift);
 
@@ -80,6 +84,13 @@ class NewtonSolver {
   std::vector<int> diagonal_slots_;  // per dof
   std::vector<int> slot_row_;        // per nonzero, its row
   std::vector<int> slot_col_;
+  std::vector<int> row_vertex_;      // per system row, its vertex
+  std::vector<int> dof_index_;       // per vertex dof, its system row or -1 (fixed)
+  std::vector<char> pattern_fixed_;  // the fixed set the pattern was built for
+  int analyses_ = 0;
+  std::vector<double> assembled_;
+  Eigen::VectorXd step_;
+  Positions3 previous_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;
 
   std::vector<double> triangle_value_;

@@ -39,7 +39,7 @@ struct SimulationSettings {
   double friction_smoothing_mm = 1e-3;  ///< IPC's eps_v as a displacement per step
   double step_fraction =
       0.9;  ///< a free vertex moves at most this fraction of its distance to the mold per update
-  double residual_relative = 1e-6;  ///< Newton tolerance relative to the step's force scale
+  double residual_relative = 1e-3;  ///< Newton tolerance relative to the step's force scale
   int max_newton_iterations = 50;
 };
 
