@@ -17,3 +17,9 @@ add_executable(thermoform-sim ${THERMOFORM_SIM_APP_SOURCES})
 target_link_libraries(thermoform-sim PRIVATE thermoform::sim thermoform::warnings CLI11::CLI11 fmt::fmt
   nlohmann_json::nlohmann_json)
 install(TARGETS thermoform-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Where default_config_dir() looks when THERMOFORM_CONFIG_DIR is unset.
+target_compile_definitions(thermoform_sim PRIVATE
+  THERMOFORM_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  THERMOFORM_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/thermoform/config")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/machines ${PROJECT_SOURCE_DIR}/config/materials
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/thermoform/config)

@@ -1,0 +1,47 @@
+#pragma once
+// Reading a model file and turning it into a Mold: validated, closed, scaled and
+// placed on the bed of one machine. OpenMesh and file formats stay behind this header.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "thermoform/sim/geometry.hpp"
+#include "thermoform/sim/profiles.hpp"
+
+namespace thermoform::sim {
+
+/// How to interpret a model's coordinates (the CLI's --units, --fit-mm, --up).
+struct MoldLoadOptions {
+  std::string units = "mm";      ///< unit of the file's coordinates: mm, cm, m or in
+  std::optional<double> fit_mm;  ///< if set: uniform scale so the larger horizontal extent is this many mm
+  char up = 'z';                 ///< the model's up axis: 'z' or 'y' (y up is rotated to z up)
+};
+
+/// Millimetres per unit for "mm", "cm", "m", "in"; throws InputError naming `units` otherwise.
+[[nodiscard]] double millimetres_per_unit(const std::string& units);
+
+/// Reads a model and makes it a mold for `machine`.
+/// Formats by extension (case-insensitive): .stl (ascii and binary), .obj (+ .mtl: map_Kd, also Windows
+/// paths like .\tex.jpg, resolved relative to the .mtl; per-corner UVs), .ply (UVs if present), .off.
+/// Then as place_mold(). An open mesh whose boundary is one loop is closed by extruding that loop straight
+/// down to the bed (Mold::notes says so, Mold::closing_faces_begin marks the added faces).
+/// Throws InputError with one line "<file>: <problem>" for: missing/unreadable file, unknown format,
+/// no triangles, NaN/inf coordinates, non-manifold edges (count and first vertex), an open mesh with several
+/// boundary loops, several separate parts, genus > 0, a footprint larger than the working area, a model
+/// taller than max_draw_depth_mm, a bad --units/--fit-mm/--up value.
+[[nodiscard]] Mold load_mold(const std::filesystem::path& path, const MoldLoadOptions& options,
+                             const MachineProfile& machine);
+
+/// The same checks, closing and placement for a mesh made in memory (generated molds, tests).
+/// `vertices` are in the model's units and frame; `source_name` names it in errors and in Mold::source_path.
+/// Throws InputError as load_mold().
+[[nodiscard]] Mold place_mold(Positions3 vertices, Triangles faces, const MoldLoadOptions& options,
+                              const MachineProfile& machine, std::string source_name);
+
+/// Writes the mold as a binary STL, atomically (temporary file, then rename). With `to_model_coordinates`
+/// the vertices go back to the model's own frame and units (Placement::to_model), else machine mm.
+/// Throws InputError naming `path` when it cannot be written.
+void write_stl(const Mold& mold, const std::filesystem::path& path, bool to_model_coordinates);
+
+}  // namespace thermoform::sim
