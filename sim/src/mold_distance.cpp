@@ -126,13 +126,15 @@ struct MoldDistance::Impl {
         if (std::isfinite(angle)) {
           vertex_normal[static_cast<std::size_t>(faces(f, k))] += angle * n;
         }
-        edge_sum[edge_key(faces(f, k), faces(f, (k + 1) % 3))] += n;
+        // Eigen vectors start uninitialised: insert an explicit zero.
+        edge_sum.try_emplace(edge_key(faces(f, k), faces(f, (k + 1) % 3)), Eigen::Vector3d::Zero())
+            .first->second += n;
       }
     }
     for (Eigen::Index f = 0; f < faces.rows(); ++f) {
       for (int k = 0; k < 3; ++k) {
         edge_normal[static_cast<std::size_t>(f)][static_cast<std::size_t>(k)] =
-            edge_sum[edge_key(faces(f, k), faces(f, (k + 1) % 3))];
+            edge_sum.at(edge_key(faces(f, k), faces(f, (k + 1) % 3)));
       }
     }
     tree.insert(triangles.begin(), triangles.end());

@@ -407,4 +407,16 @@ Mold load_mold(const std::filesystem::path& path, const MoldLoadOptions& options
   return detail::build_mold(detail::read_mesh_file(path.string()), options, machine, path.string());
 }
 
+std::vector<std::string> model_texture_paths(const std::filesystem::path& path)
+{
+  const detail::MeshSoup soup = detail::read_mesh_file(path.string());
+  std::vector<std::string> textures;
+  for (const auto& texture : soup.material_textures) {
+    if (!texture.empty() && std::find(textures.begin(), textures.end(), texture) == textures.end()) {
+      textures.push_back(texture);
+    }
+  }
+  return textures;
+}
+
 }  // namespace thermoform::sim

@@ -176,7 +176,7 @@ void check_manifold(const WorkMesh& mesh, const Topology& topology, const std::s
   }
   if (bad_edges > 0) {
     throw InputError(
-        fmt::format("{}: {} non-manifold edge{} (more than two triangles on an edge; first at vertex {})",
+        fmt::format("{}: {} non-manifold edge{} (first at vertex {}): more than two triangles share an edge",
                     name, bad_edges, bad_edges == 1 ? "" : "s", first_vertex));
   }
   // A vertex where two surface sheets touch (a "bowtie") has its triangles in more than one fan.
@@ -607,7 +607,14 @@ Mold build_mold(MeshSoup soup, const MoldLoadOptions& options, const MachineProf
         loops.front().size(), mesh.triangles.size() - static_cast<std::size_t>(closing_faces_begin)));
     orient_consistently(mesh, name);
   }
-  if (signed_volume(mesh) < 0.0) {
+  const double volume_mm3 = signed_volume(mesh);
+  const Eigen::Vector3d box_mm = placement.scale * extent;
+  if (std::abs(volume_mm3) < 1e-6 * box_mm.prod()) {
+    throw InputError(fmt::format(
+        "{}: the surface encloses no volume{}", name,
+        closing_faces_begin >= 0 ? " after closing its boundary (does the opening face up?)" : ""));
+  }
+  if (volume_mm3 < 0.0) {
     for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
       mesh.flip(f);
     }

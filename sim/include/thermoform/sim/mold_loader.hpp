@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "thermoform/sim/geometry.hpp"
 #include "thermoform/sim/profiles.hpp"
@@ -32,6 +33,11 @@ struct MoldLoadOptions {
 /// taller than max_draw_depth_mm, a bad --units/--fit-mm/--up value.
 [[nodiscard]] Mold load_mold(const std::filesystem::path& path, const MoldLoadOptions& options,
                              const MachineProfile& machine);
+
+/// The texture files a model's materials refer to (OBJ: every map_Kd of its .mtl, resolved as load_mold()
+/// does; paths not found are left out), in order of first use; empty for formats without materials.
+/// Reads the file but does not validate the mesh; throws InputError when it cannot be read.
+[[nodiscard]] std::vector<std::string> model_texture_paths(const std::filesystem::path& path);
 
 /// The same checks, closing and placement for a mesh made in memory (generated molds, tests).
 /// `vertices` are in the model's units and frame; `source_name` names it in errors and in Mold::source_path.
