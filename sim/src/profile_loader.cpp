@@ -112,7 +112,7 @@ json parse_json(const std::string& text, const std::string& source)
 {
   try {
     return json::parse(text);
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, and out_of_range for overflowing numbers
     std::string what = error.what();
     // nlohmann's messages start with "[json.exception.parse_error.101] "; keep the useful part.
     if (const auto bracket = what.find("] "); bracket != std::string::npos) {

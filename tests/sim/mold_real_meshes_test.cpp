@@ -1,9 +1,11 @@
 // The real meshes of ../shared/data/meshes (see its README): they load, or fail with the right error.
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -109,21 +111,61 @@ TEST(MoldRealMeshes, ThreePeaksWithYUpIsClosedByExtrusion)
   EXPECT_TRUE(noted);
 }
 
-TEST(MoldRealMeshes, NefertitiLoadsWithFit)
+TEST(MoldRealMeshes, NefertitiLoadsWithFitAndIsClosed)
 {
+  // 3.9 x 4.9 x 2.4 file units: too small to form as millimetres, so fit it.
   REQUIRE_MESH("nefertiti.off");
   MoldLoadOptions options;
   options.fit_mm = 60.0;
-  const std::string error = load_error(path, options);
-  EXPECT_EQ(error, "");
+  const Mold mold = load_mold(path, options, MachineProfile{});
+  const Eigen::Vector3d size = mold.vertices_mm.colwise().maxCoeff() - mold.vertices_mm.colwise().minCoeff();
+  EXPECT_NEAR(std::max(size.x(), size.y()), 60.0, 1e-9);
+  EXPECT_GE(mold.closing_faces_begin, 0);
+  EXPECT_GT(volume(mold), 0.0);
+  const MoldDistance distance(mold);
+  EXPECT_LT(distance.nearest_on_mold(Eigen::Vector3d(0, 0, 0.1)).signed_distance_mm, 0.0);
 }
 
-TEST(MoldRealMeshes, SpiderIsRejectedAsSeveralParts)
+TEST(MoldRealMeshes, ConeStlInCentimetresIsTooLarge)
 {
+  REQUIRE_MESH("cone.stl");
+  MoldLoadOptions options;
+  options.units = "cm";
+  EXPECT_EQ(load_error(path, options), path.string() +
+                                           ": footprint 282.0 x 282.0 mm is larger than the working area 110 "
+                                           "x 110 mm (use --units or --fit-mm)");
+}
+
+TEST(MoldRealMeshes, SpiderIsRejectedAsSeveralPartsButItsTexturesResolve)
+{
+  // 18 separate parts (legs, eyes, teeth) that overlap: no single closed surface, so no inside/outside.
   REQUIRE_MESH("spider/spider.obj");
   MoldLoadOptions options;
   options.up = 'y';
   options.fit_mm = 80.0;
-  const std::string error = load_error(path, options);
-  EXPECT_NE(error.find("separate parts"), std::string::npos) << error;
+  EXPECT_EQ(load_error(path, options), path.string() +
+                                           ": 18 separate parts (4 of them open); a mold must be one "
+                                           "connected surface: merge the parts into one "
+                                           "solid first");
+  // The .mtl's Windows paths (map_Kd .\\SpiderTex.jpg) resolve next to the .mtl.
+  const auto textures = model_texture_paths(path);
+  std::vector<std::string> names;
+  for (const auto& texture : textures) {
+    EXPECT_TRUE(fs::exists(texture)) << texture;
+    names.push_back(fs::path(texture).filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  // Material Brusttex (wal69ar_small.jpg) is defined but no face uses it.
+  EXPECT_EQ(names, (std::vector<std::string>{"SpiderTex.jpg", "drkwood2.jpg", "engineflare1.jpg",
+                                             "wal67ar_small.jpg"}));
+}
+
+TEST(MoldRealMeshes, NefertitiWithYUpCannotBeClosed)
+{
+  REQUIRE_MESH("nefertiti.off");
+  MoldLoadOptions options;
+  options.up = 'y';
+  options.fit_mm = 60.0;
+  EXPECT_EQ(load_error(path, options),
+            path.string() + ": cannot close the open boundary: its outline seen from above overlaps itself");
 }

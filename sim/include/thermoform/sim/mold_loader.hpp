@@ -34,8 +34,9 @@ struct MoldLoadOptions {
 [[nodiscard]] Mold load_mold(const std::filesystem::path& path, const MoldLoadOptions& options,
                              const MachineProfile& machine);
 
-/// The texture files a model's materials refer to (OBJ: every map_Kd of its .mtl, resolved as load_mold()
-/// does; paths not found are left out), in order of first use; empty for formats without materials.
+/// The texture files of the materials a model's faces use (OBJ: map_Kd of each `usemtl` material, resolved
+/// as load_mold() does; files not found are left out), in order of first use; empty for formats without
+/// materials.
 /// Reads the file but does not validate the mesh; throws InputError when it cannot be read.
 [[nodiscard]] std::vector<std::string> model_texture_paths(const std::filesystem::path& path);
 

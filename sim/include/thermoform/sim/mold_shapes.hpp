@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/geometry.hpp"
 #include "thermoform/sim/mold_loader.hpp"
 #include "thermoform/sim/profiles.hpp"
