@@ -1,0 +1,49 @@
+// thermoform-sim bench: the truncated cone at several sheet resolutions.
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+#include "thermoform/sim/bench.hpp"
+#include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/profile_loader.hpp"
+
+#include "commands.hpp"
+
+namespace thermoform::sim::cli {
+
+namespace {
+
+struct BenchOptions {
+  std::vector<int> sizes{2500, 10000, 40000};
+  std::string config_dir;
+};
+
+}  // namespace
+
+void add_bench_command(CLI::App& app, int& exit_code)
+{
+  auto options = std::make_shared<BenchOptions>();
+  CLI::App* cmd = app.add_subcommand("bench", "time the truncated cone at about 2.5k, 10k and 40k triangles");
+  cmd->add_option("--sizes", options->sizes, "target triangle counts")->delimiter(',')->capture_default_str();
+  cmd->add_option("--config-dir", options->config_dir, "profile directory (default: the installed config)");
+  cmd->callback([options, &exit_code] {
+    try {
+      const std::filesystem::path config =
+          options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
+      fmt::print("{}", bench_table_header());
+      std::fflush(stdout);
+      run_bench(options->sizes, config, [](const BenchRow& row) {
+        fmt::print("{}", bench_table_row(row));
+        std::fflush(stdout);
+      });
+      exit_code = 0;
+    } catch (const InputError& e) {
+      fmt::print(stderr, "{}\n", e.what());
+      exit_code = 2;
+    }
+  });
+}
+
+}  // namespace thermoform::sim::cli
