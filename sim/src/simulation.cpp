@@ -5,8 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <cstdio>
-#include <cstdlib>
 
 #include "thermoform/sim/contact_energy.hpp"
 #include "thermoform/sim/distance_cache.hpp"
@@ -450,9 +448,6 @@ void Simulation::run_loading()
     const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms,
                                               rough ? nullptr : &limiter, rough ? &hook : nullptr);
     s.record(s.loading, newton);
-    if (std::getenv("TF_DEBUG") != nullptr) {
-      std::fprintf(stderr, "load step %d clip %.2f it %d fact %d res %.3g tol %.3g conv %d\n", s.step, s.clip_height_mm, newton.iterations, newton.factorizations, newton.residual_n, s.tolerance_n(0), newton.converged);
-    }
     s.plastic_update();
     notify(Stage::loading, newly);
     report(0.5 * (z_start - s.clip_height_mm) / std::max(z_start - z_end, 1e-9), "loading");
@@ -508,9 +503,6 @@ void Simulation::run_vacuum()
     s.solver.settings().residual_tolerance_n = s.tolerance_n(s.pressure_pa);
     const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, nullptr, &hook);
     s.record(s.vacuum, newton);
-    if (std::getenv("TF_DEBUG") != nullptr) {
-      std::fprintf(stderr, "vac step %d p %.1f it %d fact %d res %.3g tol %.3g conv %d newly %zu\n", s.step, s.pressure_pa, newton.iterations, newton.factorizations, newton.residual_n, s.tolerance_n(s.pressure_pa), newton.converged, newly.size());
-    }
     s.plastic_update();
     notify(Stage::vacuum, newly);
     const bool all_attached = std::none_of(s.fixed.begin(), s.fixed.end(), [](char f) { return f == 0; });
