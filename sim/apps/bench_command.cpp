@@ -18,6 +18,7 @@ namespace {
 struct BenchOptions {
   std::vector<int> sizes{2500, 10000, 40000};
   std::string config_dir;
+  SimulationSettings settings;
 };
 
 }  // namespace
@@ -28,16 +29,30 @@ void add_bench_command(CLI::App& app, int& exit_code)
   CLI::App* cmd = app.add_subcommand("bench", "time the truncated cone at about 2.5k, 10k and 40k triangles");
   cmd->add_option("--sizes", options->sizes, "target triangle counts")->delimiter(',')->capture_default_str();
   cmd->add_option("--config-dir", options->config_dir, "profile directory (default: the installed config)");
+  cmd->add_option("--threads", options->settings.threads, "assembly threads")->capture_default_str();
+  cmd->add_option("--loading-step-mm", options->settings.loading_step_mm, "clip descent per loading step")
+      ->capture_default_str();
+  cmd->add_option("--pressure-steps", options->settings.pressure_ramp_steps, "steps of the pressure ramp")
+      ->capture_default_str();
+  cmd->add_option("--residual-relative", options->settings.residual_relative,
+                  "Newton tolerance relative to the force scale")
+      ->capture_default_str();
+  cmd->add_option("--step-fraction", options->settings.step_fraction,
+                  "loading: max move as a fraction of the distance to the mold")
+      ->capture_default_str();
   cmd->callback([options, &exit_code] {
     try {
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
       fmt::print("{}", bench_table_header());
       std::fflush(stdout);
-      run_bench(options->sizes, config, [](const BenchRow& row) {
-        fmt::print("{}", bench_table_row(row));
-        std::fflush(stdout);
-      });
+      run_bench(
+          options->sizes, config,
+          [](const BenchRow& row) {
+            fmt::print("{}", bench_table_row(row));
+            std::fflush(stdout);
+          },
+          options->settings);
       exit_code = 0;
     } catch (const InputError& e) {
       fmt::print(stderr, "{}\n", e.what());

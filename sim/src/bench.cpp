@@ -37,7 +37,8 @@ double bench_triangle_area_mm2(int triangles, double working_area_mm)
 
 std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
                                 const std::filesystem::path& config_dir,
-                                const std::function<void(const BenchRow&)>& on_row)
+                                const std::function<void(const BenchRow&)>& on_row,
+                                const SimulationSettings& settings)
 {
   const MaterialProfile material = resolve_material("pe-1mm", config_dir);
   const MachineProfile machine = resolve_machine("paper-former", config_dir);
@@ -50,7 +51,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     SheetMesh sheet = make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm,
                                       bench_triangle_area_mm2(target, machine.working_area_x_mm));
     row.triangles = static_cast<int>(sheet.triangles.rows());
-    Simulation simulation(std::move(sheet), distance, material, machine);
+    Simulation simulation(std::move(sheet), distance, material, machine, settings);
     row.setup_seconds = std::chrono::duration<double>(Clock::now() - started).count();
     const SimulationResult result = simulation.run();
     row.total_seconds = std::chrono::duration<double>(Clock::now() - started).count();

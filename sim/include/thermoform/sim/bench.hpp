@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/sim/simulation.hpp"
+
 namespace thermoform::sim {
 
 struct BenchRow {
@@ -31,7 +33,8 @@ struct BenchRow {
 /// after each size. Throws InputError when the profiles cannot be read.
 std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
                                 const std::filesystem::path& config_dir,
-                                const std::function<void(const BenchRow&)>& on_row = {});
+                                const std::function<void(const BenchRow&)>& on_row = {},
+                                const SimulationSettings& settings = {});
 
 /// The table header and one line per row, aligned, for the terminal and the README.
 [[nodiscard]] std::string bench_table_header();
