@@ -80,6 +80,11 @@ ClosestOnTriangle closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vec
   return {a + ab * v + ac * w, Feature::face};
 }
 
+Eigen::Vector3d to_eigen(const Point& p)
+{
+  return Eigen::Vector3d(p.x(), p.y(), p.z());
+}
+
 std::uint64_t edge_key(int a, int b)
 {
   const auto lo = static_cast<std::uint32_t>(std::min(a, b));
@@ -92,7 +97,10 @@ std::uint64_t edge_key(int a, int b)
 struct MoldDistance::Impl {
   Positions3 vertices;
   Triangles faces;
-  std::vector<Triangle> triangles;
+  // One CGAL triangle per mold face, same index.
+  std::vector<Triangle> pieces;
+  Eigen::Vector3d low = Eigen::Vector3d::Zero();
+  Eigen::Vector3d high = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3d> face_normal;
   std::vector<std::array<Eigen::Vector3d, 3>> edge_normal;  // per face, edge k = (corner k, corner k+1)
   std::vector<Eigen::Vector3d> vertex_normal;
@@ -101,7 +109,11 @@ struct MoldDistance::Impl {
   explicit Impl(const Mold& mold) : vertices(mold.vertices_mm), faces(mold.faces)
   {
     const auto face_count = static_cast<std::size_t>(faces.rows());
-    triangles.reserve(face_count);
+    pieces.reserve(face_count);
+    if (vertices.rows() > 0) {
+      low = vertices.colwise().minCoeff().transpose();
+      high = vertices.colwise().maxCoeff().transpose();
+    }
     face_normal.resize(face_count);
     edge_normal.resize(face_count);
     vertex_normal.assign(static_cast<std::size_t>(vertices.rows()), Eigen::Vector3d::Zero());
@@ -112,8 +124,8 @@ struct MoldDistance::Impl {
       for (int k = 0; k < 3; ++k) {
         p[static_cast<std::size_t>(k)] = vertices.row(faces(f, k)).transpose();
       }
-      triangles.emplace_back(Point(p[0].x(), p[0].y(), p[0].z()), Point(p[1].x(), p[1].y(), p[1].z()),
-                             Point(p[2].x(), p[2].y(), p[2].z()));
+      pieces.emplace_back(Point(p[0].x(), p[0].y(), p[0].z()), Point(p[1].x(), p[1].y(), p[1].z()),
+                          Point(p[2].x(), p[2].y(), p[2].z()));
       Eigen::Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]);
       const double length = n.norm();
       n = length > 0.0 ? Eigen::Vector3d(n / length) : Eigen::Vector3d::Zero();
@@ -137,30 +149,55 @@ struct MoldDistance::Impl {
             edge_sum.at(edge_key(faces(f, k), faces(f, (k + 1) % 3)));
       }
     }
-    tree.insert(triangles.begin(), triangles.end());
+    tree.insert(pieces.begin(), pieces.end());
     tree.build();
-    // Build the search structure now: lazy construction inside concurrent queries would serialise them.
-    tree.accelerate_distance_queries();
-    if (!triangles.empty()) {
+    // The first search sphere comes from the nearest of these hint points (a kd-tree). CGAL's default
+    // takes each face's first corner, which repeats at every vertex shared by many faces and gives
+    // kd-tree leaves of duplicates; the centroids are distinct. Built now, not lazily in a query.
+    std::vector<Tree::Point_and_primitive_id> hints;
+    hints.reserve(pieces.size());
+    for (auto piece = pieces.cbegin(); piece != pieces.cend(); ++piece) {
+      hints.emplace_back(CGAL::centroid(*piece), piece);
+    }
+    tree.accelerate_distance_queries(hints.begin(), hints.end());
+    if (!pieces.empty()) {
       (void)tree.closest_point_and_primitive(Point(0.0, 0.0, 0.0));
     }
   }
 
-  SurfaceSample on_mold(const Eigen::Vector3d& query) const
+  /// Distance from `query` to the mold's bounding box (0 inside it): a lower bound of the mold distance.
+  double box_distance(const Eigen::Vector3d& query) const
+  {
+    return (low - query).cwiseMax(query - high).cwiseMax(0.0).norm();
+  }
+
+  SurfaceSample on_mold(const Eigen::Vector3d& query, int hint_face = -1) const
   {
     SurfaceSample sample;
-    if (triangles.empty()) {
+    if (pieces.empty()) {
       sample.signed_distance_mm = std::numeric_limits<double>::infinity();
       return sample;
     }
-    const auto hit = tree.closest_point_and_primitive(Point(query.x(), query.y(), query.z()));
-    const auto f = static_cast<std::size_t>(hit.second - triangles.begin());
+    const Point point(query.x(), query.y(), query.z());
+    std::size_t f = 0;
+    if (hint_face >= 0 && hint_face < faces.rows()) {
+      // A nearby surface point shrinks the first search sphere; the answer is the same without it.
+      const auto piece = pieces.cbegin() + hint_face;
+      const auto on_piece = closest_on_triangle(query, to_eigen(piece->vertex(0)), to_eigen(piece->vertex(1)),
+                                                to_eigen(piece->vertex(2)));
+      const Point hint_point(on_piece.point.x(), on_piece.point.y(), on_piece.point.z());
+      const auto hit = tree.closest_point_and_primitive(point, std::make_pair(hint_point, piece));
+      f = static_cast<std::size_t>(hit.second - pieces.cbegin());
+    } else {
+      const auto hit = tree.closest_point_and_primitive(point);
+      f = static_cast<std::size_t>(hit.second - pieces.cbegin());
+    }
     const auto fi = static_cast<Eigen::Index>(f);
     const Eigen::Vector3d a = vertices.row(faces(fi, 0)).transpose();
     const Eigen::Vector3d b = vertices.row(faces(fi, 1)).transpose();
     const Eigen::Vector3d c = vertices.row(faces(fi, 2)).transpose();
     const ClosestOnTriangle closest = closest_on_triangle(query, a, b, c);
-    Eigen::Vector3d pseudo;
+    Eigen::Vector3d pseudo = Eigen::Vector3d::Zero();
     switch (closest.feature) {
       case Feature::vertex_a:
         pseudo = vertex_normal[static_cast<std::size_t>(faces(fi, 0))];
@@ -214,28 +251,37 @@ SurfaceSample MoldDistance::nearest_on_mold(const Eigen::Vector3d& point_mm) con
 
 SurfaceSample MoldDistance::nearest(const Eigen::Vector3d& point_mm) const
 {
-  SurfaceSample mold = impl_->on_mold(point_mm);
+  return nearest(point_mm, -1);
+}
+
+SurfaceSample MoldDistance::nearest(const Eigen::Vector3d& point_mm, int hint_face) const
+{
   // The target is the union of the mold and the half-space below the bed; outside both, the
   // distance to the union is the smaller of the two distances.
   const double bed_distance = point_mm.z();
-  if (bed_distance < mold.signed_distance_mm) {
-    SurfaceSample bed;
-    bed.signed_distance_mm = bed_distance;
-    bed.closest_point_mm = Eigen::Vector3d(point_mm.x(), point_mm.y(), 0.0);
-    bed.normal = Eigen::Vector3d::UnitZ();
-    bed.mold_face = -1;
+  SurfaceSample bed;
+  bed.signed_distance_mm = bed_distance;
+  bed.closest_point_mm = Eigen::Vector3d(point_mm.x(), point_mm.y(), 0.0);
+  bed.normal = Eigen::Vector3d::UnitZ();
+  bed.mold_face = -1;
+  // Beside the mold and low (most of a formed sheet), the bed is nearer than the mold's box.
+  if (bed_distance < impl_->box_distance(point_mm)) {
     return bed;
   }
-  return mold;
+  SurfaceSample mold = impl_->on_mold(point_mm, hint_face);
+  return bed_distance < mold.signed_distance_mm ? bed : mold;
 }
 
 void MoldDistance::nearest_all(const Positions3& points_mm, std::vector<SurfaceSample>& out) const
 {
   const auto count = static_cast<std::size_t>(points_mm.rows());
+  // Samples of the previous call for the same points make good hints: sheet vertices move little per step.
+  const bool hinted = out.size() == count;
   out.resize(count);
   auto run = [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      out[i] = nearest(points_mm.row(static_cast<Eigen::Index>(i)).transpose());
+      out[i] =
+          nearest(points_mm.row(static_cast<Eigen::Index>(i)).transpose(), hinted ? out[i].mold_face : -1);
     }
   };
   const std::size_t hardware = std::max(1u, std::thread::hardware_concurrency());

@@ -236,3 +236,47 @@ TEST(MoldDistance, BatchQueryEqualsSingleQueries)
     ASSERT_EQ(batch[static_cast<std::size_t>(i)].mold_face, single.mold_face);
   }
 }
+
+TEST(MoldDistance, HintsChangeSpeedNotAnswers)
+{
+  const Mold& mold = sphere_mold();
+  const MoldDistance distance(mold);
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> coordinate(-45.0, 45.0);
+  std::uniform_int_distribution<int> any_face(0, static_cast<int>(mold.faces.rows()) - 1);
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d p(coordinate(rng), coordinate(rng), coordinate(rng) + 20.0);
+    const SurfaceSample plain = distance.nearest(p);
+    // Any face works as a hint, even one on the far side.
+    const SurfaceSample hinted = distance.nearest(p, any_face(rng));
+    EXPECT_NEAR(hinted.signed_distance_mm, plain.signed_distance_mm, 1e-12);
+    EXPECT_NEAR((hinted.closest_point_mm - plain.closest_point_mm).norm(), 0.0, 1e-9);
+  }
+  // nearest_all reuses the faces left in `out` by a previous call as hints.
+  Positions3 points(3000, 3);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    points.row(i) << coordinate(rng), coordinate(rng), coordinate(rng) + 20.0;
+  }
+  std::vector<SurfaceSample> out;
+  distance.nearest_all(points, out);
+  points.array() += 0.3;
+  distance.nearest_all(points, out);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const SurfaceSample fresh = distance.nearest(points.row(i).transpose());
+    ASSERT_NEAR(out[static_cast<std::size_t>(i)].signed_distance_mm, fresh.signed_distance_mm, 1e-12);
+  }
+}
+
+TEST(MoldDistance, BesideTheMoldAndLowTheBedWinsWithoutAMoldQuery)
+{
+  // The bed shortcut must agree with the full comparison right at the mold's foot.
+  const MoldDistance distance(make_truncated_cone());
+  for (double x : {20.05, 20.5, 25.0, 54.0}) {
+    for (double z : {-0.5, 0.0, 0.01, 0.4, 3.0}) {
+      const Eigen::Vector3d p(x, 0.0, z);
+      const SurfaceSample sample = distance.nearest(p);
+      const SurfaceSample mold = distance.nearest_on_mold(p);
+      EXPECT_DOUBLE_EQ(sample.signed_distance_mm, std::min(z, mold.signed_distance_mm)) << x << " " << z;
+    }
+  }
+}

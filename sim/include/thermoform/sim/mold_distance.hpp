@@ -26,8 +26,13 @@ class MoldDistance final : public CollisionTarget {
   /// Nearest point of mold or bed to `point_mm` (machine frame, mm).
   [[nodiscard]] SurfaceSample nearest(const Eigen::Vector3d& point_mm) const override;
 
-  /// Nearest point for every row of `points_mm`, in parallel over the hardware threads;
-  /// `out` is resized to points_mm.rows().
+  /// As nearest(point_mm), starting the search from mold face `hint_face` (e.g. the previous step's
+  /// answer for this point; -1 for none). Same result, faster when the hint is close.
+  [[nodiscard]] SurfaceSample nearest(const Eigen::Vector3d& point_mm, int hint_face) const;
+
+  /// Nearest point for every row of `points_mm`, in parallel over the hardware threads; `out` is resized to
+  /// points_mm.rows(). If `out` already holds one sample per point (the previous call for the same sheet),
+  /// their faces serve as hints: keep the vector between steps.
   void nearest_all(const Positions3& points_mm, std::vector<SurfaceSample>& out) const;
 
   /// Nearest point on the mold alone (ignores the bed), for tests and the vent planner.
