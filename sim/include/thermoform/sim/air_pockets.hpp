@@ -1,0 +1,122 @@
+#pragma once
+// Air pockets (Sec. 5.1-5.2): regions of the sheet cut off from the pump by
+// loops of attached edges, tracked step by step as a forest of pockets that
+// form (roots), split (internal nodes) and close (leaves).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "thermoform/sim/collision_target.hpp"
+#include "thermoform/sim/geometry.hpp"
+#include "thermoform/sim/step_observer.hpp"
+
+namespace thermoform::sim {
+
+/// One pocket of the forest. Its region is a set of sheet triangles; the
+/// volume is that enclosed by the region at birth and the same region at death.
+struct AirPocket {
+  int id = 0;
+  int parent = -1;
+  std::vector<int> children;
+  int birth_step = 0;
+  int death_step = -1;         ///< step it closed or split at, -1: still open when forming ended
+  bool closed = false;         ///< true: died as a leaf (all its vertices attached)
+  double volume_mm3 = 0.0;     ///< own volume, between R^birth and R^death
+  std::vector<int> triangles;  ///< sheet triangles of the region at birth
+  /// Formed positions of the region's vertices at birth (rows match `region_vertices`).
+  std::vector<int> region_vertices;
+  Positions3 birth_positions_mm;
+  int last_vertex = -1;  ///< leaves: the sheet vertex that attached last (where a vent goes)
+  // Filled by merge_small_pockets():
+  double merged_volume_mm3 = 0.0;  ///< own volume plus that of the pockets merged into it
+  bool kept = false;               ///< survives merging (false: merged into its parent or dropped)
+  bool dropped = false;            ///< part of a whole tree below the threshold
+  int vent_vertex = -1;            ///< kept pockets without kept children: vertex the vent goes under
+  bool plate_vented = false;       ///< its floor at birth holds an open fixing-plate hole
+};
+
+/// The forest of all pockets seen during the vacuum stage.
+struct AirPocketForest {
+  std::vector<AirPocket> pockets;  ///< index == id
+  int raw_count() const { return static_cast<int>(pockets.size()); }
+  /// Kept pockets that need venting: no kept children, not dropped.
+  [[nodiscard]] std::vector<int> vent_leaves() const;
+  [[nodiscard]] int kept_count() const;
+};
+
+/// Follows the vacuum stage and builds the air-pocket forest. The weak dual
+/// graph of the sheet (triangles linked across edges that are not attached)
+/// is split into components each step; only the components that lost an edge
+/// in this step are re-scanned, so a step costs O(size of the touched
+/// components), a breadth-first search over at most all triangles.
+class AirPocketTracker : public StepObserver {
+ public:
+  /// `sheet` must outlive the tracker. Triangles on the sheet's open boundary
+  /// (the clamped edge of the clip) are the pump side.
+  explicit AirPocketTracker(const SheetMesh& sheet);
+
+  /// Observes one step; loading steps are ignored (the pump is not on).
+  void on_step(const StepState& state) override;
+
+  /// The forest so far: pockets still open are leaves with death_step -1 and
+  /// a volume between their birth region and `final_positions_mm`.
+  [[nodiscard]] AirPocketForest forest(const Positions3& final_positions_mm) const;
+
+  /// Seconds spent in on_step, for the plan's stage times.
+  [[nodiscard]] double seconds() const { return seconds_; }
+
+ private:
+  struct Edge {
+    int v0, v1;
+    int t0, t1;  ///< t1 == -1 on the sheet boundary
+  };
+  void rescan(const std::vector<int>& labels, const StepState& state);
+  void birth(const std::vector<int>& component, int parent, const StepState& state);
+  void death(int id, bool closed, const StepState& state);
+  void choose_last_vertex(AirPocket& pocket, const Positions3& positions,
+                          const std::vector<int>& attached) const;
+
+  const SheetMesh& sheet_;
+  std::vector<Edge> edges_;
+  std::vector<std::vector<int>> triangle_edges_;
+  std::vector<std::vector<int>> vertex_edges_;
+  std::vector<char> boundary_triangle_;
+  /// Component label per triangle: -2 fully attached, -1 pump side, >= 0 pocket id.
+  std::vector<int> label_;
+  /// Current triangles per label: [0] the pump side, [id + 1] pocket id.
+  std::vector<std::vector<int>> members_;
+  std::vector<AirPocket> pockets_;
+  std::vector<int> attached_;  ///< attached_step as of the last step seen
+  std::vector<int> visit_;     ///< BFS epoch per triangle
+  int epoch_ = 0;
+  bool started_ = false;
+  double seconds_ = 0.0;
+};
+
+/// Volume enclosed by triangles `triangles` of `sheet` at positions `a` and
+/// the same triangles, reversed, at positions `b` (mm^3, >= 0). The two must
+/// agree on the region's boundary (attached vertices do not move).
+[[nodiscard]] double region_volume_mm3(const Triangles& sheet_triangles, const std::vector<int>& triangles,
+                                       const Positions3& a, const Positions3& b);
+
+/// Marks pockets whose floor at birth holds an open plate hole: a point of
+/// the machine's hole grid (pitch `plate_hole_pitch_mm`, centred on x = y = 0)
+/// lies under the region's formed triangles (x-y projection) at birth, and
+/// the bed is exposed there (the nearest surface to just above the hole is
+/// the bed, not the mold). Air of such pockets leaves through the plate.
+void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles, double plate_hole_pitch_mm,
+                       double working_area_x_mm, double working_area_y_mm, const CollisionTarget& target);
+
+/// Sec. 5.2: merges pockets below `threshold_mm3` into their parents, bottom
+/// up, and drops whole trees whose total stays below it; fills `kept`,
+/// `dropped`, `merged_volume_mm3` and `vent_vertex`. Throws InputError if
+/// the threshold is negative.
+void merge_small_pockets(AirPocketForest& forest, double threshold_mm3);
+
+/// Writes the forest as JSON (nodes, parent/children, birth/death step,
+/// volumes, merged or kept) to `path`, via a temporary file.
+void write_air_pockets_json(const std::string& path, const AirPocketForest& forest, double threshold_mm3);
+
+}  // namespace thermoform::sim
