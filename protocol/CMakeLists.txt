@@ -10,4 +10,4 @@ target_include_directories(thermoform_protocol PUBLIC
 target_compile_definitions(thermoform_protocol PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_protocol
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE thermoform::warnings)
+  PRIVATE thermoform::warnings fmt::fmt)

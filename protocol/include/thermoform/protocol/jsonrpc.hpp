@@ -1,0 +1,100 @@
+#pragma once
+// JSON-RPC 2.0 messages (https://www.jsonrpc.org/specification) and this project's error codes.
+
+#include <cstdint>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace thermoform::protocol {
+
+using Json = nlohmann::json;
+
+/// Error codes: the standard JSON-RPC ones and thermoformd's application codes
+/// (-32000..-32099 is the range the spec reserves for servers). docs/protocol.md lists them.
+enum class ErrorCode : int {
+  parse_error = -32700,       ///< not JSON, not UTF-8, or a line over 1 MiB
+  invalid_request = -32600,   ///< JSON but not a JSON-RPC 2.0 request
+  method_not_found = -32601,  ///< unknown method
+  invalid_params = -32602,    ///< a parameter missing or of the wrong type; the message names it
+  internal_error = -32603,    ///< a daemon bug; the machine is driven safe
+  job_not_found = -32001,     ///< no job with that id
+  invalid_state = -32002,     ///< the job or machine is not in a state that allows this
+  machine_faulted = -32003,   ///< the fault latch is set; `machine.reset` first
+  machine_busy = -32004,      ///< another job is forming
+  profile_mismatch = -32005,  ///< the material changed since planning (content hash differs)
+  unsafe_inputs = -32006,     ///< reset refused: e-stop pressed, container present, ...
+  invalid_job = -32007,       ///< the job object failed validation; the message names the field
+  device_error = -32008,      ///< the machine does not answer
+  overloaded = -32009,        ///< the client's outgoing queue overflowed
+};
+
+/// The symbolic name of a code ("invalid_params"), for logs and the CLI's --json output.
+[[nodiscard]] std::string_view error_name(ErrorCode code) noexcept;
+
+/// A failure to report to the client as a JSON-RPC error object.
+class RpcError : public std::runtime_error {
+ public:
+  RpcError(ErrorCode code, const std::string& message, Json data = nullptr)
+      : std::runtime_error(message), code_(code), data_(std::move(data))
+  {
+  }
+  [[nodiscard]] ErrorCode code() const noexcept { return code_; }
+  [[nodiscard]] const Json& data() const noexcept { return data_; }
+
+ private:
+  ErrorCode code_;
+  Json data_;
+};
+
+/// A request (id present) or a notification (no id) as received.
+struct Request {
+  std::string method;
+  Json params = Json::object();  ///< always an object or array (absent params -> {})
+  std::optional<Json> id;        ///< string, number or null; nullopt for a notification
+};
+
+/// A response as received by a client.
+struct Response {
+  Json id;
+  std::optional<Json> result;
+  std::optional<RpcError> error;
+};
+
+/// Parses one framed line into a request. Throws RpcError: parse_error for invalid UTF-8 or
+/// JSON, invalid_request for anything that is not a JSON-RPC 2.0 request (the error's data
+/// carries the id when one could be read, so the reply can still be correlated).
+[[nodiscard]] Request parse_request(std::string_view line);
+
+/// One line received by a client: exactly one of the two is set.
+struct Incoming {
+  std::optional<Response> response;
+  std::optional<Request> notification;
+};
+
+/// Parses one line received by a client: a response (has "id" and result/error) or a
+/// notification (has "method"). Throws RpcError(parse_error / invalid_request).
+[[nodiscard]] Incoming parse_incoming(std::string_view line);
+
+/// Serialised messages, each a single line terminated by "\n".
+[[nodiscard]] std::string make_request(const Json& id, std::string_view method, const Json& params);
+[[nodiscard]] std::string make_result(const Json& id, const Json& result);
+[[nodiscard]] std::string make_error(const Json& id, ErrorCode code, std::string_view message,
+                                     const Json& data = nullptr);
+[[nodiscard]] std::string make_notification(std::string_view method, const Json& params);
+
+/// Parameter checks: each throws RpcError(invalid_params) naming the field and the expected type.
+/// `field` may be a dotted path ("job.model") for nested objects.
+[[nodiscard]] const Json& require_field(const Json& object, std::string_view field);
+[[nodiscard]] std::string require_string(const Json& object, std::string_view field);
+[[nodiscard]] std::optional<std::string> optional_string(const Json& object, std::string_view field);
+[[nodiscard]] std::int64_t require_integer(const Json& object, std::string_view field);
+[[nodiscard]] std::optional<bool> optional_bool(const Json& object, std::string_view field);
+/// Rejects keys of `object` not in `allowed` (typos must not be silently ignored).
+void reject_unknown_fields(const Json& object, std::initializer_list<std::string_view> allowed,
+                           std::string_view where);
+
+}  // namespace thermoform::protocol

@@ -1,0 +1,247 @@
+#include "thermoform/protocol/jsonrpc.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "thermoform/protocol/framing.hpp"
+
+namespace thermoform::protocol {
+
+std::string_view error_name(ErrorCode code) noexcept
+{
+  switch (code) {
+    case ErrorCode::parse_error:
+      return "parse_error";
+    case ErrorCode::invalid_request:
+      return "invalid_request";
+    case ErrorCode::method_not_found:
+      return "method_not_found";
+    case ErrorCode::invalid_params:
+      return "invalid_params";
+    case ErrorCode::internal_error:
+      return "internal_error";
+    case ErrorCode::job_not_found:
+      return "job_not_found";
+    case ErrorCode::invalid_state:
+      return "invalid_state";
+    case ErrorCode::machine_faulted:
+      return "machine_faulted";
+    case ErrorCode::machine_busy:
+      return "machine_busy";
+    case ErrorCode::profile_mismatch:
+      return "profile_mismatch";
+    case ErrorCode::unsafe_inputs:
+      return "unsafe_inputs";
+    case ErrorCode::invalid_job:
+      return "invalid_job";
+    case ErrorCode::device_error:
+      return "device_error";
+    case ErrorCode::overloaded:
+      return "overloaded";
+  }
+  return "unknown_error";
+}
+
+namespace {
+
+Json parse_json_line(std::string_view line)
+{
+  if (!is_valid_utf8(line)) {
+    throw RpcError(ErrorCode::parse_error, "message is not valid UTF-8");
+  }
+  try {
+    return Json::parse(line);
+  } catch (const Json::parse_error& e) {
+    throw RpcError(ErrorCode::parse_error, fmt::format("message is not valid JSON (byte {})", e.byte));
+  }
+}
+
+bool valid_id(const Json& id)
+{
+  return id.is_string() || id.is_number_integer() || id.is_null();
+}
+
+const char* type_name(const Json& value)
+{
+  return value.type_name();
+}
+
+}  // namespace
+
+Request parse_request(std::string_view line)
+{
+  const Json message = parse_json_line(line);
+  if (!message.is_object()) {
+    throw RpcError(ErrorCode::invalid_request, "request must be a JSON object (batches are not supported)");
+  }
+  Json id_for_reply = nullptr;
+  if (auto it = message.find("id"); it != message.end() && valid_id(*it)) {
+    id_for_reply = *it;
+  }
+  auto invalid = [&](const std::string& why) {
+    return RpcError(ErrorCode::invalid_request, why, Json{{"id", id_for_reply}});
+  };
+  for (const auto& [key, value] : message.items()) {
+    if (key != "jsonrpc" && key != "method" && key != "params" && key != "id") {
+      throw invalid(fmt::format("unknown member \"{}\" in request", key));
+    }
+  }
+  auto version = message.find("jsonrpc");
+  if (version == message.end() || *version != "2.0") {
+    throw invalid("\"jsonrpc\" must be \"2.0\"");
+  }
+  Request request;
+  if (auto id = message.find("id"); id != message.end()) {
+    if (!valid_id(*id)) {
+      throw invalid(fmt::format("\"id\" must be a string, integer or null, not {}", type_name(*id)));
+    }
+    request.id = *id;
+  }
+  auto method = message.find("method");
+  if (method == message.end() || !method->is_string()) {
+    throw invalid("\"method\" must be a string");
+  }
+  request.method = method->get<std::string>();
+  if (auto params = message.find("params"); params != message.end()) {
+    if (!params->is_object() && !params->is_array()) {
+      throw invalid(fmt::format("\"params\" must be an object or array, not {}", type_name(*params)));
+    }
+    request.params = *params;
+  }
+  return request;
+}
+
+Incoming parse_incoming(std::string_view line)
+{
+  const Json message = parse_json_line(line);
+  if (!message.is_object() || message.value("jsonrpc", "") != "2.0") {
+    throw RpcError(ErrorCode::invalid_request, "not a JSON-RPC 2.0 message");
+  }
+  Incoming incoming;
+  if (message.contains("method")) {
+    incoming.notification = parse_request(line);
+    return incoming;
+  }
+  Response response;
+  response.id = message.value("id", Json(nullptr));
+  if (auto result = message.find("result"); result != message.end()) {
+    response.result = *result;
+  } else if (auto error = message.find("error"); error != message.end() && error->is_object()) {
+    response.error =
+        RpcError(static_cast<ErrorCode>(error->value("code", -32603)),
+                 error->value("message", std::string("(no message)")), error->value("data", Json(nullptr)));
+  } else {
+    throw RpcError(ErrorCode::invalid_request, "response has neither result nor error");
+  }
+  incoming.response = std::move(response);
+  return incoming;
+}
+
+namespace {
+std::string line_of(const Json& message)
+{
+  // Replacement of invalid UTF-8 keeps a stray byte in a path from aborting a reply.
+  return message.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n";
+}
+}  // namespace
+
+std::string make_request(const Json& id, std::string_view method, const Json& params)
+{
+  return line_of(Json{{"jsonrpc", "2.0"}, {"id", id}, {"method", method}, {"params", params}});
+}
+
+std::string make_result(const Json& id, const Json& result)
+{
+  return line_of(Json{{"jsonrpc", "2.0"}, {"id", id}, {"result", result}});
+}
+
+std::string make_error(const Json& id, ErrorCode code, std::string_view message, const Json& data)
+{
+  Json error{{"code", static_cast<int>(code)}, {"message", message}};
+  if (!data.is_null()) {
+    error["data"] = data;
+  }
+  return line_of(Json{{"jsonrpc", "2.0"}, {"id", id}, {"error", error}});
+}
+
+std::string make_notification(std::string_view method, const Json& params)
+{
+  return line_of(Json{{"jsonrpc", "2.0"}, {"method", method}, {"params", params}});
+}
+
+namespace {
+RpcError bad_param(std::string_view field, std::string_view expected, const Json& got)
+{
+  return RpcError(ErrorCode::invalid_params,
+                  fmt::format("{}: expected {}, got {}", field, expected, got.type_name()),
+                  Json{{"field", field}});
+}
+}  // namespace
+
+const Json& require_field(const Json& object, std::string_view field)
+{
+  if (!object.is_object()) {
+    throw RpcError(ErrorCode::invalid_params, fmt::format("params: expected an object with \"{}\"", field),
+                   Json{{"field", field}});
+  }
+  auto it = object.find(field);
+  if (it == object.end()) {
+    throw RpcError(ErrorCode::invalid_params, fmt::format("{}: missing", field), Json{{"field", field}});
+  }
+  return *it;
+}
+
+std::string require_string(const Json& object, std::string_view field)
+{
+  const Json& value = require_field(object, field);
+  if (!value.is_string()) {
+    throw bad_param(field, "a string", value);
+  }
+  return value.get<std::string>();
+}
+
+std::optional<std::string> optional_string(const Json& object, std::string_view field)
+{
+  if (!object.is_object() || !object.contains(field)) {
+    return std::nullopt;
+  }
+  return require_string(object, field);
+}
+
+std::int64_t require_integer(const Json& object, std::string_view field)
+{
+  const Json& value = require_field(object, field);
+  if (!value.is_number_integer()) {
+    throw bad_param(field, "an integer", value);
+  }
+  return value.get<std::int64_t>();
+}
+
+std::optional<bool> optional_bool(const Json& object, std::string_view field)
+{
+  if (!object.is_object() || !object.contains(field)) {
+    return std::nullopt;
+  }
+  const Json& value = object.at(field);
+  if (!value.is_boolean()) {
+    throw bad_param(field, "a boolean", value);
+  }
+  return value.get<bool>();
+}
+
+void reject_unknown_fields(const Json& object, std::initializer_list<std::string_view> allowed,
+                           std::string_view where)
+{
+  if (!object.is_object()) {
+    return;
+  }
+  for (const auto& [key, value] : object.items()) {
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      throw RpcError(ErrorCode::invalid_params, fmt::format("{}.{}: unknown field", where, key),
+                     Json{{"field", key}});
+    }
+  }
+}
+
+}  // namespace thermoform::protocol

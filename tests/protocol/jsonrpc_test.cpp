@@ -1,0 +1,116 @@
+#include "thermoform/protocol/jsonrpc.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace thermoform::protocol;
+
+namespace {
+ErrorCode code_of(std::string_view line)
+{
+  try {
+    (void)parse_request(line);
+  } catch (const RpcError& e) {
+    return e.code();
+  }
+  return ErrorCode::internal_error;  // "no error" sentinel: never expected below
+}
+}  // namespace
+
+TEST(ParseRequest, ValidRequestAndNotification)
+{
+  auto r = parse_request(R"({"jsonrpc":"2.0","id":7,"method":"job.get","params":{"id":"j1"}})");
+  EXPECT_EQ(r.method, "job.get");
+  ASSERT_TRUE(r.id.has_value());
+  EXPECT_EQ(*r.id, 7);
+  EXPECT_EQ(r.params["id"], "j1");
+  auto n = parse_request(R"({"jsonrpc":"2.0","method":"server.info"})");
+  EXPECT_FALSE(n.id.has_value());
+  EXPECT_TRUE(n.params.is_object());
+  auto s = parse_request(R"({"jsonrpc":"2.0","id":"abc","method":"x","params":[1]})");
+  EXPECT_EQ(*s.id, "abc");
+}
+
+TEST(ParseRequest, EveryBadKindGetsTheRightCode)
+{
+  EXPECT_EQ(code_of("{not json"), ErrorCode::parse_error);
+  EXPECT_EQ(code_of(""), ErrorCode::parse_error);
+  EXPECT_EQ(code_of("{\"jsonrpc\":\"2.0\",\"method\":\"\xC3(\"}"), ErrorCode::parse_error);
+  EXPECT_EQ(code_of("[1,2]"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of("42"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"id":1,"method":"x"})"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"jsonrpc":"1.0","id":1,"method":"x"})"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"jsonrpc":"2.0","id":1})"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"jsonrpc":"2.0","id":1,"method":5})"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"jsonrpc":"2.0","id":{},"method":"x"})"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"jsonrpc":"2.0","id":1,"method":"x","params":3})"), ErrorCode::invalid_request);
+  EXPECT_EQ(code_of(R"({"jsonrpc":"2.0","id":1,"method":"x","extra":3})"), ErrorCode::invalid_request);
+}
+
+TEST(ParseRequest, InvalidRequestCarriesTheIdForTheReply)
+{
+  try {
+    (void)parse_request(R"({"jsonrpc":"2.0","id":"q9","method":1})");
+    FAIL() << "accepted a numeric method";
+  } catch (const RpcError& e) {
+    EXPECT_EQ(e.data()["id"], "q9");
+  }
+}
+
+TEST(Messages, RoundTripThroughParseIncoming)
+{
+  auto result = make_result(3, Json{{"ok", true}});
+  EXPECT_EQ(result.back(), '\n');
+  EXPECT_EQ(result.find('\n'), result.size() - 1) << "one message, one line";
+  auto in = parse_incoming(result.substr(0, result.size() - 1));
+  ASSERT_TRUE(in.response);
+  EXPECT_EQ(in.response->id, 3);
+  EXPECT_EQ((*in.response->result)["ok"], true);
+
+  auto error = make_error("a", ErrorCode::job_not_found, "no job j9", Json{{"id", "j9"}});
+  auto err = parse_incoming(error);
+  ASSERT_TRUE(err.response && err.response->error);
+  EXPECT_EQ(err.response->error->code(), ErrorCode::job_not_found);
+  EXPECT_STREQ(err.response->error->what(), "no job j9");
+  EXPECT_EQ(Json::parse(error)["error"]["code"], -32001);
+
+  auto note = parse_incoming(make_notification("job.state", Json{{"id", "j1"}}));
+  ASSERT_TRUE(note.notification);
+  EXPECT_EQ(note.notification->method, "job.state");
+  EXPECT_FALSE(note.notification->id);
+}
+
+TEST(Messages, InvalidUtf8InPayloadDoesNotThrowOnSerialise)
+{
+  std::string s = make_result(1, Json{{"path", std::string("bad\xFF")}});
+  EXPECT_TRUE(Json::accept(s));
+}
+
+TEST(Params, WrongTypesNameTheField)
+{
+  Json p{{"id", 5}, {"follow", "yes"}};
+  try {
+    (void)require_string(p, "id");
+    FAIL();
+  } catch (const RpcError& e) {
+    EXPECT_EQ(e.code(), ErrorCode::invalid_params);
+    EXPECT_NE(std::string(e.what()).find("id: expected a string, got number"), std::string::npos) << e.what();
+    EXPECT_EQ(e.data()["field"], "id");
+  }
+  EXPECT_THROW((void)optional_bool(p, "follow"), RpcError);
+  EXPECT_THROW((void)require_string(p, "missing"), RpcError);
+  EXPECT_THROW((void)require_integer(Json{{"n", 1.5}}, "n"), RpcError);
+  EXPECT_EQ(require_integer(Json{{"n", 4}}, "n"), 4);
+  EXPECT_FALSE(optional_string(p, "nothing"));
+  EXPECT_THROW(reject_unknown_fields(p, {"id"}, "params"), RpcError);
+  EXPECT_NO_THROW(reject_unknown_fields(p, {"id", "follow"}, "params"));
+}
+
+TEST(ErrorCodes, StandardValuesAndNames)
+{
+  EXPECT_EQ(static_cast<int>(ErrorCode::parse_error), -32700);
+  EXPECT_EQ(static_cast<int>(ErrorCode::invalid_request), -32600);
+  EXPECT_EQ(static_cast<int>(ErrorCode::method_not_found), -32601);
+  EXPECT_EQ(static_cast<int>(ErrorCode::invalid_params), -32602);
+  EXPECT_EQ(static_cast<int>(ErrorCode::internal_error), -32603);
+  EXPECT_EQ(error_name(ErrorCode::profile_mismatch), "profile_mismatch");
+}
