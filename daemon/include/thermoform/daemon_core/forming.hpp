@@ -1,0 +1,140 @@
+#pragma once
+// The forming sequence of Sec. 6.3 with the heat recipe enforced, the fault latch, and the
+// independent safety supervisor.
+
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "thermoform/daemon_core/machine_port.hpp"
+
+namespace thermoform::daemon_core {
+
+/// The parts of a material profile the machine enforces.
+struct HeatRecipe {
+  double heat_seconds = 300.0;
+  double transfer_limit_seconds = 20.0;
+  double vacuum_hold_seconds = 30.0;
+};
+
+/// Clip positions in mm of clip height (from the machine configuration).
+struct ClipLimits {
+  double down_max_mm = 2.0;         ///< at or below: the clip is down (on the bed or the container)
+  double raised_min_mm = 40.0;      ///< at or above: the clip is raised for loading the container
+  double moved_tolerance_mm = 1.0;  ///< heating: more movement than this is "clip moved"
+};
+
+/// Steps of one forming run.
+enum class FormingStep { idle, await_sheet, heating, transfer, vacuum, await_removal };
+[[nodiscard]] const char* to_string(FormingStep step) noexcept;
+
+/// How a forming run ended.
+enum class FormingEnd { done, failed, cancelled };
+
+/// What the controller tells the rest of the daemon. Every callback runs on the caller's thread,
+/// inside tick()/confirm()/...; none may call back into the controller.
+struct FormingEvents {
+  std::function<void(const std::string& output, bool on, Clock::time_point at)> output_changed;
+  std::function<void(const std::string& job_id, FormingStep step)> step_changed;
+  /// A prompt the operator answers with operator.confirm(job, step); deadline nullopt = none.
+  std::function<void(const std::string& job_id, const std::string& step, const std::string& text,
+                     std::optional<Clock::time_point> deadline)>
+      prompt;
+  std::function<void(const std::string& job_id, FormingEnd end, const std::string& reason)> finished;
+  std::function<void(bool faulted, const std::string& reason)> latch_changed;
+};
+
+/// Caps the heater at the armed limit + 1 s, reading the heater readback and the commanded state
+/// and nothing of the sequencer. When idle the limit is the 1 s grace alone.
+class SafetySupervisor {
+ public:
+  /// The heater may be on for at most heat_seconds + 1 s from now on.
+  void allow_heating(double heat_seconds) noexcept { allowed_seconds_ = heat_seconds; }
+  /// Back to "heater must be off".
+  void forbid_heating() noexcept { allowed_seconds_ = 0.0; }
+  /// Called every scan (before the sequencer). Returns a reason when the heater must be cut now.
+  [[nodiscard]] std::optional<std::string> check(bool heater_on, Clock::time_point now);
+  /// The cap in seconds including the 1 s grace.
+  [[nodiscard]] double cap_seconds() const noexcept { return allowed_seconds_ + grace_seconds; }
+
+  static constexpr double grace_seconds = 1.0;
+
+ private:
+  double allowed_seconds_ = 0.0;
+  std::optional<Clock::time_point> heater_on_since_;
+};
+
+/// Drives one machine: the fault latch, the sequencer of the forming steps, the supervisor.
+/// Single-threaded: call everything from the event loop.
+class FormingController {
+ public:
+  FormingController(MachinePort& port, const Clock& clock, ClipLimits clip, FormingEvents events,
+                    double prompt_timeout_seconds = 600.0);
+
+  /// Drives outputs safe (start-up, shutdown). Never throws.
+  void drive_safe() noexcept;
+
+  /// One scan: read inputs, run the supervisor, advance the sequence. Never throws.
+  void tick();
+
+  /// Starts forming job_id: checks the preflight on the last scan, then prompts sheet_loaded.
+  /// Returns an error text (and starts nothing) when the machine is faulted, busy or not ready.
+  [[nodiscard]] std::optional<std::string> start(const std::string& job_id, const HeatRecipe& recipe);
+
+  /// The operator confirms a prompt. Returns an error text if the step is not the one awaited.
+  [[nodiscard]] std::optional<std::string> confirm(const std::string& job_id, const std::string& step);
+
+  /// Cancels the running job (outputs safe, job cancelled, no latch). Error text if it is not running.
+  [[nodiscard]] std::optional<std::string> cancel(const std::string& job_id);
+
+  /// Any fault: outputs safe, latch set with reason, the running job failed.
+  void fault(const std::string& reason);
+
+  /// Clears the latch if the inputs are safe now; else returns why not.
+  [[nodiscard]] std::optional<std::string> reset();
+
+  [[nodiscard]] bool faulted() const noexcept { return faulted_; }
+  [[nodiscard]] const std::string& fault_reason() const noexcept { return fault_reason_; }
+  [[nodiscard]] FormingStep step() const noexcept { return step_; }
+  [[nodiscard]] const std::string& job_id() const noexcept { return job_id_; }
+  [[nodiscard]] const MachineInputs& last_inputs() const noexcept { return inputs_; }
+  [[nodiscard]] bool heater_commanded() const noexcept { return heater_cmd_; }
+  [[nodiscard]] bool pump_commanded() const noexcept { return pump_cmd_; }
+  /// Seconds left in the current timed step (heating, transfer, vacuum); nullopt otherwise.
+  [[nodiscard]] std::optional<double> remaining_seconds() const;
+  /// The next instant tick() must run at for exact timing (end of heat/transfer/hold).
+  [[nodiscard]] std::optional<Clock::time_point> next_deadline() const;
+  [[nodiscard]] const SafetySupervisor& supervisor() const noexcept { return supervisor_; }
+
+ private:
+  void set_heater(bool on);
+  void set_pump(bool on);
+  void enter(FormingStep step);
+  void finish(FormingEnd end, const std::string& reason);
+  [[nodiscard]] std::optional<std::string> preflight_problem() const;
+  bool clip_down() const { return inputs_.clip_height_mm <= clip_.down_max_mm; }
+  bool clip_raised() const { return inputs_.clip_height_mm >= clip_.raised_min_mm; }
+  void advance();
+
+  MachinePort& port_;
+  const Clock& clock_;
+  ClipLimits clip_;
+  FormingEvents events_;
+  double prompt_timeout_seconds_;
+  SafetySupervisor supervisor_;
+  MachineInputs inputs_;
+  bool scanned_ = false;
+  bool faulted_ = false;
+  std::string fault_reason_;
+  bool heater_cmd_ = false;
+  bool pump_cmd_ = false;
+  FormingStep step_ = FormingStep::idle;
+  std::string job_id_;
+  HeatRecipe recipe_;
+  Clock::time_point step_started_{};
+  std::optional<Clock::time_point> step_deadline_;
+  double heat_clip_height_mm_ = 0.0;
+  bool transfer_raised_ = false;
+};
+
+}  // namespace thermoform::daemon_core
