@@ -1,0 +1,559 @@
+#include "thermoform/sim/calibration.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "thermoform/sim/errors.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+using nlohmann::json;
+
+std::string fnv1a_hex(const std::string& text)
+{
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return fmt::format("{:016x}", h);
+}
+
+void reject_unknown_keys(const json& object, std::initializer_list<const char*> known,
+                         const std::string& where)
+{
+  for (const auto& [key, value] : object.items()) {
+    if (std::none_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) {
+      throw InputError(fmt::format("{}: unknown key '{}'", where, key));
+    }
+  }
+}
+
+double finite_number(const json& value, const std::string& where)
+{
+  if (!value.is_number()) {
+    throw InputError(fmt::format("{}: expected a number", where));
+  }
+  const double v = value.get<double>();
+  if (!std::isfinite(v)) {
+    throw InputError(fmt::format("{}: not a finite number", where));
+  }
+  return v;
+}
+
+Eigen::VectorXd number_array(const json& value, int size, const std::string& where)
+{
+  if (!value.is_array() || static_cast<int>(value.size()) != size) {
+    throw InputError(fmt::format("{}: expected an array of {} numbers", where, size));
+  }
+  Eigen::VectorXd out(size);
+  for (int k = 0; k < size; ++k) {
+    out[k] = finite_number(value[k], fmt::format("{}[{}]", where, k));
+  }
+  return out;
+}
+
+json run_to_json(const CalibrationRun& run)
+{
+  json j = {{"round", run.round},
+            {"i", run.i},
+            {"j", run.j},
+            {"sigma0_pa", run.sigma0_pa},
+            {"K_pa", run.hardening_pa},
+            {"ok", run.ok},
+            {"seconds", run.seconds}};
+  if (run.ok) {
+    j["rms_mm"] = run.rms_mm;
+  } else {
+    j["failure"] = run.failure;
+  }
+  return j;
+}
+
+CalibrationRun run_from_json(const json& j)
+{
+  CalibrationRun run;
+  run.round = j.at("round").get<int>();
+  run.i = j.at("i").get<int>();
+  run.j = j.at("j").get<int>();
+  run.sigma0_pa = j.at("sigma0_pa").get<double>();
+  run.hardening_pa = j.at("K_pa").get<double>();
+  run.ok = j.at("ok").get<bool>();
+  run.seconds = j.value("seconds", 0.0);
+  if (run.ok) {
+    run.rms_mm = j.at("rms_mm").get<double>();
+  } else {
+    run.failure = j.value("failure", std::string{});
+  }
+  return run;
+}
+
+bool better(const CalibrationRun& a, const std::optional<CalibrationRun>& b)
+{
+  if (!a.ok) {
+    return false;
+  }
+  if (!b) {
+    return true;
+  }
+  // Ties broken by grid position so the answer does not depend on thread timing.
+  if (a.rms_mm != b->rms_mm) {
+    return a.rms_mm < b->rms_mm;
+  }
+  return std::tie(a.round, a.i, a.j) < std::tie(b->round, b->i, b->j);
+}
+
+}  // namespace
+
+Measurements load_measurements(const std::filesystem::path& file, double working_half_extent_x_mm,
+                               double working_half_extent_y_mm)
+{
+  const std::string name = file.string();
+  std::ifstream in(file);
+  if (!in) {
+    throw InputError(fmt::format("{}: cannot open the measurement file", name));
+  }
+  json doc;
+  try {
+    doc = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw InputError(fmt::format("{}: invalid JSON at byte {}", name, e.byte));
+  }
+  if (!doc.is_object()) {
+    throw InputError(fmt::format("{}: expected a JSON object", name));
+  }
+  reject_unknown_keys(doc, {"schema", "cone", "grid", "points", "comment"}, name);
+  if (!doc.contains("schema") || doc["schema"] != 1) {
+    throw InputError(fmt::format("{}: schema: expected 1", name));
+  }
+
+  Measurements m;
+  m.source = name;
+  m.content_hash = fnv1a_hex(doc.dump());
+
+  if (doc.contains("cone")) {
+    const json& cone = doc["cone"];
+    if (!cone.is_object()) {
+      throw InputError(fmt::format("{}: cone: expected an object", name));
+    }
+    reject_unknown_keys(cone, {"height_mm", "top_radius_mm", "bottom_radius_mm"}, name + ": cone");
+    m.cone.height_mm = finite_number(cone.value("height_mm", json(30.0)), name + ": cone.height_mm");
+    m.cone.top_radius_mm =
+        finite_number(cone.value("top_radius_mm", json(10.0)), name + ": cone.top_radius_mm");
+    m.cone.bottom_radius_mm =
+        finite_number(cone.value("bottom_radius_mm", json(20.0)), name + ": cone.bottom_radius_mm");
+    if (m.cone.height_mm <= 0 || m.cone.top_radius_mm <= 0 ||
+        m.cone.bottom_radius_mm < m.cone.top_radius_mm) {
+      throw InputError(fmt::format("{}: cone: need height > 0 and 0 < top radius <= bottom radius", name));
+    }
+  }
+
+  std::optional<double> pitch_mm;
+  Eigen::Vector2d origin_mm = Eigen::Vector2d::Zero();
+  if (doc.contains("grid")) {
+    const json& grid = doc["grid"];
+    if (!grid.is_object()) {
+      throw InputError(fmt::format("{}: grid: expected an object", name));
+    }
+    reject_unknown_keys(grid, {"pitch_mm", "origin_mm"}, name + ": grid");
+    pitch_mm = finite_number(grid.value("pitch_mm", json()), name + ": grid.pitch_mm");
+    if (*pitch_mm <= 0) {
+      throw InputError(fmt::format("{}: grid.pitch_mm: must be positive", name));
+    }
+    if (grid.contains("origin_mm")) {
+      origin_mm = number_array(grid["origin_mm"], 2, name + ": grid.origin_mm");
+    }
+  }
+
+  if (!doc.contains("points") || !doc["points"].is_array()) {
+    throw InputError(fmt::format("{}: points: expected an array", name));
+  }
+  int index = 0;
+  for (const json& p : doc["points"]) {
+    const std::string where = fmt::format("{}: points[{}]", name, index++);
+    if (!p.is_object()) {
+      throw InputError(fmt::format("{}: expected an object", where));
+    }
+    reject_unknown_keys(p, {"sheet_mm", "grid", "formed_mm", "height_mm", "label"}, where);
+    MeasuredPoint point;
+    if (p.contains("sheet_mm") == p.contains("grid")) {
+      throw InputError(fmt::format("{}: give exactly one of sheet_mm and grid", where));
+    }
+    if (p.contains("sheet_mm")) {
+      point.sheet_mm = number_array(p["sheet_mm"], 2, where + ".sheet_mm");
+    } else {
+      if (!pitch_mm) {
+        throw InputError(fmt::format("{}.grid: grid indices need the top-level grid.pitch_mm", where));
+      }
+      const Eigen::Vector2d ij = number_array(p["grid"], 2, where + ".grid");
+      point.sheet_mm = origin_mm + *pitch_mm * ij;
+    }
+    if (std::abs(point.sheet_mm.x()) > working_half_extent_x_mm ||
+        std::abs(point.sheet_mm.y()) > working_half_extent_y_mm) {
+      throw InputError(fmt::format("{}: sheet position ({:.2f}, {:.2f}) mm is off the clamped sheet area",
+                                   where, point.sheet_mm.x(), point.sheet_mm.y()));
+    }
+    if (p.contains("formed_mm") == p.contains("height_mm")) {
+      throw InputError(fmt::format("{}: give exactly one of formed_mm and height_mm", where));
+    }
+    if (p.contains("formed_mm")) {
+      point.formed_mm = number_array(p["formed_mm"], 3, where + ".formed_mm");
+    } else {
+      point.height_mm = finite_number(p["height_mm"], where + ".height_mm");
+      if (*point.height_mm < 0) {
+        throw InputError(fmt::format("{}.height_mm: a height above the bed cannot be negative", where));
+      }
+    }
+    m.points.push_back(point);
+  }
+  return m;
+}
+
+void ParameterAxis::validate() const
+{
+  if (!std::isfinite(min) || !std::isfinite(max) || min <= 0 || max <= 0) {
+    throw InputError(
+        fmt::format("{} range: {} .. {}: both ends must be positive and finite", name, min, max));
+  }
+  if (min > max) {
+    throw InputError(fmt::format("{} range: {} .. {}: empty (min > max)", name, min, max));
+  }
+  if (count < 1) {
+    throw InputError(fmt::format("{} range: count {}: need at least one value", name, count));
+  }
+  if (count > 1 && min == max) {
+    throw InputError(fmt::format("{} range: {} .. {}: empty range for {} values", name, min, max, count));
+  }
+}
+
+std::vector<double> ParameterAxis::values() const
+{
+  validate();
+  std::vector<double> out(static_cast<std::size_t>(count));
+  for (int k = 0; k < count; ++k) {
+    const double t = count == 1 ? 0.0 : static_cast<double>(k) / (count - 1);
+    out[static_cast<std::size_t>(k)] =
+        log_spacing ? std::exp(std::log(min) + t * (std::log(max) - std::log(min))) : min + t * (max - min);
+  }
+  return out;
+}
+
+double rms_error_mm(const Measurements& measurements, const std::vector<Eigen::Vector3d>& simulated)
+{
+  if (simulated.size() != measurements.points.size() || simulated.empty()) {
+    return std::numeric_limits<double>::infinity();
+  }
+  double sum = 0.0;
+  for (std::size_t k = 0; k < simulated.size(); ++k) {
+    const MeasuredPoint& p = measurements.points[k];
+    if (p.formed_mm) {
+      sum += (simulated[k] - *p.formed_mm).squaredNorm();
+    } else {
+      const double dz = simulated[k].z() - *p.height_mm;
+      sum += dz * dz;
+    }
+  }
+  return std::sqrt(sum / static_cast<double>(simulated.size()));
+}
+
+struct CalibrationJournal::Impl {
+  std::mutex mutex;
+  int fd = -1;
+};
+
+CalibrationJournal::CalibrationJournal(std::filesystem::path path, std::string settings_key, bool resume)
+    : path_(std::move(path)), impl_(std::make_unique<Impl>())
+{
+  bool have_header = false;
+  if (resume && std::filesystem::exists(path_)) {
+    std::ifstream in(path_);
+    std::string line;
+    while (std::getline(in, line)) {
+      json j;
+      try {
+        j = json::parse(line);
+      } catch (const json::parse_error&) {
+        break;  // a torn last line from an interrupted write
+      }
+      if (!have_header) {
+        if (!j.is_object() || j.value("settings", std::string{}) != settings_key) {
+          throw InputError(
+              fmt::format("{}: was written for other calibration settings (grid, measurements or "
+                          "base profile changed); run without --resume to start over",
+                          path_.string()));
+        }
+        have_header = true;
+        continue;
+      }
+      try {
+        recorded_.push_back(run_from_json(j));
+      } catch (const json::exception&) {
+        break;
+      }
+    }
+  }
+  // Rewrite the file with only the intact records so a torn line never sits mid-file.
+  const std::filesystem::path tmp = path_.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) {
+      throw InputError(fmt::format("{}: cannot write the calibration journal", tmp.string()));
+    }
+    out << json{{"settings", settings_key}}.dump() << '\n';
+    for (const CalibrationRun& run : recorded_) {
+      out << run_to_json(run).dump() << '\n';
+    }
+  }
+  std::filesystem::rename(tmp, path_);
+  impl_->fd = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (impl_->fd < 0) {
+    throw InputError(fmt::format("{}: cannot append to the calibration journal", path_.string()));
+  }
+}
+
+CalibrationJournal::~CalibrationJournal()
+{
+  if (impl_ && impl_->fd >= 0) {
+    ::close(impl_->fd);
+  }
+}
+
+void CalibrationJournal::record(const CalibrationRun& run)
+{
+  const std::string line = run_to_json(run).dump() + "\n";
+  std::lock_guard lock(impl_->mutex);
+  // One write() per record: an interruption leaves at most one torn last line.
+  const ssize_t written = ::write(impl_->fd, line.data(), line.size());
+  if (written != static_cast<ssize_t>(line.size())) {
+    throw std::runtime_error(fmt::format("{}: short write to the calibration journal", path_.string()));
+  }
+  ::fdatasync(impl_->fd);
+}
+
+CalibrationGrid refinement_grid(const CalibrationGrid& grid, int best_i, int best_j, int count)
+{
+  auto around = [count](const ParameterAxis& axis, int best) {
+    const std::vector<double> v = axis.values();
+    ParameterAxis out = axis;
+    const int last = static_cast<int>(v.size()) - 1;
+    out.min = v[static_cast<std::size_t>(std::max(0, best - 1))];
+    out.max = v[static_cast<std::size_t>(std::min(last, best + 1))];
+    out.count = out.min == out.max ? 1 : count;
+    return out;
+  };
+  return CalibrationGrid{around(grid.sigma0, best_i), around(grid.hardening, best_j)};
+}
+
+namespace {
+
+// One round of the grid search; runs already in `done` are not redone.
+void run_round(int round, const CalibrationGrid& grid, const Measurements& measurements,
+               const PointSimulator& simulate, const CalibrationOptions& options, CalibrationJournal* journal,
+               std::vector<CalibrationRun>& all_runs, std::optional<CalibrationRun>& best, bool& cancelled)
+{
+  const std::vector<double> s_values = grid.sigma0.values();
+  const std::vector<double> k_values = grid.hardening.values();
+  const int ns = static_cast<int>(s_values.size());
+  const int nk = static_cast<int>(k_values.size());
+  const int total = ns * nk;
+
+  std::vector<std::optional<CalibrationRun>> cells(static_cast<std::size_t>(total));
+  for (const CalibrationRun& run : all_runs) {
+    if (run.round == round && run.i >= 0 && run.i < ns && run.j >= 0 && run.j < nk) {
+      cells[static_cast<std::size_t>(run.i * nk + run.j)] = run;
+    }
+  }
+  std::vector<int> todo;
+  for (int c = 0; c < total; ++c) {
+    if (!cells[static_cast<std::size_t>(c)]) {
+      todo.push_back(c);
+    } else if (better(*cells[static_cast<std::size_t>(c)], best)) {
+      best = cells[static_cast<std::size_t>(c)];
+    }
+  }
+
+  std::mutex mutex;
+  std::atomic<std::size_t> next{0};
+  int done = total - static_cast<int>(todo.size());
+  double busy_seconds = 0.0;
+  int fresh = 0;
+  const auto started = std::chrono::steady_clock::now();
+  const unsigned hw = std::max(1U, std::thread::hardware_concurrency());
+  const int threads = std::max(1, std::min<int>(options.threads > 0 ? options.threads : static_cast<int>(hw),
+                                                static_cast<int>(std::max<std::size_t>(1, todo.size()))));
+
+  auto report = [&] {
+    if (!options.on_progress) {
+      return;
+    }
+    CalibrationProgress p;
+    p.done = done;
+    p.total = total;
+    p.round = round;
+    p.best = best;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    p.eta_seconds = fresh > 0 ? elapsed / fresh * (total - done) : 0.0;
+    options.on_progress(p);
+  };
+  report();
+
+  auto worker = [&] {
+    for (;;) {
+      if (options.cancel && options.cancel->load()) {
+        return;
+      }
+      const std::size_t k = next.fetch_add(1);
+      if (k >= todo.size()) {
+        return;
+      }
+      const int c = todo[k];
+      CalibrationRun run;
+      run.round = round;
+      run.i = c / nk;
+      run.j = c % nk;
+      run.sigma0_pa = s_values[static_cast<std::size_t>(run.i)];
+      run.hardening_pa = k_values[static_cast<std::size_t>(run.j)];
+      const auto t0 = std::chrono::steady_clock::now();
+      SimulatedPoints sim;
+      try {
+        sim = simulate(run.sigma0_pa, run.hardening_pa);
+      } catch (const std::exception& e) {
+        sim.ok = false;
+        sim.failure = e.what();
+      }
+      run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      run.ok = sim.ok;
+      if (sim.ok) {
+        run.rms_mm = rms_error_mm(measurements, sim.formed_mm);
+        run.ok = std::isfinite(run.rms_mm);
+        if (!run.ok) {
+          run.failure = "simulated point count does not match the measurements";
+        }
+      } else {
+        run.failure = sim.failure;
+      }
+      if (journal) {
+        journal->record(run);
+      }
+      std::lock_guard lock(mutex);
+      cells[static_cast<std::size_t>(c)] = run;
+      ++done;
+      ++fresh;
+      busy_seconds += run.seconds;
+      if (better(run, best)) {
+        best = run;
+      }
+      report();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) {
+    pool.emplace_back(worker);
+  }
+  worker();
+  for (std::thread& t : pool) {
+    t.join();
+  }
+
+  std::erase_if(all_runs, [round](const CalibrationRun& r) { return r.round == round; });
+  for (const auto& cell : cells) {
+    if (cell) {
+      all_runs.push_back(*cell);
+    } else {
+      cancelled = true;
+    }
+  }
+}
+
+}  // namespace
+
+CalibrationResult run_calibration(const CalibrationGrid& grid, const Measurements& measurements,
+                                  const PointSimulator& simulate, const CalibrationOptions& options,
+                                  CalibrationJournal* journal)
+{
+  grid.sigma0.validate();
+  grid.hardening.validate();
+  constexpr std::size_t fitted_parameters = 2;
+  if (measurements.points.size() < fitted_parameters) {
+    throw InputError(fmt::format("{}: {} measured point(s) cannot determine {} parameters (sigma0, K)",
+                                 measurements.source, measurements.points.size(), fitted_parameters));
+  }
+  if (options.refine && options.refine_count < 0) {
+    throw InputError(fmt::format("refine count {}: must not be negative", options.refine_count));
+  }
+
+  CalibrationResult result;
+  result.grid = grid;
+  if (journal) {
+    result.runs = journal->recorded();
+  }
+  std::optional<CalibrationRun> best;
+  run_round(0, grid, measurements, simulate, options, journal, result.runs, best, result.cancelled);
+
+  const CalibrationGrid* best_grid = &result.grid;
+  if (options.refine && !result.cancelled && best) {
+    const int count = options.refine_count > 0 ? options.refine_count : std::max(grid.sigma0.count, 3);
+    result.refined_grid = refinement_grid(grid, best->i, best->j, count);
+    run_round(1, *result.refined_grid, measurements, simulate, options, journal, result.runs, best,
+              result.cancelled);
+    if (best && best->round == 1) {
+      best_grid = &*result.refined_grid;
+    }
+  }
+  std::sort(result.runs.begin(), result.runs.end(), [](const CalibrationRun& a, const CalibrationRun& b) {
+    return std::tie(a.round, a.i, a.j) < std::tie(b.round, b.i, b.j);
+  });
+  result.best = best;
+
+  if (best) {
+    const int ns = best_grid->sigma0.count;
+    const int nk = best_grid->hardening.count;
+    for (const CalibrationRun& run : result.runs) {
+      if (run.round == best->round && !(run.i == best->i && run.j == best->j) &&
+          std::abs(run.i - best->i) <= 1 && std::abs(run.j - best->j) <= 1 && run.i < ns && run.j < nk) {
+        result.neighbours.push_back(run);
+      }
+    }
+  }
+  return result;
+}
+
+std::string calibration_summary_line(const CalibrationResult& result)
+{
+  if (!result.best) {
+    return result.cancelled ? "calibration interrupted before any run finished"
+                            : "calibration: no run succeeded";
+  }
+  const CalibrationRun& b = *result.best;
+  std::string line = fmt::format("best sigma0 = {:.1f} Pa, K = {:.1f} Pa, RMS error {:.3f} mm", b.sigma0_pa,
+                                 b.hardening_pa, b.rms_mm);
+  double lowest_neighbour = std::numeric_limits<double>::infinity();
+  for (const CalibrationRun& n : result.neighbours) {
+    if (n.ok) {
+      lowest_neighbour = std::min(lowest_neighbour, n.rms_mm);
+    }
+  }
+  if (std::isfinite(lowest_neighbour)) {
+    line += fmt::format("; neighbouring cells {:.3f} mm or more (x{:.2f})", lowest_neighbour,
+                        b.rms_mm > 0 ? lowest_neighbour / b.rms_mm : std::numeric_limits<double>::infinity());
+  }
+  if (result.cancelled) {
+    line += "; interrupted: resume with --resume";
+  }
+  return line;
+}
+
+}  // namespace thermoform::sim
