@@ -251,10 +251,10 @@ SurfaceSample MoldDistance::nearest_on_mold(const Eigen::Vector3d& point_mm) con
 
 SurfaceSample MoldDistance::nearest(const Eigen::Vector3d& point_mm) const
 {
-  return nearest(point_mm, -1);
+  return nearest_from(point_mm, -1);
 }
 
-SurfaceSample MoldDistance::nearest(const Eigen::Vector3d& point_mm, int hint_face) const
+SurfaceSample MoldDistance::nearest_from(const Eigen::Vector3d& point_mm, int hint_face) const
 {
   // The target is the union of the mold and the half-space below the bed; outside both, the
   // distance to the union is the smaller of the two distances.
@@ -280,8 +280,8 @@ void MoldDistance::nearest_all(const Positions3& points_mm, std::vector<SurfaceS
   out.resize(count);
   auto run = [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      out[i] =
-          nearest(points_mm.row(static_cast<Eigen::Index>(i)).transpose(), hinted ? out[i].mold_face : -1);
+      out[i] = nearest_from(points_mm.row(static_cast<Eigen::Index>(i)).transpose(),
+                            hinted ? out[i].mold_face : -1);
     }
   };
   const std::size_t hardware = std::max(1u, std::thread::hardware_concurrency());

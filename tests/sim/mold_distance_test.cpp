@@ -248,7 +248,7 @@ TEST(MoldDistance, HintsChangeSpeedNotAnswers)
     const Eigen::Vector3d p(coordinate(rng), coordinate(rng), coordinate(rng) + 20.0);
     const SurfaceSample plain = distance.nearest(p);
     // Any face works as a hint, even one on the far side.
-    const SurfaceSample hinted = distance.nearest(p, any_face(rng));
+    const SurfaceSample hinted = distance.nearest_from(p, any_face(rng));
     EXPECT_NEAR(hinted.signed_distance_mm, plain.signed_distance_mm, 1e-12);
     EXPECT_NEAR((hinted.closest_point_mm - plain.closest_point_mm).norm(), 0.0, 1e-9);
   }

@@ -21,6 +21,13 @@ class CollisionTarget {
   virtual ~CollisionTarget() = default;
   /// Nearest surface point to `point_mm` (machine frame, mm).
   [[nodiscard]] virtual SurfaceSample nearest(const Eigen::Vector3d& point_mm) const = 0;
+  /// As nearest(), with a hint: `hint_face` is a mold face near the answer (e.g. the mold_face of this
+  /// point's previous sample; -1 for none). Same result; an implementation may use it to answer faster.
+  [[nodiscard]] virtual SurfaceSample nearest_from(const Eigen::Vector3d& point_mm, int hint_face) const
+  {
+    (void)hint_face;
+    return nearest(point_mm);
+  }
 };
 
 }  // namespace thermoform::sim

@@ -28,7 +28,7 @@ class MoldDistance final : public CollisionTarget {
 
   /// As nearest(point_mm), starting the search from mold face `hint_face` (e.g. the previous step's
   /// answer for this point; -1 for none). Same result, faster when the hint is close.
-  [[nodiscard]] SurfaceSample nearest(const Eigen::Vector3d& point_mm, int hint_face) const;
+  [[nodiscard]] SurfaceSample nearest_from(const Eigen::Vector3d& point_mm, int hint_face) const override;
 
   /// Nearest point for every row of `points_mm`, in parallel over the hardware threads; `out` is resized to
   /// points_mm.rows(). If `out` already holds one sample per point (the previous call for the same sheet),
