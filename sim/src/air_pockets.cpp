@@ -301,9 +301,18 @@ int AirPocketForest::kept_count() const
       std::count_if(pockets.begin(), pockets.end(), [](const AirPocket& p) { return p.kept; }));
 }
 
-void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles, double plate_hole_pitch_mm,
+void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles,
+                       const Positions3& final_positions_mm, double plate_hole_pitch_mm,
                        double working_area_x_mm, double working_area_y_mm, const CollisionTarget& target)
 {
+  for (AirPocket& pocket : forest.pockets) {
+    for (int v : pocket.region_vertices) {
+      if (target.nearest(final_positions_mm.row(v).transpose()).mold_face < 0) {
+        pocket.plate_vented = true;
+        break;
+      }
+    }
+  }
   if (plate_hole_pitch_mm <= 0.0) {
     return;
   }
@@ -322,6 +331,9 @@ void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles
     return it->second;
   };
   for (AirPocket& pocket : forest.pockets) {
+    if (pocket.plate_vented) {
+      continue;
+    }
     std::map<int, Eigen::Index> row;
     for (std::size_t i = 0; i < pocket.region_vertices.size(); ++i) {
       row[pocket.region_vertices[i]] = static_cast<Eigen::Index>(i);

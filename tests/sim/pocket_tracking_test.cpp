@@ -220,19 +220,27 @@ TEST(PocketTracking, RegionVolumeOfAPrismIsExact)
   EXPECT_NEAR(region_volume_mm3(sheet.triangles, all, a, b), 3.0 * 3.0 / 3.0, 1e-12);
 }
 
-class BedEverywhere : public CollisionTarget {
+// Answers "bed" for the plate-hole probes (just above z = 0) when `holes_open`,
+// and for points with x > bed_beyond_x_mm; "mold" everywhere else.
+class ProbeTarget : public CollisionTarget {
  public:
-  explicit BedEverywhere(bool bed) : bed_(bed) {}
+  ProbeTarget(bool holes_open, double bed_beyond_x_mm)
+      : holes_open_(holes_open), bed_beyond_x_mm_(bed_beyond_x_mm)
+  {
+  }
   SurfaceSample nearest(const Eigen::Vector3d& p) const override
   {
+    const bool probe = std::abs(p.z() - 0.05) < 1e-9;
+    const bool bed = (probe && holes_open_) || p.x() > bed_beyond_x_mm_;
     SurfaceSample s;
-    s.signed_distance_mm = bed_ ? p.z() : -1.0;
-    s.mold_face = bed_ ? -1 : 0;
+    s.signed_distance_mm = bed ? 0.05 : -1.0;
+    s.mold_face = bed ? -1 : 0;
     return s;
   }
 
  private:
-  bool bed_;
+  bool holes_open_;
+  double bed_beyond_x_mm_;
 };
 
 TEST(PocketTracking, PlateHoleUnderThePocketVentsIt)
@@ -241,14 +249,18 @@ TEST(PocketTracking, PlateHoleUnderThePocketVentsIt)
   // A dent over the hole at (10, 10) of a 10 mm grid.
   PocketRun r = run_forming(sheet, [](double x, double y) { return cap_depth(x, y, 12.0, 12.0, 6.0, 2.0); });
   ASSERT_EQ(r.forest.raw_count(), 1);
-  mark_plate_vented(r.forest, sheet.triangles, 10.0, 110.0, 110.0, BedEverywhere(true));
-  EXPECT_TRUE(r.forest.pockets[0].plate_vented);
-  r.forest.pockets[0].plate_vented = false;
-  mark_plate_vented(r.forest, sheet.triangles, 10.0, 110.0, 110.0, BedEverywhere(false));
-  EXPECT_FALSE(r.forest.pockets[0].plate_vented) << "a hole covered by the mold vents nothing";
-  // A 30 mm pitch puts no hole under it.
-  mark_plate_vented(r.forest, sheet.triangles, 30.0, 110.0, 110.0, BedEverywhere(true));
-  EXPECT_FALSE(r.forest.pockets[0].plate_vented);
+  auto mark = [&](double pitch, const ProbeTarget& target) {
+    r.forest.pockets[0].plate_vented = false;
+    mark_plate_vented(r.forest, sheet.triangles, r.formed.positions_mm, pitch, 110.0, 110.0, target);
+    return r.forest.pockets[0].plate_vented;
+  };
+  constexpr double kNowhere = 1e9;
+  EXPECT_TRUE(mark(10.0, ProbeTarget(true, kNowhere)));
+  EXPECT_FALSE(mark(10.0, ProbeTarget(false, kNowhere))) << "a hole covered by the mold vents nothing";
+  EXPECT_FALSE(mark(30.0, ProbeTarget(true, kNowhere))) << "no hole of a 30 mm grid lies under the dent";
+  // A floor that reaches the bed (the region spans x = 6 .. 18) vents through the plate.
+  EXPECT_TRUE(mark(30.0, ProbeTarget(false, 16.0)));
+  EXPECT_FALSE(mark(30.0, ProbeTarget(false, 19.0)));
 }
 
 TEST(PocketTracking, NegativeThresholdIsAnInputError)

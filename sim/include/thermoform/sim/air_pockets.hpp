@@ -34,7 +34,7 @@ struct AirPocket {
   bool kept = false;               ///< survives merging (false: merged into its parent or dropped)
   bool dropped = false;            ///< part of a whole tree below the threshold
   int vent_vertex = -1;            ///< kept pockets without kept children: vertex the vent goes under
-  bool plate_vented = false;       ///< its floor at birth holds an open fixing-plate hole
+  bool plate_vented = false;       ///< vented through the fixing plate (see mark_plate_vented)
 };
 
 /// The forest of all pockets seen during the vacuum stage.
@@ -101,12 +101,18 @@ class AirPocketTracker : public StepObserver {
 [[nodiscard]] double region_volume_mm3(const Triangles& sheet_triangles, const std::vector<int>& triangles,
                                        const Positions3& a, const Positions3& b);
 
-/// Marks pockets whose floor at birth holds an open plate hole: a point of
-/// the machine's hole grid (pitch `plate_hole_pitch_mm`, centred on x = y = 0)
-/// lies under the region's formed triangles (x-y projection) at birth, and
-/// the bed is exposed there (the nearest surface to just above the hole is
-/// the bed, not the mold). Air of such pockets leaves through the plate.
-void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles, double plate_hole_pitch_mm,
+/// Marks the pockets the fixing plate vents (Sec. 6.2: its holes are vacuum
+/// holes), so they need no vent in the model. A pocket is plate-vented when
+/// (a) a point of the machine's hole grid (pitch `plate_hole_pitch_mm`,
+/// centred on x = y = 0) lies under its region's formed triangles at birth
+/// (x-y projection) and the bed is exposed there (the nearest surface just
+/// above the hole is the bed, not the mold), or (b) its floor reaches the
+/// bed: a vertex of its region ends up on the bed (nearest surface at its
+/// final position is the bed). Air under a sheet lying on the plate reaches
+/// the plate's holes, and such pockets sit at the model's foot, which is
+/// trimmed off after forming (Sec. 6.3).
+void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles,
+                       const Positions3& final_positions_mm, double plate_hole_pitch_mm,
                        double working_area_x_mm, double working_area_y_mm, const CollisionTarget& target);
 
 /// Sec. 5.2: merges pockets below `threshold_mm3` into their parents, bottom

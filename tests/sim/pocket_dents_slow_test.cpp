@@ -1,0 +1,133 @@
+// Air pockets, vents and the pattern through the real simulation on generated molds.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "thermoform/sim/air_pockets.hpp"
+#include "thermoform/sim/mold_distance.hpp"
+#include "thermoform/sim/mold_shapes.hpp"
+#include "thermoform/sim/pattern.hpp"
+#include "thermoform/sim/sheet_mesher.hpp"
+#include "thermoform/sim/simulation.hpp"
+#include "thermoform/sim/vents.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+struct Formed {
+  SimulationResult result;
+  AirPocketForest forest;
+  VentPlan vents;
+  double seconds = 0.0;
+  double tracker_seconds = 0.0;
+};
+
+MaterialProfile material()
+{
+  MaterialProfile m;
+  m.name = "pe-1mm";
+  return m;
+}
+
+Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 4.0)
+{
+  MachineProfile machine;
+  const MoldDistance distance(mold);
+  const SheetMesh sheet =
+      make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm, sheet_triangle_area_mm2);
+  AirPocketTracker tracker(sheet);
+  Simulation simulation(sheet, distance, material(), machine);
+  simulation.add_observer(&tracker);
+  const auto start = std::chrono::steady_clock::now();
+  Formed f{simulation.run(), {}, {}, 0.0, 0.0};
+  f.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  f.tracker_seconds = tracker.seconds();
+  f.forest = tracker.forest(f.result.formed.positions_mm);
+  mark_plate_vented(f.forest, sheet.triangles, f.result.formed.positions_mm, machine.plate_hole_pitch_mm,
+                    machine.working_area_x_mm, machine.working_area_y_mm, distance);
+  merge_small_pockets(f.forest, 1.0);
+  f.vents = place_vents(f.forest, f.result.formed.positions_mm, distance, machine, mold.placement);
+  std::printf("simulation %.1f s (tracker %.3f s), attached %.3f, %d pockets raw, %d kept, %zu vents\n",
+              f.seconds, f.tracker_seconds, f.result.attached_fraction, f.forest.raw_count(),
+              f.forest.kept_count(), f.vents.vents.size());
+  for (int id : f.forest.vent_leaves()) {
+    const AirPocket& p = f.forest.pockets[id];
+    const Eigen::Vector3d at = f.result.formed.positions_mm.row(p.vent_vertex).transpose();
+    std::printf(
+        "  pocket %d: steps %d..%d, %.2f mm^3 (merged), %zu triangles, plate %d, closes at (%.1f %.1f "
+        "%.1f)\n",
+        id, p.birth_step, p.death_step, p.merged_volume_mm3, p.triangles.size(), p.plate_vented ? 1 : 0,
+        at.x(), at.y(), at.z());
+  }
+  return f;
+}
+
+double cap_volume(double rim_mm, double depth_mm)
+{
+  return std::numbers::pi * depth_mm / 6.0 * (3 * rim_mm * rim_mm + depth_mm * depth_mm);
+}
+
+TEST(PocketDents, OneDentOneVentAtItsDeepestPoint)
+{
+  const double height = 15.0;
+  const Mold mold = make_block_with_dents(40, 40, height, {Dent{0.0, 0.0, 10.0, 3.0}});
+  const Formed f = form(mold);
+  ASSERT_EQ(f.vents.vents.size(), 1u);
+  const Vent& v = f.vents.vents[0];
+  const Eigen::Vector3d deepest(0.0, 0.0, height - 3.0);
+  EXPECT_LT((v.position_mm - deepest).norm(), 1.0) << v.position_mm.transpose();
+  EXPECT_GT(v.normal.z(), 0.9);
+  // The dent's air, against the analytic cap volume.
+  const AirPocket& pocket = f.forest.pockets[v.pocket_id];
+  double tree = pocket.merged_volume_mm3;
+  for (int p = pocket.parent; p >= 0; p = f.forest.pockets[p].parent) {
+    tree += f.forest.pockets[p].merged_volume_mm3 - pocket.merged_volume_mm3;
+  }
+  EXPECT_NEAR(pocket.merged_volume_mm3, cap_volume(10.0, 3.0), 0.1 * cap_volume(10.0, 3.0));
+  EXPECT_LT(f.tracker_seconds, 0.1 * f.result.vacuum.seconds)
+      << "tracking must not dominate the vacuum stage";
+}
+
+TEST(PocketDents, TwoDentsTwoVents)
+{
+  const Mold mold =
+      make_block_with_dents(60, 40, 15, {Dent{-14.0, 0.0, 9.0, 3.0}, Dent{14.0, 0.0, 9.0, 3.0}});
+  const Formed f = form(mold);
+  ASSERT_EQ(f.vents.vents.size(), 2u);
+  const double x0 = f.vents.vents[0].position_mm.x(), x1 = f.vents.vents[1].position_mm.x();
+  EXPECT_NEAR(std::min(x0, x1), -14.0, 1.0);
+  EXPECT_NEAR(std::max(x0, x1), 14.0, 1.0);
+}
+
+TEST(PocketDents, DentWithTwoSubDentsSplitsIntoTwoVents)
+{
+  const Mold mold = make_block_with_dents(
+      60, 40, 15, {Dent{0.0, 0.0, 18.0, 2.0}, Dent{-8.0, 0.0, 5.0, 3.0}, Dent{8.0, 0.0, 5.0, 3.0}});
+  const Formed f = form(mold);
+  ASSERT_EQ(f.vents.vents.size(), 2u);
+  const int a = f.vents.vents[0].pocket_id, b = f.vents.vents[1].pocket_id;
+  const int parent = f.forest.pockets[a].parent;
+  ASSERT_GE(parent, 0);
+  EXPECT_EQ(f.forest.pockets[b].parent, parent) << "both sub-dents split off the wide dent's pocket";
+  EXPECT_FALSE(f.forest.pockets[parent].closed);
+}
+
+TEST(PocketDents, BumpFieldNeedsNoVent)
+{
+  const Mold mold = make_bump_field();
+  const Formed f = form(mold);
+  EXPECT_TRUE(f.vents.vents.empty());
+}
+
+TEST(PocketDents, ConeNeedsNoVent)
+{
+  const Mold mold = make_truncated_cone();
+  const Formed f = form(mold);
+  EXPECT_TRUE(f.vents.vents.empty());
+}
+
+}  // namespace
+}  // namespace thermoform::sim
