@@ -5,8 +5,9 @@
 
 namespace thermoform::drivers::testing {
 
-ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, Duration watchdog)
-    : watchdog_(watchdog)
+ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, Duration watchdog,
+                             double time_scale)
+    : watchdog_(watchdog), time_scale_(time_scale)
 {
   std::vector<std::string> args;
   if (rtu) {
@@ -15,7 +16,7 @@ ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, Dura
   } else {
     args = {"--tcp", "127.0.0.1:0"};
   }
-  args.insert(args.end(), {"--operator", "none", "--time-scale", std::to_string(hil_time_scale)});
+  args.insert(args.end(), {"--operator", "none", "--time-scale", std::to_string(time_scale_)});
   args.insert(args.end(), extra_args.begin(), extra_args.end());
   mockdev_ = std::make_unique<Mockdev>(dir_.path(), args);
   config_ = load_device_config(THERMOFORM_SOURCE_DIR "/config/devices/" +
@@ -37,7 +38,7 @@ ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, Dura
 
 void ModbusBackend::elapse(Duration simulated)
 {
-  std::this_thread::sleep_for(std::chrono::duration_cast<Duration>(simulated / hil_time_scale));
+  std::this_thread::sleep_for(std::chrono::duration_cast<Duration>(simulated / time_scale_));
 }
 
 std::unique_ptr<ContractBackend> make_modbus_backend(bool rtu)

@@ -18,7 +18,8 @@ class ModbusBackend final : public ContractBackend {
  public:
   /// `rtu` false: TCP. Extra mockdev arguments follow the defaults (--operator none, --time-scale).
   explicit ModbusBackend(bool rtu, std::vector<std::string> extra_args = {},
-                         Duration watchdog = std::chrono::milliseconds(1000));
+                         Duration watchdog = std::chrono::milliseconds(1000),
+                         double time_scale = hil_time_scale);
   MachineIo& io() override { return *io_; }
   void elapse(Duration simulated) override;
   std::string control(const std::string& command) override { return mockdev_->control(command); }
@@ -34,6 +35,7 @@ class ModbusBackend final : public ContractBackend {
   SteadyClock clock_;
   DeviceConfig config_;
   Duration watchdog_;
+  double time_scale_;
   std::unique_ptr<MachineIo> io_;
 };
 
