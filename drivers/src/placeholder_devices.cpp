@@ -9,9 +9,4 @@ std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const Clock& /*
   throw ConfigError(fmt::format("devices.{}: driver gpio is not built yet", spec.name));
 }
 
-std::unique_ptr<Device> make_serial_clip_device(const DeviceSpec& spec, const Clock& /*clock*/)
-{
-  throw ConfigError(fmt::format("devices.{}: driver serial_clip_sensor is not built yet", spec.name));
-}
-
 }  // namespace thermoform::drivers::detail
