@@ -2,6 +2,7 @@
 
 #include <map>
 
+#include "thermoform/drivers/gpio.hpp"
 #include "thermoform/drivers/mock.hpp"
 
 #include "bound_machine.hpp"
@@ -10,7 +11,8 @@
 namespace thermoform::drivers {
 
 namespace detail {
-std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const Clock& clock);
+std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const Clock& clock,
+                                         const GpioOpener& opener);
 std::unique_ptr<Device> make_serial_clip_device(const DeviceSpec& spec, const Clock& clock);
 }  // namespace detail
 
@@ -86,6 +88,12 @@ std::unique_ptr<MockMachine> open_default_mock_machine(const Clock& clock, Forme
 
 std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock)
 {
+  return open_machine(config, clock, GpioOpener(open_gpiod_lines));
+}
+
+std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock,
+                                        const GpioOpener& gpio_opener)
+{
   for (const auto& d : config.devices) {
     if (d.driver == DriverKind::mock) {
       return open_mock_machine(config, clock);
@@ -100,7 +108,7 @@ std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock&
             std::make_unique<detail::RegisterDevice>(d, detail::make_libmodbus_transport(d), clock);
         break;
       case DriverKind::gpio:
-        devices[d.name] = detail::make_gpio_device(d, clock);
+        devices[d.name] = detail::make_gpio_device(d, clock, gpio_opener);
         break;
       case DriverKind::serial_clip_sensor:
         devices[d.name] = detail::make_serial_clip_device(d, clock);

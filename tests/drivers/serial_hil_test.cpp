@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <map>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -92,6 +93,83 @@ TEST_F(SerialSensor, StreamsHeightsIgnoresBadLinesAndGoesStale)
   EXPECT_EQ(stale.error().code, ErrorCode::stale);
   EXPECT_NE(stale.error().message.find("last bad line: \"GARBAGE\""), std::string::npos)
       << stale.error().message;
+}
+
+}  // namespace
+}  // namespace thermoform::drivers::testing
+
+// A whole machine from config/devices/gpio.json: relays and switches on GPIO (through the seam, no
+// chip here), the clip height from the serial sensor over a pty. GPIO has no device-side pulse limit,
+// so the HAL enforces it on the host.
+#include "thermoform/drivers/gpio.hpp"
+
+namespace thermoform::drivers::testing {
+namespace {
+
+class FakeLevels final : public GpioLines {
+ public:
+  explicit FakeLevels(std::map<int, bool>& levels) : levels_(levels) {}
+  Status request_output(int offset, bool level) override
+  {
+    levels_[offset] = level;
+    return {};
+  }
+  Status request_input(int /*offset*/) override { return {}; }
+  Result<bool> get_level(int offset) override { return levels_[offset]; }
+  Status set_level(int offset, bool level) override
+  {
+    levels_[offset] = level;
+    return {};
+  }
+
+ private:
+  std::map<int, bool>& levels_;
+};
+
+TEST_F(SerialSensor, GpioAndSerialMachineScansAndEnforcesTheHostPulseLimit)
+{
+  DeviceConfig config = load_device_config(THERMOFORM_SOURCE_DIR "/config/devices/gpio.json");
+  for (auto& d : config.devices) {
+    if (d.driver == DriverKind::serial_clip_sensor) {
+      d.serial_port = pty_->b();
+    }
+  }
+  std::map<int, bool> levels{{22, true}, {23, false}};  // e-stop (active-low) released, no container
+  GpioOpener opener = [&](const DeviceSpec&) -> Result<std::unique_ptr<GpioLines>> {
+    return std::unique_ptr<GpioLines>(std::make_unique<FakeLevels>(levels));
+  };
+  auto io = open_machine(config, clock_, opener);
+  EXPECT_FALSE(io->has_device_safety());
+  EXPECT_FALSE(io->has(Signal::sheet_temp_c));
+  send("H 3.5\n");
+  Result<InputSnapshot> s = io->scan();
+  for (auto end = std::chrono::steady_clock::now() + 2s; !s.ok() && std::chrono::steady_clock::now() < end;) {
+    std::this_thread::sleep_for(10ms);
+    s = io->scan();
+  }
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->clip_height_mm, 3.5);
+  EXPECT_FALSE(s->estop_pressed);
+  EXPECT_FALSE(s->sheet_temp_c.has_value());
+  EXPECT_TRUE(levels[17]);  // active-low heater relay off
+  auto armed = io->arm_heater_pulse_limit(150ms);
+  ASSERT_FALSE(armed.ok());
+  EXPECT_EQ(armed.error().code, ErrorCode::unsupported);
+  ASSERT_TRUE(io->set_heater(true).ok());
+  EXPECT_FALSE(levels[17]);
+  std::this_thread::sleep_for(200ms);
+  send("H 3.5\n");
+  std::this_thread::sleep_for(20ms);
+  s = io->scan();
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_TRUE(s->pulse_limit_reached);
+  EXPECT_FALSE(s->heater_on);
+  EXPECT_TRUE(levels[17]);  // cut by the host-side limit
+  EXPECT_FALSE(io->set_heater(true).ok());
+  ASSERT_TRUE(io->clear_latched_faults().ok());
+  EXPECT_TRUE(io->set_heater(true).ok());
+  EXPECT_TRUE(io->all_off().ok());
+  EXPECT_TRUE(levels[17]);
 }
 
 }  // namespace
