@@ -11,7 +11,13 @@ target_link_libraries(thermoform_drivers
   PRIVATE thermoform::warnings PkgConfig::MODBUS PkgConfig::GPIODCXX PkgConfig::SERIALPORT
           nlohmann_json::nlohmann_json fmt::fmt)
 
+# The Modbus server simulating the vacuum former (docs/drivers.md).
 add_executable(thermoform-mockdev apps/mockdev_main.cpp)
 target_link_libraries(thermoform-mockdev PRIVATE thermoform::drivers thermoform::warnings
   CLI11::CLI11 fmt::fmt PkgConfig::MODBUS)
 install(TARGETS thermoform-mockdev RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Benchmark, not a test: Modbus TCP scan round-trip latency against mockdev on loopback.
+add_executable(thermoform-scan-bench apps/scan_bench_main.cpp)
+target_link_libraries(thermoform-scan-bench PRIVATE thermoform::drivers thermoform::warnings CLI11::CLI11 fmt::fmt)
+add_dependencies(thermoform-scan-bench thermoform-mockdev)

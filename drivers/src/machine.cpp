@@ -44,6 +44,7 @@ class MockMachineImpl final : public MockMachine {
   SimulatedFormer& former() override { return *former_; }
   void drop_link() override { transport_->set_link(false); }
   void restore_link() override { transport_->set_link(true); }
+  void set_answering(bool answering) override { transport_->set_answering(answering); }
 
  private:
   // Destruction order: the machine (and its transport) before the former it points to.

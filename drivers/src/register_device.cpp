@@ -233,6 +233,9 @@ Transfer InProcessTransport::check() const
   if (!link_up_ || !open_) {
     return TransferError{ErrorCode::disconnected, "connection lost (link dropped)"};
   }
+  if (!answering_) {
+    return TransferError{ErrorCode::timeout, "no reply within the response timeout"};
+  }
   return std::nullopt;
 }
 

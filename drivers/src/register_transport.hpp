@@ -2,6 +2,7 @@
 
 // Internal: the wire under the register-map device: libmodbus TCP/RTU, or the in-process simulation.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -56,12 +57,15 @@ class InProcessTransport final : public RegisterTransport {
   Transfer write_coil(int address, bool on) override;
   Transfer write_register(int address, std::uint16_t value) override;
   void set_link(bool up) { link_up_ = up; }
+  void set_answering(bool answering) { answering_ = answering; }
 
  private:
   Transfer check() const;
   SimulatedFormer& former_;
   bool open_ = false;
-  bool link_up_ = true;
+  // Set from test threads while the scan loop runs.
+  std::atomic<bool> link_up_{true};
+  std::atomic<bool> answering_{true};
 };
 
 }  // namespace thermoform::drivers::detail

@@ -35,6 +35,22 @@ TEST(MockMachine, DroppedLinkFailsFastThenReconnectsWithBackoff)
   EXPECT_EQ(m->connection(), ConnectionState::connected);
 }
 
+TEST(MockMachine, UnansweringDeviceTimesOutAndRecovers)
+{
+  VirtualClock clock;
+  auto m = open_default_mock_machine(clock);
+  ASSERT_TRUE(m->scan().ok());
+  m->set_answering(false);
+  auto r = m->scan();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::timeout);
+  EXPECT_EQ(r.error().message, "mock: coils 0..1: no reply within the response timeout");
+  EXPECT_EQ(m->connection(), ConnectionState::reconnecting);
+  m->set_answering(true);
+  clock.advance(100ms);
+  EXPECT_TRUE(m->scan().ok());
+}
+
 TEST(MockMachine, BackoffDoublesUpToTheMaximum)
 {
   VirtualClock clock;

@@ -10,7 +10,8 @@ namespace thermoform::drivers {
 
 /// The in-process mock backend: a MachineIo whose device is a SimulatedFormer on the injected clock,
 /// reached through the same register-level driver as Modbus (only the transport differs), so the mock
-/// behaves like the real driver. Tests and the demo reach the simulation through former(): prompt the
+/// behaves like the real driver. drop_link(), restore_link() and set_answering() may be called from
+/// any thread. Tests and the demo reach the simulation through former(): prompt the
 /// operator, inject faults, inspect the physical state. Advance the VirtualClock between scans.
 class MockMachine : public MachineIo {
  public:
@@ -23,6 +24,9 @@ class MockMachine : public MachineIo {
   virtual void drop_link() = 0;
   /// Ends drop_link().
   virtual void restore_link() = 0;
+  /// While false, the device stops answering: every call fails with ErrorCode::timeout (mockdev's
+  /// stop-answering), and the driver drops and re-opens the connection as it would over Modbus.
+  virtual void set_answering(bool answering) = 0;
 };
 
 /// Opens a mock machine from a config whose only device has driver "mock" (config/devices/mock.json).
