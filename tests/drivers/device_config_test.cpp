@@ -13,7 +13,8 @@ const std::string config_dir = THERMOFORM_SOURCE_DIR "/config/devices/";
 
 TEST(DeviceConfig, ShippedConfigsLoad)
 {
-  for (const char* name : {"mock.json", "modbus-tcp.json", "modbus-rtu.json", "gpio.json"}) {
+  for (const char* name :
+       {"mock.json", "modbus-tcp.json", "modbus-rtu.json", "gpio.json", "modbus-tcp-serial-clip.json"}) {
     SCOPED_TRACE(name);
     DeviceConfig c = load_device_config(config_dir + name);
     EXPECT_FALSE(c.name.empty());

@@ -1,5 +1,8 @@
 // The mock backend through the MachineIo interface: what the contract suite cannot express (link
 // loss and reconnect backoff, the automatic operator, device-side safety on the virtual clock).
+#include <atomic>
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include "thermoform/drivers/mock.hpp"
@@ -148,6 +151,46 @@ TEST(MockMachine, OpenMachineReturnsAMockForAMockConfig)
   VirtualClock clock;
   auto io = open_machine(load_device_config(THERMOFORM_SOURCE_DIR "/config/devices/mock.json"), clock);
   EXPECT_NE(dynamic_cast<MockMachine*>(io.get()), nullptr);
+}
+
+}  // namespace
+}  // namespace thermoform::drivers
+
+namespace thermoform::drivers {
+namespace {
+
+// The daemon's scan loop runs in one thread while tests (or the demo's operator) poke the simulation
+// from another; run under -fsanitize=thread this checks the locking.
+TEST(MockMachine, ScanLoopAndTestThreadMayRunConcurrently)
+{
+  VirtualClock clock;
+  auto m = open_default_mock_machine(clock);
+  std::atomic<bool> done{false};
+  std::thread poker([&] {
+    for (int i = 0; i < 200; ++i) {
+      m->former().set_estop(i % 2 == 0);
+      m->machine_operator().request(OperatorAction::prepare_heating);
+      (void)apply_former_command(m->former(), "jump-clip 5");
+      m->set_answering(i % 7 != 0);
+      clock.advance(std::chrono::milliseconds(3));
+    }
+    done = true;
+  });
+  int scans = 0;
+  while (!done) {
+    (void)m->scan();
+    (void)m->set_heater(false);
+    ++scans;
+    clock.advance(std::chrono::milliseconds(1));
+  }
+  poker.join();
+  m->set_answering(true);
+  m->former().set_estop(false);
+  clock.advance(std::chrono::seconds(1));
+  auto r = m->scan();
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_FALSE(r->estop_pressed);
+  EXPECT_GT(scans, 0);
 }
 
 }  // namespace

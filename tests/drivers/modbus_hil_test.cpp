@@ -76,14 +76,26 @@ TEST_F(RealTime, WatchdogCutsTheHeaterWithinItsTimeoutAfterTheHostStopsPolling)
     ASSERT_TRUE(s->heater_on);
   }
   double last_poll_ms = now_ms();
-  std::this_thread::sleep_for(400ms);  // the host falls silent
+  // The host falls silent. Watch the relay through the control socket, which is not a Modbus request
+  // and so does not feed the watchdog.
+  double seen_off_ms = -1;
+  for (auto end = Clock::now() + 600ms; Clock::now() < end && seen_off_ms < 0;) {
+    auto state = nlohmann::json::parse(backend_->control("state"));
+    if (state["heater_relay"] == false) {
+      seen_off_ms = now_ms();
+    }
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_GT(seen_off_ms, 0) << "the heater was never cut";
+  EXPECT_LT(seen_off_ms - last_poll_ms, 300.0 + 30.0);
   auto events = read_record(record_);
   const auto* off = find_event(events, "heater", 0);
-  ASSERT_NE(off, nullptr) << "the heater was never cut";
+  ASSERT_NE(off, nullptr) << "the cut is not in the record";
   EXPECT_EQ((*off)["detail"], "watchdog");
   double cut_after_ms = (*off)["t_ms"].get<double>() - last_poll_ms;
-  EXPECT_GT(cut_after_ms, 300.0 - 20.0);
-  EXPECT_LT(cut_after_ms, 300.0 + 20.0);
+  // The device's last request came just before the test's clock read: the cut is at most 300 ms later.
+  EXPECT_GT(cut_after_ms, 300.0 - 50.0);
+  EXPECT_LE(cut_after_ms, 300.0 + 1.0);
   auto s = io().scan();
   ASSERT_TRUE(s.ok()) << s.error().message;
   EXPECT_FALSE(s->heater_on);
