@@ -9,8 +9,8 @@ target_include_directories(thermoform_daemon_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_compile_definitions(thermoform_daemon_core PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_daemon_core
-  PUBLIC thermoform::sim thermoform::drivers thermoform::protocol
-  PRIVATE thermoform::warnings thermoform::asio spdlog::spdlog fmt::fmt SQLite::SQLite3
+  PUBLIC thermoform::sim thermoform::drivers thermoform::protocol thermoform::asio
+  PRIVATE thermoform::warnings spdlog::spdlog fmt::fmt SQLite::SQLite3
           PkgConfig::SYSTEMD)
 
 add_executable(thermoformd apps/thermoformd_main.cpp)

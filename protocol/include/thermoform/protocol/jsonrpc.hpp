@@ -16,8 +16,8 @@ using Json = nlohmann::json;
 /// Error codes: the standard JSON-RPC ones and thermoformd's application codes
 /// (-32000..-32099 is the range the spec reserves for servers). docs/protocol.md lists them.
 enum class ErrorCode : int {
-  parse_error = -32700,       ///< not JSON, not UTF-8, or a line over 1 MiB
-  invalid_request = -32600,   ///< JSON but not a JSON-RPC 2.0 request
+  parse_error = -32700,       ///< not JSON or not UTF-8
+  invalid_request = -32600,   ///< not a JSON-RPC 2.0 request, or a line over 1 MiB
   method_not_found = -32601,  ///< unknown method
   invalid_params = -32602,    ///< a parameter missing or of the wrong type; the message names it
   internal_error = -32603,    ///< a daemon bug; the machine is driven safe

@@ -1,0 +1,116 @@
+#pragma once
+// thermoformd's core: the job service behind the socket. Owns the store, the forming
+// controller, the planning worker and the RPC server, all driven by one injected io_context.
+
+#include <asio/io_context.hpp>
+#include <asio/steady_timer.hpp>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "thermoform/daemon_core/config.hpp"
+#include "thermoform/daemon_core/forming.hpp"
+#include "thermoform/daemon_core/job_store.hpp"
+#include "thermoform/daemon_core/machine_port.hpp"
+#include "thermoform/daemon_core/rpc_server.hpp"
+
+namespace thermoform::daemon_core {
+
+/// The material facts forming must match.
+struct MaterialInfo {
+  std::string content_hash;
+  HeatRecipe recipe;
+};
+
+/// What planning produced (paths are absolute).
+struct PlanOutcome {
+  std::string material_hash;                          ///< hash of the material profile the plan used
+  nlohmann::json outputs = nlohmann::json::object();  ///< pattern_pdf, vented_model, report, ...
+};
+
+/// Resolves profiles and runs plans; the daemon's seam to thermoform::sim.
+class PlanningBackend {
+ public:
+  virtual ~PlanningBackend() = default;
+  /// The material profile `name` as it is now. Throws std::exception with a one-line message.
+  [[nodiscard]] virtual MaterialInfo material(const std::string& name) = 0;
+  /// Plans `job` into out_dir (runs on a worker thread). progress(fraction in [0,1], message) may be
+  /// called from that thread; stop when `cancel` becomes true. Throws std::exception on failure.
+  [[nodiscard]] virtual PlanOutcome plan(const JobRecord& job, const std::filesystem::path& out_dir,
+                                         const std::function<void(double, const std::string&)>& progress,
+                                         const std::atomic<bool>& cancel) = 0;
+};
+
+class Daemon {
+ public:
+  /// Throws std::runtime_error when the clock is accelerated on a real (non-simulated) machine.
+  Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const Clock& clock,
+         PlanningBackend& planner);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  /// Drives outputs safe, recovers the store, listens, starts scanning and planning.
+  /// Throws std::runtime_error (socket, store) with a one-line message.
+  void start();
+  /// Outputs safe, the forming job failed with `reason`, socket closed, worker joined. Idempotent.
+  void stop(const std::string& reason = "daemon shutting down");
+
+  /// Answers one request (exposed for in-process tests). Throws protocol::RpcError.
+  protocol::Json handle(ClientSession& session, const protocol::Request& request);
+
+  [[nodiscard]] const FormingController& controller() const noexcept { return controller_; }
+  [[nodiscard]] JobStore& store() noexcept { return *store_; }
+  [[nodiscard]] RpcServer& server() noexcept { return server_; }
+  /// Submits a validated job (spool and job.submit). Returns the new job's record.
+  JobRecord submit(const protocol::JobSpec& resolved_spec);
+  /// Checks and resolves a job object against base_dir and the allowed roots, and that its
+  /// material exists. Throws protocol::RpcError(invalid_job).
+  [[nodiscard]] protocol::JobSpec validate_job(const nlohmann::json& job,
+                                               const std::filesystem::path& base_dir);
+
+ private:
+  protocol::Json server_info() const;
+  protocol::Json machine_status() const;
+  protocol::Json job_json(const JobRecord& job, bool with_history) const;
+  protocol::Json job_form(const std::string& id);
+  protocol::Json job_cancel(const std::string& id);
+  void set_job_state(const std::string& id, JobState state, const std::string& reason = "");
+  void schedule_tick();
+  void on_tick();
+  void notify_machine();
+  void enqueue_plan(const std::string& id);
+  void planning_loop();
+  FormingEvents forming_events();
+
+  asio::io_context& io_;
+  DaemonConfig config_;
+  MachinePort& port_;
+  const Clock& clock_;
+  PlanningBackend& planner_;
+  std::unique_ptr<JobStore> store_;
+  FormingController controller_;
+  RpcServer server_;
+  asio::steady_timer tick_timer_;
+  bool running_ = false;
+  int last_remaining_whole_seconds_ = -1;
+  protocol::Json prompt_ = nullptr;  ///< the prompt waiting for the operator, or null
+
+  // Planning worker: the queue is shared with the worker thread under mutex_.
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::string> plan_queue_;
+  std::string planning_job_;
+  std::atomic<bool> cancel_plan_{false};
+  bool stopping_ = false;
+  std::thread worker_;
+};
+
+}  // namespace thermoform::daemon_core

@@ -1,0 +1,561 @@
+#include "thermoform/daemon_core/daemon.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <asio/post.hpp>
+#include <cmath>
+#include <future>
+
+#include "thermoform/daemon_core/version.hpp"
+
+namespace thermoform::daemon_core {
+
+using protocol::ErrorCode;
+using protocol::Json;
+using protocol::RpcError;
+
+namespace {
+std::int64_t unix_ms_now()
+{
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
+Daemon::Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const Clock& clock,
+               PlanningBackend& planner)
+    : io_(io),
+      config_(std::move(config)),
+      port_(port),
+      clock_(clock),
+      planner_(planner),
+      controller_(port_, clock_, config_.clip, forming_events(), config_.prompt_timeout_seconds),
+      server_(io_, config_.socket,
+              [this](ClientSession& s, const protocol::Request& r) { return handle(s, r); }),
+      tick_timer_(io_)
+{
+  if (clock_.scale() != 1.0 && !port_.is_simulated()) {
+    throw std::runtime_error(fmt::format(
+        "time_scale {}: an accelerated clock is allowed only on a simulated backend; {} runs in real time",
+        clock_.scale(), port_.describe()));
+  }
+}
+
+Daemon::~Daemon()
+{
+  stop();
+}
+
+FormingEvents Daemon::forming_events()
+{
+  FormingEvents e;
+  e.output_changed = [this](const std::string& output, bool on, Clock::time_point at) {
+    spdlog::info("{} {}{}", output, on ? "on" : "off",
+                 controller_.job_id().empty() ? "" : fmt::format(" (job {})", controller_.job_id()));
+    if (store_) {
+      try {
+        store_->audit({at.time_since_epoch().count(), unix_ms_now(), output, on, controller_.job_id()});
+      } catch (const std::exception& ex) {
+        spdlog::error("audit log: {}", ex.what());
+      }
+    }
+    notify_machine();
+  };
+  e.step_changed = [this](const std::string&, FormingStep step) {
+    if (step == FormingStep::idle) {
+      prompt_ = nullptr;
+    }
+    last_remaining_whole_seconds_ = -1;
+    notify_machine();
+  };
+  e.prompt = [this](const std::string& job, const std::string& step, const std::string& text,
+                    std::optional<Clock::time_point> deadline) {
+    prompt_ = Json{{"id", job}, {"step", step}, {"text", text}, {"deadline_seconds", nullptr}};
+    if (deadline) {
+      const double seconds = std::chrono::duration<double>(*deadline - clock_.now()).count();
+      prompt_["deadline_seconds"] = seconds;
+      prompt_["deadline_unix_ms"] =
+          unix_ms_now() + static_cast<std::int64_t>(seconds * 1000.0 / clock_.scale());
+    }
+    spdlog::info("job {}: operator prompt {}: {}", job, step, text);
+    server_.notify("prompt", "operator.prompt", prompt_, job);
+  };
+  e.finished = [this](const std::string& job, FormingEnd end, const std::string& reason) {
+    const JobState state = end == FormingEnd::done
+                               ? JobState::done
+                               : (end == FormingEnd::cancelled ? JobState::cancelled : JobState::failed);
+    set_job_state(job, state, reason);
+  };
+  e.latch_changed = [this](bool faulted, const std::string& reason) {
+    if (faulted) {
+      spdlog::error("machine faulted: {}", reason);
+    } else {
+      spdlog::info("fault latch cleared");
+    }
+    notify_machine();
+  };
+  return e;
+}
+
+void Daemon::start()
+{
+  controller_.drive_safe();  // before anything else: the previous run may have died with outputs on
+  std::filesystem::create_directories(config_.state_dir);
+  store_ = std::make_unique<JobStore>(config_.state_dir / "jobs.db");
+  controller_.drive_safe();  // again, now that the audit log can record it
+  const auto recovery = store_->recover();
+  for (const auto& id : recovery.interrupted) {
+    spdlog::warn("job {} was forming when the daemon stopped: interrupted, discard its sheet", id);
+  }
+  server_.listen();
+  running_ = true;
+  worker_ = std::thread([this] { planning_loop(); });
+  for (const auto& id : recovery.requeued) {
+    enqueue_plan(id);
+  }
+  controller_.tick();
+  schedule_tick();
+  spdlog::info("listening on {} ({}, time scale {})", config_.socket.path.string(), port_.describe(),
+               clock_.scale());
+}
+
+void Daemon::stop(const std::string& reason)
+{
+  if (!running_) {
+    return;
+  }
+  running_ = false;
+  if (controller_.step() != FormingStep::idle) {
+    controller_.fault(reason);
+  }
+  controller_.drive_safe();
+  tick_timer_.cancel();
+  server_.stop();
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    cancel_plan_ = true;
+  }
+  wake_.notify_all();
+  if (worker_.joinable()) {
+    worker_.join();
+  }
+}
+
+void Daemon::schedule_tick()
+{
+  auto wait = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double, std::milli>(config_.scan_period_ms));
+  if (auto deadline = controller_.next_deadline()) {
+    // Wake exactly at the end of a timed step, so heat time does not depend on the scan phase.
+    const auto clock_left = *deadline - clock_.now();
+    const auto real_left = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double, std::nano>(static_cast<double>(clock_left.count()) / clock_.scale()));
+    wait = std::max(std::chrono::steady_clock::duration::zero(), std::min(wait, real_left));
+  }
+  tick_timer_.expires_after(wait);
+  tick_timer_.async_wait([this](const std::error_code& ec) {
+    if (!ec && running_) {
+      on_tick();
+    }
+  });
+}
+
+void Daemon::on_tick()
+{
+  try {
+    controller_.tick();
+    if (auto remaining = controller_.remaining_seconds()) {
+      const int whole = static_cast<int>(std::ceil(*remaining));
+      if (whole != last_remaining_whole_seconds_) {
+        last_remaining_whole_seconds_ = whole;
+        server_.notify("job", "job.progress",
+                       Json{{"id", controller_.job_id()},
+                            {"phase", to_string(controller_.step())},
+                            {"remaining_seconds", *remaining}},
+                       controller_.job_id());
+      }
+    }
+  } catch (const std::exception& e) {
+    // An unexpected error stops the machine safely (Klipper's invoke_shutdown).
+    spdlog::critical("internal error in the machine loop: {}", e.what());
+    controller_.fault(fmt::format("internal error: {}", e.what()));
+  }
+  schedule_tick();
+}
+
+void Daemon::notify_machine()
+{
+  if (running_) {
+    server_.notify("machine", "machine.state", machine_status());
+  }
+}
+
+void Daemon::set_job_state(const std::string& id, JobState state, const std::string& reason)
+{
+  store_->set_state(id, state, reason);
+  if (!reason.empty()) {
+    spdlog::info("job {}: {} ({})", id, to_string(state), reason);
+  } else {
+    spdlog::info("job {}: {}", id, to_string(state));
+  }
+  server_.notify("job", "job.state", Json{{"id", id}, {"state", to_string(state)}, {"reason", reason}}, id);
+}
+
+Json Daemon::server_info() const
+{
+  return Json{{"name", "thermoformd"},
+              {"version", std::string(version())},
+              {"banner", version_banner()},
+              {"backend", port_.describe()},
+              {"simulated", port_.is_simulated()},
+              {"time_scale", clock_.scale()},
+              {"scan_period_ms", config_.scan_period_ms},
+              {"socket", config_.socket.path.string()},
+              {"pid", static_cast<std::int64_t>(::getpid())}};
+}
+
+Json Daemon::machine_status() const
+{
+  const auto& in = controller_.last_inputs();
+  Json status{{"faulted", controller_.faulted()},
+              {"fault_reason", controller_.fault_reason()},
+              {"step", to_string(controller_.step())},
+              {"job", controller_.job_id().empty() ? Json(nullptr) : Json(controller_.job_id())},
+              {"heater", controller_.heater_commanded()},
+              {"pump", controller_.pump_commanded()},
+              {"heater_cap_seconds", controller_.supervisor().cap_seconds()},
+              {"inputs",
+               {{"connected", in.connected},
+                {"clip_height_mm", in.clip_height_mm},
+                {"container_present", in.container_present},
+                {"estop_pressed", in.estop_pressed},
+                {"heater_on", in.heater_on},
+                {"pump_on", in.pump_on},
+                {"error", in.error}}},
+              {"prompt", prompt_}};
+  if (auto remaining = controller_.remaining_seconds()) {
+    status["remaining_seconds"] = *remaining;
+  } else {
+    status["remaining_seconds"] = nullptr;
+  }
+  return status;
+}
+
+Json Daemon::job_json(const JobRecord& job, bool with_history) const
+{
+  Json out{{"id", job.id},
+           {"state", to_string(job.state)},
+           {"reason", job.reason},
+           {"job", protocol::to_json(job.spec)},
+           {"progress", job.progress},
+           {"material_hash", job.material_hash},
+           {"plan_dir", job.plan_dir},
+           {"outputs", job.plan_result},
+           {"created_unix_ms", job.created_unix_ms},
+           {"updated_unix_ms", job.updated_unix_ms}};
+  if (with_history) {
+    Json history = Json::array();
+    for (const auto& h : store_->history(job.id)) {
+      history.push_back(Json{{"state", to_string(h.state)}, {"reason", h.reason}, {"unix_ms", h.unix_ms}});
+    }
+    out["history"] = history;
+  }
+  return out;
+}
+
+protocol::JobSpec Daemon::validate_job(const nlohmann::json& job, const std::filesystem::path& base_dir)
+{
+  auto spec = protocol::resolve_job_paths(protocol::parse_job_spec(job), base_dir, config_.allowed_roots);
+  for (const auto& [field, path] : {std::pair{"model", spec.model}, std::pair{"texture", spec.texture}}) {
+    if (!path.empty() && !std::filesystem::is_regular_file(path)) {
+      throw RpcError(ErrorCode::invalid_job, fmt::format("job.{}: {}: no such file", field, path),
+                     Json{{"field", field}});
+    }
+  }
+  try {
+    (void)planner_.material(spec.material);
+  } catch (const std::exception& e) {
+    throw RpcError(ErrorCode::invalid_job, fmt::format("job.material: {}", e.what()),
+                   Json{{"field", "material"}});
+  }
+  return spec;
+}
+
+JobRecord Daemon::submit(const protocol::JobSpec& resolved_spec)
+{
+  auto record = store_->create(resolved_spec);
+  spdlog::info("job {} submitted ({})", record.id, resolved_spec.model);
+  server_.notify("job", "job.state", Json{{"id", record.id}, {"state", "submitted"}, {"reason", ""}},
+                 record.id);
+  enqueue_plan(record.id);
+  return record;
+}
+
+void Daemon::enqueue_plan(const std::string& id)
+{
+  {
+    std::lock_guard lock(mutex_);
+    plan_queue_.push_back(id);
+  }
+  wake_.notify_one();
+}
+
+void Daemon::planning_loop()
+{
+  for (;;) {
+    std::string id;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [this] { return stopping_ || !plan_queue_.empty(); });
+      if (stopping_) {
+        return;
+      }
+      id = plan_queue_.front();
+      plan_queue_.pop_front();
+      planning_job_ = id;
+      cancel_plan_ = false;
+    }
+    // The store belongs to the event loop: read and write it there, and wait for the answer.
+    auto fetched = std::make_shared<std::promise<std::optional<JobRecord>>>();
+    auto future = fetched->get_future();
+    asio::post(io_, [this, id, fetched] {
+      auto job = store_->get(id);
+      if (job && job->state == JobState::submitted) {
+        set_job_state(id, JobState::planning);
+        fetched->set_value(job);
+      } else {
+        fetched->set_value(std::nullopt);
+      }
+    });
+    while (future.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
+      std::lock_guard lock(mutex_);
+      if (stopping_) {
+        return;  // the event loop may no longer run to answer
+      }
+    }
+    auto job = future.get();
+    if (!job) {
+      continue;
+    }
+    const std::filesystem::path out_dir =
+        job->spec.output_dir.empty() ? config_.output_dir / id : std::filesystem::path(job->spec.output_dir);
+    auto last_report = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+    auto progress = [&](double fraction, const std::string& message) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_report < std::chrono::milliseconds(100) && fraction < 1.0) {
+        return;
+      }
+      last_report = now;
+      asio::post(io_, [this, id, fraction, message] {
+        store_->set_progress(id, fraction);
+        server_.notify("job", "job.progress",
+                       Json{{"id", id}, {"phase", "planning"}, {"fraction", fraction}, {"message", message}},
+                       id);
+      });
+    };
+    try {
+      PlanOutcome outcome = planner_.plan(*job, out_dir, progress, cancel_plan_);
+      asio::post(io_, [this, id, outcome, out_dir] {
+        auto current = store_->get(id);
+        if (current && current->state == JobState::planning) {
+          store_->set_plan(id, outcome.material_hash, out_dir.string(), outcome.outputs);
+          set_job_state(id, JobState::planned);
+        }
+      });
+    } catch (const std::exception& e) {
+      const std::string why = e.what();
+      asio::post(io_, [this, id, why] {
+        auto current = store_->get(id);
+        if (current && current->state == JobState::planning) {
+          set_job_state(id, JobState::failed, "planning: " + why);
+        }
+      });
+    }
+    std::lock_guard lock(mutex_);
+    planning_job_.clear();
+  }
+}
+
+Json Daemon::job_form(const std::string& id)
+{
+  auto job = store_->get(id);
+  if (!job) {
+    throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
+  }
+  if (job->state != JobState::planned) {
+    throw RpcError(ErrorCode::invalid_state,
+                   fmt::format("job {} is {}: only a planned job can be formed", id, to_string(job->state)));
+  }
+  MaterialInfo material;
+  try {
+    material = planner_.material(job->spec.material);
+  } catch (const std::exception& e) {
+    throw RpcError(ErrorCode::profile_mismatch, fmt::format("material {}: {}", job->spec.material, e.what()));
+  }
+  if (material.content_hash != job->material_hash) {
+    throw RpcError(
+        ErrorCode::profile_mismatch,
+        fmt::format("material {} changed since job {} was planned (plan used {}, the profile is now {}): "
+                    "the pattern was computed for other parameters; submit the job again",
+                    job->spec.material, id, job->material_hash, material.content_hash));
+  }
+  if (controller_.faulted()) {
+    throw RpcError(ErrorCode::machine_faulted,
+                   fmt::format("machine is faulted ({}): machine.reset first", controller_.fault_reason()));
+  }
+  if (controller_.step() != FormingStep::idle) {
+    throw RpcError(ErrorCode::machine_busy,
+                   fmt::format("machine is busy forming job {}", controller_.job_id()));
+  }
+  set_job_state(id, JobState::forming);
+  if (auto why = controller_.start(id, material.recipe)) {
+    set_job_state(id, JobState::planned, "forming refused: " + *why);
+    throw RpcError(ErrorCode::invalid_state, *why);
+  }
+  return Json{{"id", id},
+              {"state", "forming"},
+              {"heat_seconds", material.recipe.heat_seconds},
+              {"transfer_limit_seconds", material.recipe.transfer_limit_seconds},
+              {"vacuum_hold_seconds", material.recipe.vacuum_hold_seconds}};
+}
+
+Json Daemon::job_cancel(const std::string& id)
+{
+  auto job = store_->get(id);
+  if (!job) {
+    throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
+  }
+  if (is_final(job->state)) {
+    throw RpcError(ErrorCode::invalid_state, fmt::format("job {} is already {}", id, to_string(job->state)));
+  }
+  if (job->state == JobState::forming) {
+    if (auto why = controller_.cancel(id)) {
+      throw RpcError(ErrorCode::invalid_state, *why);
+    }
+    return Json{{"id", id}, {"state", "cancelled"}};
+  }
+  {
+    std::lock_guard lock(mutex_);
+    if (planning_job_ == id) {
+      cancel_plan_ = true;
+    }
+    std::erase(plan_queue_, id);
+  }
+  set_job_state(id, JobState::cancelled, "cancelled by the operator");
+  return Json{{"id", id}, {"state", "cancelled"}};
+}
+
+Json Daemon::handle(ClientSession& session, const protocol::Request& request)
+{
+  const auto& m = request.method;
+  const Json& p = request.params;
+  if (!p.is_object()) {
+    throw RpcError(ErrorCode::invalid_params, "params: expected an object");
+  }
+  if (m == "server.info") {
+    protocol::reject_unknown_fields(p, {}, "params");
+    return server_info();
+  }
+  if (m == "machine.status") {
+    protocol::reject_unknown_fields(p, {}, "params");
+    return machine_status();
+  }
+  if (m == "machine.estop") {
+    protocol::reject_unknown_fields(p, {}, "params");
+    controller_.fault("e-stop requested by an operator");
+    return machine_status();
+  }
+  if (m == "machine.reset") {
+    protocol::reject_unknown_fields(p, {}, "params");
+    if (auto why = controller_.reset()) {
+      throw RpcError(ErrorCode::unsafe_inputs, "reset refused: " + *why);
+    }
+    return machine_status();
+  }
+  if (m == "job.submit") {
+    protocol::reject_unknown_fields(p, {"job", "base_dir"}, "params");
+    const Json& job = protocol::require_field(p, "job");
+    const auto base = protocol::optional_string(p, "base_dir").value_or("/");
+    if (!std::filesystem::path(base).is_absolute()) {
+      throw RpcError(ErrorCode::invalid_params, "base_dir: must be an absolute path",
+                     Json{{"field", "base_dir"}});
+    }
+    return job_json(submit(validate_job(job, base)), false);
+  }
+  if (m == "job.list") {
+    protocol::reject_unknown_fields(p, {"state"}, "params");
+    auto filter = protocol::optional_string(p, "state");
+    if (filter) {
+      try {
+        (void)job_state_from_string(*filter);
+      } catch (const std::invalid_argument&) {
+        throw RpcError(ErrorCode::invalid_params, fmt::format("state: \"{}\" is not a job state", *filter),
+                       Json{{"field", "state"}});
+      }
+    }
+    Json jobs = Json::array();
+    for (const auto& job : store_->list()) {
+      if (!filter || *filter == to_string(job.state)) {
+        jobs.push_back(job_json(job, false));
+      }
+    }
+    return Json{{"jobs", jobs}};
+  }
+  if (m == "job.get") {
+    protocol::reject_unknown_fields(p, {"id"}, "params");
+    const auto id = protocol::require_string(p, "id");
+    auto job = store_->get(id);
+    if (!job) {
+      throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
+    }
+    return job_json(*job, true);
+  }
+  if (m == "job.cancel") {
+    protocol::reject_unknown_fields(p, {"id"}, "params");
+    return job_cancel(protocol::require_string(p, "id"));
+  }
+  if (m == "job.form") {
+    protocol::reject_unknown_fields(p, {"id"}, "params");
+    return job_form(protocol::require_string(p, "id"));
+  }
+  if (m == "operator.confirm") {
+    protocol::reject_unknown_fields(p, {"id", "step"}, "params");
+    const auto id = protocol::require_string(p, "id");
+    const auto step = protocol::require_string(p, "step");
+    if (!store_->get(id)) {
+      throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
+    }
+    if (auto why = controller_.confirm(id, step)) {
+      throw RpcError(controller_.faulted() ? ErrorCode::machine_faulted : ErrorCode::invalid_state, *why);
+    }
+    return Json{{"id", id}, {"step", step}, {"accepted", true}};
+  }
+  if (m == "events.subscribe") {
+    protocol::reject_unknown_fields(p, {"topics", "job"}, "params");
+    std::set<std::string> topics{"job", "machine", "prompt"};
+    if (p.contains("topics")) {
+      if (!p["topics"].is_array()) {
+        throw RpcError(ErrorCode::invalid_params, "topics: expected an array of strings",
+                       Json{{"field", "topics"}});
+      }
+      topics.clear();
+      for (const auto& t : p["topics"]) {
+        if (!t.is_string() || (t != "job" && t != "machine" && t != "prompt")) {
+          throw RpcError(ErrorCode::invalid_params, "topics: each must be \"job\", \"machine\" or \"prompt\"",
+                         Json{{"field", "topics"}});
+        }
+        topics.insert(t.get<std::string>());
+      }
+    }
+    session.topics = topics;
+    session.job_filter = protocol::optional_string(p, "job");
+    return Json{{"topics", topics}, {"job", session.job_filter ? Json(*session.job_filter) : Json(nullptr)}};
+  }
+  throw RpcError(ErrorCode::method_not_found, fmt::format("unknown method \"{}\"", m));
+}
+
+}  // namespace thermoform::daemon_core
