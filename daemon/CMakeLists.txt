@@ -9,13 +9,13 @@ target_include_directories(thermoform_daemon_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_compile_definitions(thermoform_daemon_core PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_daemon_core
-  PUBLIC thermoform::sim thermoform::drivers thermoform::protocol thermoform::asio
-  PRIVATE thermoform::warnings spdlog::spdlog fmt::fmt SQLite::SQLite3
+  PUBLIC thermoform::sim thermoform::drivers thermoform::protocol thermoform::asio spdlog::spdlog
+  PRIVATE thermoform::warnings fmt::fmt SQLite::SQLite3
           PkgConfig::SYSTEMD)
 
 add_executable(thermoformd apps/thermoformd_main.cpp)
 target_link_libraries(thermoformd PRIVATE thermoform::daemon_core thermoform::warnings
-  CLI11::CLI11 spdlog::spdlog)
+  CLI11::CLI11 spdlog::spdlog fmt::fmt PkgConfig::SYSTEMD)
 
 # The operator CLI speaks only the protocol; it never links the daemon's internals.
 add_executable(thermoformctl apps/thermoformctl_main.cpp)

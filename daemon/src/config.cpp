@@ -149,13 +149,10 @@ DaemonConfig parse_config(const nlohmann::json& document, const std::string& nam
   top.number("prompt_timeout_seconds", config.prompt_timeout_seconds, 1.0, 86400.0);
   if (const json* clip = top.find("clip")) {
     Reader r(*clip, name, "clip.");
-    r.number("down_max_mm", config.clip.down_max_mm, 0.0, 500.0);
-    r.number("raised_min_mm", config.clip.raised_min_mm, 0.0, 500.0);
+    // Clip positions come from the device config (drivers' ClipGeometry); only the
+    // "moved while heating" tolerance is the daemon's.
     r.number("moved_tolerance_mm", config.clip.moved_tolerance_mm, 0.0, 100.0);
     r.finish();
-    if (config.clip.raised_min_mm <= config.clip.down_max_mm) {
-      r.fail("raised_min_mm", "must be above down_max_mm");
-    }
   }
   top.string("log_level", config.log_level);
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "critical", "off"};

@@ -179,6 +179,11 @@ std::optional<std::string> FormingController::reset()
     port_.all_off();
     return std::string("heater or pump readback is still on");
   }
+  try {
+    port_.clear_device_faults();
+  } catch (const std::exception& e) {
+    return fmt::format("clearing the device's latched cut-offs failed: {}", e.what());
+  }
   faulted_ = false;
   fault_reason_.clear();
   if (events_.latch_changed) {
@@ -197,6 +202,9 @@ std::optional<std::string> FormingController::preflight_problem() const
   }
   if (inputs_.estop_pressed) {
     return std::string("e-stop is pressed");
+  }
+  if (!inputs_.device_fault.empty()) {
+    return inputs_.device_fault + ": machine.reset clears it";
   }
   if (inputs_.heater_on) {
     return std::string("the heater is on");
@@ -328,6 +336,10 @@ void FormingController::tick()
     if (!faulted_ || step_ != FormingStep::idle) {
       fault("e-stop pressed");
     }
+    return;
+  }
+  if (!inputs_.device_fault.empty() && (!faulted_ || step_ != FormingStep::idle)) {
+    fault(inputs_.device_fault);
     return;
   }
   if (step_ == FormingStep::idle && !faulted_ && (inputs_.heater_on || inputs_.pump_on) && !heater_cmd_ &&

@@ -12,7 +12,11 @@ namespace thermoform::daemon_core::testing {
 
 class FakeMachine final : public MachinePort {
  public:
-  MachineInputs inputs{true, 0.0, false, false, false, false, ""};
+  MachineInputs inputs = [] {
+    MachineInputs in;
+    in.connected = true;
+    return in;
+  }();
   bool heater = false;
   bool pump = false;
   bool fail_outputs = false;

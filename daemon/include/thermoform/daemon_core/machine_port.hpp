@@ -5,16 +5,16 @@
 #include <chrono>
 #include <string>
 
+#include "thermoform/drivers/clock.hpp"
+
 namespace thermoform::daemon_core {
 
-/// Time as the sequencer sees it. Steady (never jumps); virtual in tests, scaled on mock backends.
-class Clock {
+/// Time as the sequencer sees it: the drivers' clock (so the mock backend shares it) plus its
+/// speed. Steady (never jumps); virtual in tests, accelerated on mock backends.
+class Clock : public drivers::Clock {
  public:
-  using duration = std::chrono::nanoseconds;
-  using time_point = std::chrono::time_point<std::chrono::steady_clock, duration>;
-  virtual ~Clock() = default;
-  /// Current time on this clock.
-  [[nodiscard]] virtual time_point now() const = 0;
+  using duration = drivers::Duration;
+  using time_point = drivers::TimePoint;
   /// How many clock seconds pass per real second (1 on a real machine).
   [[nodiscard]] virtual double scale() const { return 1.0; }
 };
@@ -51,6 +51,7 @@ struct MachineInputs {
   bool heater_on = false;  ///< readback of the heater output
   bool pump_on = false;    ///< readback of the pump output
   std::string error;       ///< why the scan failed, when !connected
+  std::string device_fault;  ///< a latched device-side cut (watchdog, pulse limit), "" if none
 };
 
 /// The outputs and the device-side heater cut-off. Implementations throw std::runtime_error when
@@ -68,6 +69,8 @@ class MachinePort {
   virtual void arm_heater_pulse_limit(std::chrono::milliseconds limit) = 0;
   /// Heater and pump off, best effort, never throws.
   virtual void all_off() noexcept = 0;
+  /// Clears the device's latched cut-offs (watchdog, pulse limit) on reset. Throws on a device error.
+  virtual void clear_device_faults() {}
   /// One line naming the backend ("mock", "modbus-tcp 127.0.0.1:1502").
   [[nodiscard]] virtual std::string describe() const = 0;
   /// True for simulated backends: only they may run on an accelerated clock.

@@ -1,0 +1,50 @@
+#pragma once
+// The print-queue spool: job files dropped into <spool>/incoming are validated and submitted.
+
+#include <asio/io_context.hpp>
+#include <asio/posix/stream_descriptor.hpp>
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace thermoform::daemon_core {
+
+class Daemon;
+
+/// What happened to one spooled file.
+struct SpoolOutcome {
+  bool accepted = false;
+  std::string job_id;    ///< when accepted
+  std::string error;     ///< when rejected: the one-line reason (also in NAME.error.json)
+  std::filesystem::path moved_to;
+};
+
+/// Watches <spool>/incoming with inotify for files closed after writing or renamed in
+/// (IN_CLOSE_WRITE | IN_MOVED_TO): a file still being written is never read half-way. Each is
+/// validated (job schema, paths resolved against incoming/ and kept inside the allowed roots,
+/// material exists) and moved atomically to accepted/ (and submitted) or to rejected/ with
+/// NAME.error.json beside it. Names starting with '.' are ignored (write to .NAME, then rename).
+class Spool {
+ public:
+  Spool(asio::io_context& io, std::filesystem::path spool_dir, Daemon& daemon);
+  ~Spool();
+  /// Creates the directories, processes files already waiting, starts watching.
+  /// Throws std::runtime_error naming the directory.
+  void start();
+  void stop();
+  /// Validates and moves one file of incoming/ (exposed for tests).
+  SpoolOutcome process(const std::string& name);
+
+ private:
+  void read_events();
+
+  asio::io_context& io_;
+  std::filesystem::path dir_;
+  Daemon& daemon_;
+  int inotify_fd_ = -1;
+  std::optional<asio::posix::stream_descriptor> stream_;
+  std::array<char, 16384> buffer_{};
+};
+
+}  // namespace thermoform::daemon_core

@@ -1,0 +1,176 @@
+#include "thermoform/daemon_core/spool.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <sys/inotify.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "thermoform/daemon_core/daemon.hpp"
+
+namespace thermoform::daemon_core {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::uintmax_t max_job_file_bytes = 1 << 20;
+
+/// A free name in `dir` for `name` (adds .1, .2 ... so nothing already there is overwritten).
+fs::path free_name(const fs::path& dir, const std::string& name)
+{
+  fs::path candidate = dir / name;
+  for (int i = 1; fs::exists(fs::symlink_status(candidate)); ++i) {
+    candidate = dir / fmt::format("{}.{}", name, i);
+  }
+  return candidate;
+}
+
+void write_atomically(const fs::path& path, const std::string& text)
+{
+  const fs::path temp = path.parent_path() / ("." + path.filename().string() + ".tmp");
+  {
+    std::ofstream out(temp, std::ios::trunc);
+    out << text;
+    if (!out) {
+      throw std::runtime_error(fmt::format("{}: cannot write", temp.string()));
+    }
+  }
+  fs::rename(temp, path);
+}
+
+}  // namespace
+
+Spool::Spool(asio::io_context& io, fs::path spool_dir, Daemon& daemon)
+    : io_(io), dir_(std::move(spool_dir)), daemon_(daemon)
+{
+}
+
+Spool::~Spool() { stop(); }
+
+void Spool::start()
+{
+  for (const char* sub : {"incoming", "accepted", "rejected"}) {
+    std::error_code ec;
+    fs::create_directories(dir_ / sub, ec);
+    if (ec) {
+      throw std::runtime_error(fmt::format("{}: {}", (dir_ / sub).string(), ec.message()));
+    }
+  }
+  inotify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  if (inotify_fd_ < 0 ||
+      ::inotify_add_watch(inotify_fd_, (dir_ / "incoming").c_str(), IN_CLOSE_WRITE | IN_MOVED_TO) < 0) {
+    throw std::runtime_error(fmt::format("{}: inotify: {}", (dir_ / "incoming").string(), std::strerror(errno)));
+  }
+  stream_.emplace(io_, inotify_fd_);
+  // Files that arrived while the daemon was down were closed long ago.
+  std::vector<std::string> waiting;
+  for (const auto& entry : fs::directory_iterator(dir_ / "incoming")) {
+    const auto name = entry.path().filename().string();
+    if (entry.is_regular_file() && !name.starts_with(".")) {
+      waiting.push_back(name);
+    }
+  }
+  std::sort(waiting.begin(), waiting.end());
+  for (const auto& name : waiting) {
+    (void)process(name);
+  }
+  read_events();
+}
+
+void Spool::stop()
+{
+  if (stream_) {
+    std::error_code ignored;
+    stream_->close(ignored);  // closes inotify_fd_ too
+    stream_.reset();
+    inotify_fd_ = -1;
+  }
+}
+
+void Spool::read_events()
+{
+  stream_->async_read_some(asio::buffer(buffer_), [this](const std::error_code& ec, std::size_t n) {
+    if (ec) {
+      if (ec != asio::error::operation_aborted) {
+        spdlog::error("spool {}: inotify read failed: {}", dir_.string(), ec.message());
+      }
+      return;
+    }
+    std::size_t offset = 0;
+    while (offset + sizeof(inotify_event) <= n) {
+      inotify_event event{};
+      std::memcpy(&event, buffer_.data() + offset, sizeof(event));
+      std::string name;
+      if (event.len > 0) {
+        name = std::string(buffer_.data() + offset + sizeof(inotify_event));
+      }
+      offset += sizeof(inotify_event) + event.len;
+      if ((event.mask & IN_Q_OVERFLOW) != 0) {
+        spdlog::warn("spool {}: inotify queue overflowed; restart the daemon to pick up missed files",
+                     dir_.string());
+      }
+      if (!name.empty() && !name.starts_with(".") && (event.mask & IN_ISDIR) == 0) {
+        (void)process(name);
+      }
+    }
+    read_events();
+  });
+}
+
+SpoolOutcome Spool::process(const std::string& name)
+{
+  SpoolOutcome outcome;
+  const fs::path incoming = dir_ / "incoming";
+  const fs::path file = incoming / name;
+  if (!fs::is_regular_file(fs::symlink_status(file))) {
+    outcome.error = fmt::format("{}: not a regular file", file.string());
+    return outcome;  // gone already, or a symlink/dir: left alone
+  }
+  std::optional<protocol::JobSpec> spec;
+  try {
+    if (fs::file_size(file) > max_job_file_bytes) {
+      throw std::runtime_error(fmt::format("larger than {} bytes", max_job_file_bytes));
+    }
+    std::ifstream in(file);
+    std::stringstream text;
+    text << in.rdbuf();
+    nlohmann::json job;
+    try {
+      job = nlohmann::json::parse(text.str());
+    } catch (const nlohmann::json::parse_error& e) {
+      throw std::runtime_error(fmt::format("not valid JSON (byte {})", e.byte));
+    }
+    spec = daemon_.validate_job(job, incoming);
+  } catch (const std::exception& e) {
+    outcome.error = fmt::format("{}: {}", name, e.what());
+  }
+  try {
+    if (spec) {
+      outcome.moved_to = free_name(dir_ / "accepted", name);
+      fs::rename(file, outcome.moved_to);
+      const auto record = daemon_.submit(*spec);
+      outcome.accepted = true;
+      outcome.job_id = record.id;
+      spdlog::info("spool: {} accepted as job {}", name, record.id);
+    } else {
+      outcome.moved_to = free_name(dir_ / "rejected", name);
+      fs::rename(file, outcome.moved_to);
+      write_atomically(outcome.moved_to.string() + ".error.json",
+                       nlohmann::json{{"file", name}, {"error", outcome.error}}.dump(2) + "\n");
+      spdlog::warn("spool: rejected {}", outcome.error);
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("spool: {}: {}", name, e.what());
+    outcome.accepted = false;
+    outcome.error = e.what();
+  }
+  return outcome;
+}
+
+}  // namespace thermoform::daemon_core
