@@ -19,7 +19,9 @@ target_link_libraries(thermoformd PRIVATE thermoform::daemon_core thermoform::wa
 
 # The operator CLI speaks only the protocol; it never links the daemon's internals.
 add_executable(thermoformctl apps/thermoformctl_main.cpp)
+# The client is header-only (rpc_client.hpp): the CLI needs the daemon's include path, not its library.
+target_include_directories(thermoformctl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(thermoformctl PRIVATE thermoform::protocol thermoform::warnings
-  CLI11::CLI11 fmt::fmt)
+  CLI11::CLI11 fmt::fmt PkgConfig::SERIALPORT)
 
 install(TARGETS thermoformd thermoformctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

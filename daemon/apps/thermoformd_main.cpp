@@ -72,15 +72,15 @@ int main(int argc, char** argv)
     spdlog::set_level(spdlog::level::from_str(config.log_level));
     const auto devices = device_config(config, config_path);
     if (!std::filesystem::is_directory(config.profiles_dir / "materials")) {
-      throw std::runtime_error(config_path + ": profiles_dir: " + (config.profiles_dir / "materials").string() +
-                               " is not a directory");
+      throw std::runtime_error(config_path + ": profiles_dir: " +
+                               (config.profiles_dir / "materials").string() + " is not a directory");
     }
     clock = std::make_unique<td::ScaledSteadyClock>(config.time_scale);
     port = std::make_unique<td::DriversMachinePort>(drv::open_machine(devices, *clock));
     if (config.time_scale != 1.0 && !port->is_simulated()) {
       throw std::runtime_error(config_path + ": time_scale " + std::to_string(config.time_scale) +
-                               ": an accelerated clock is allowed only on a mock backend; " + port->describe() +
-                               " runs the recipe in real time");
+                               ": an accelerated clock is allowed only on a mock backend; " +
+                               port->describe() + " runs the recipe in real time");
     }
     config.clip = port->clip_limits(config.clip.moved_tolerance_mm);
     if (check_only) {

@@ -102,10 +102,12 @@ FormingEvents Daemon::forming_events()
 
 void Daemon::start()
 {
-  controller_.drive_safe();  // before anything else: the previous run may have died with outputs on
+  // The store opens first only so the audit log records the start-up "all off"; the first
+  // device contact is that all-off, followed at once by scanning (which feeds the device watchdog).
   std::filesystem::create_directories(config_.state_dir);
   store_ = std::make_unique<JobStore>(config_.state_dir / "jobs.db");
-  controller_.drive_safe();  // again, now that the audit log can record it
+  controller_.drive_safe();
+  controller_.tick();
   const auto recovery = store_->recover();
   for (const auto& id : recovery.interrupted) {
     spdlog::warn("job {} was forming when the daemon stopped: interrupted, discard its sheet", id);

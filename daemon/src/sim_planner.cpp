@@ -11,8 +11,8 @@ SimPlanner::SimPlanner(std::filesystem::path profiles_dir) : profiles_dir_(std::
 MaterialInfo SimPlanner::material(const std::string& name)
 {
   const auto profile = sim::resolve_material(name, profiles_dir_);
-  return MaterialInfo{profile.content_hash,
-                      HeatRecipe{profile.heat_seconds, profile.transfer_limit_seconds, profile.vacuum_hold_seconds}};
+  return MaterialInfo{profile.content_hash, HeatRecipe{profile.heat_seconds, profile.transfer_limit_seconds,
+                                                       profile.vacuum_hold_seconds}};
 }
 
 PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path&,

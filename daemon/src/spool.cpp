@@ -51,7 +51,10 @@ Spool::Spool(asio::io_context& io, fs::path spool_dir, Daemon& daemon)
 {
 }
 
-Spool::~Spool() { stop(); }
+Spool::~Spool()
+{
+  stop();
+}
 
 void Spool::start()
 {
@@ -65,7 +68,8 @@ void Spool::start()
   inotify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
   if (inotify_fd_ < 0 ||
       ::inotify_add_watch(inotify_fd_, (dir_ / "incoming").c_str(), IN_CLOSE_WRITE | IN_MOVED_TO) < 0) {
-    throw std::runtime_error(fmt::format("{}: inotify: {}", (dir_ / "incoming").string(), std::strerror(errno)));
+    throw std::runtime_error(
+        fmt::format("{}: inotify: {}", (dir_ / "incoming").string(), std::strerror(errno)));
   }
   stream_.emplace(io_, inotify_fd_);
   // Files that arrived while the daemon was down were closed long ago.

@@ -48,9 +48,9 @@ struct MachineInputs {
   double clip_height_mm = 0.0;     ///< sheet clip height above the bed
   bool container_present = false;  ///< model container on the bed
   bool estop_pressed = false;
-  bool heater_on = false;  ///< readback of the heater output
-  bool pump_on = false;    ///< readback of the pump output
-  std::string error;       ///< why the scan failed, when !connected
+  bool heater_on = false;    ///< readback of the heater output
+  bool pump_on = false;      ///< readback of the pump output
+  std::string error;         ///< why the scan failed, when !connected
   std::string device_fault;  ///< a latched device-side cut (watchdog, pulse limit), "" if none
 };
 

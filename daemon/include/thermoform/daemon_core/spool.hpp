@@ -1,9 +1,9 @@
 #pragma once
 // The print-queue spool: job files dropped into <spool>/incoming are validated and submitted.
 
+#include <array>
 #include <asio/io_context.hpp>
 #include <asio/posix/stream_descriptor.hpp>
-#include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -15,8 +15,8 @@ class Daemon;
 /// What happened to one spooled file.
 struct SpoolOutcome {
   bool accepted = false;
-  std::string job_id;    ///< when accepted
-  std::string error;     ///< when rejected: the one-line reason (also in NAME.error.json)
+  std::string job_id;  ///< when accepted
+  std::string error;   ///< when rejected: the one-line reason (also in NAME.error.json)
   std::filesystem::path moved_to;
 };
 
