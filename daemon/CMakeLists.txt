@@ -14,6 +14,8 @@ target_link_libraries(thermoform_daemon_core
           PkgConfig::SYSTEMD)
 
 add_executable(thermoformd apps/thermoformd_main.cpp)
+target_compile_definitions(thermoformd PRIVATE
+  THERMOFORMD_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/thermoform/thermoformd.json")
 target_link_libraries(thermoformd PRIVATE thermoform::daemon_core thermoform::warnings
   CLI11::CLI11 spdlog::spdlog fmt::fmt PkgConfig::SYSTEMD)
 
@@ -25,3 +27,26 @@ target_link_libraries(thermoformctl PRIVATE thermoform::protocol thermoform::war
   CLI11::CLI11 fmt::fmt PkgConfig::SERIALPORT)
 
 install(TARGETS thermoformd thermoformctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The unit names the default-prefix paths; an install to another prefix gets them rewritten.
+file(READ ${PROJECT_SOURCE_DIR}/systemd/thermoformd.service THERMOFORM_UNIT)
+string(REPLACE "/usr/local/bin" "${CMAKE_INSTALL_FULL_BINDIR}" THERMOFORM_UNIT "${THERMOFORM_UNIT}")
+string(REPLACE "/usr/local/etc/thermoform" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/thermoform" THERMOFORM_UNIT
+       "${THERMOFORM_UNIT}")
+string(REPLACE "/usr/local/share/doc/thermoform" "${CMAKE_INSTALL_FULL_DOCDIR}" THERMOFORM_UNIT "${THERMOFORM_UNIT}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.service "${THERMOFORM_UNIT}")
+file(READ ${PROJECT_SOURCE_DIR}/config/thermoformd.json THERMOFORM_DAEMON_CONFIG)
+string(REPLACE "/usr/local/share/thermoform" "${CMAKE_INSTALL_FULL_DATADIR}/thermoform" THERMOFORM_DAEMON_CONFIG
+       "${THERMOFORM_DAEMON_CONFIG}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.json "${THERMOFORM_DAEMON_CONFIG}")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/systemd/thermoformd.service ${PROJECT_SOURCE_DIR}/config/thermoformd.json)
+
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.service DESTINATION lib/systemd/system)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.json
+        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/thermoform)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/jobs ${PROJECT_SOURCE_DIR}/config/examples
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/thermoform/config OPTIONAL)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/protocol.md ${PROJECT_SOURCE_DIR}/docs/jobs.md
+              ${PROJECT_SOURCE_DIR}/docs/daemon.md
+        DESTINATION ${CMAKE_INSTALL_DOCDIR} OPTIONAL)

@@ -42,7 +42,7 @@ int main(int argc, char** argv)
 {
   CLI::App app{"thermoformd: thermoforming job service"};
   app.set_version_flag("--version", td::version_banner());
-  std::string config_path = "/etc/thermoform/thermoformd.json";
+  std::string config_path = THERMOFORMD_DEFAULT_CONFIG;
   bool check_only = false;
   double time_scale = 0.0;
   std::string socket_override;

@@ -1,0 +1,75 @@
+#include "thermoform/daemon_core/config.hpp"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "thermoform/protocol/job_spec.hpp"
+
+using namespace thermoform::daemon_core;
+using nlohmann::json;
+
+namespace {
+std::string error_of(const json& doc)
+{
+  try {
+    (void)parse_config(doc, "thermoformd.json", "/etc/thermoform");
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+}  // namespace
+
+TEST(DaemonConfig, TheShippedConfigLoads)
+{
+  auto config = load_config(THERMOFORM_SOURCE_DIR "/config/thermoformd.json");
+  EXPECT_EQ(config.socket.path, "/run/thermoform/thermoformd.sock");
+  EXPECT_EQ(config.socket.mode, 0660U);
+  EXPECT_EQ(config.socket.group, "thermoform");
+  EXPECT_EQ(config.time_scale, 1.0) << "the shipped config runs the recipe in real time";
+  EXPECT_FALSE(config.allowed_roots.empty());
+}
+
+TEST(DaemonConfig, RejectsUnknownKeysAndBadValuesNamingThem)
+{
+  EXPECT_EQ(error_of({{"sockett", json::object()}}), "thermoformd.json: sockett: unknown key");
+  EXPECT_EQ(error_of({{"socket", {{"pth", "/x"}}}}), "thermoformd.json: socket.pth: unknown key");
+  EXPECT_EQ(error_of({{"socket", {{"mode", "999"}}}}),
+            "thermoformd.json: socket.mode: expected an octal string like \"0660\", got \"999\"");
+  EXPECT_EQ(error_of({{"scan_period_ms", "fast"}}),
+            "thermoformd.json: scan_period_ms: expected a number, got string");
+  EXPECT_EQ(error_of({{"time_scale", 0.5}}), "thermoformd.json: time_scale: 0.5 is outside [1, 1000]");
+  EXPECT_EQ(error_of({{"clip", {{"down_max_mm", 3}}}}), "thermoformd.json: clip.down_max_mm: unknown key");
+  EXPECT_NE(error_of({{"log_level", "loud"}}).find("log_level"), std::string::npos);
+  EXPECT_EQ(error_of(json::array()), "thermoformd.json: expected an object, got array");
+}
+
+TEST(DaemonConfig, RelativePathsResolveAgainstTheFilesDirectory)
+{
+  auto config =
+      parse_config({{"state_dir", "state"}, {"device", "devices/mock.json"}}, "x", "/etc/thermoform");
+  EXPECT_EQ(config.state_dir, "/etc/thermoform/state");
+  EXPECT_EQ(config.device, "/etc/thermoform/devices/mock.json");
+}
+
+TEST(DaemonConfig, AMissingFileNamesIt)
+{
+  try {
+    (void)load_config("/nonexistent/thermoformd.json");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/thermoformd.json"), std::string::npos);
+  }
+}
+
+TEST(ExampleJob, TheShippedJobFileIsValidAndItsFilesExist)
+{
+  const std::filesystem::path jobs = THERMOFORM_SOURCE_DIR "/config/jobs";
+  auto spec = thermoform::protocol::parse_job_spec(json::parse(std::ifstream(jobs / "example.json")));
+  auto resolved = thermoform::protocol::resolve_job_paths(spec, jobs, {THERMOFORM_SOURCE_DIR "/config"});
+  EXPECT_TRUE(std::filesystem::is_regular_file(resolved.model)) << resolved.model;
+  EXPECT_TRUE(std::filesystem::is_regular_file(resolved.texture)) << resolved.texture;
+  EXPECT_TRUE(std::filesystem::is_regular_file(
+      std::filesystem::path(THERMOFORM_SOURCE_DIR "/config/materials") / (spec.material + ".json")));
+}

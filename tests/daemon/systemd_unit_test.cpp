@@ -1,0 +1,85 @@
+// The service unit passes systemd's own checks: security exposure <= 2.0 and a clean verify.
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <regex>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Output {
+  int status = -1;
+  std::string text;
+};
+
+Output run(const std::string& command)
+{
+  Output out;
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) {
+    return out;
+  }
+  std::array<char, 4096> buffer{};
+  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) {
+    out.text += buffer.data();
+  }
+  out.status = ::pclose(pipe);
+  return out;
+}
+
+const std::string unit = THERMOFORM_SOURCE_DIR "/systemd/thermoformd.service";
+
+bool have_systemd_analyze()
+{
+  return run("command -v systemd-analyze").status == 0;
+}
+
+}  // namespace
+
+TEST(SystemdUnit, SecurityExposureIsAtMostTwo)
+{
+  if (!have_systemd_analyze()) {
+    GTEST_SKIP() << "systemd-analyze is not installed";
+  }
+  auto out = run("systemd-analyze security --offline=true " + unit);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out.text, m, std::regex(R"(Overall exposure level for \S+: ([0-9.]+))")))
+      << out.text;
+  EXPECT_LE(std::stod(m[1]), 2.0) << out.text;
+}
+
+TEST(SystemdUnit, VerifiesCleanInATemporaryRoot)
+{
+  if (!have_systemd_analyze()) {
+    GTEST_SKIP() << "systemd-analyze is not installed";
+  }
+  // verify checks that ExecStart exists: give it a root where the installed path exists,
+  // with the distribution's units (sysinit.target, ...) beside ours.
+  const fs::path root = fs::temp_directory_path() / ("tf_unit_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "usr/local/bin");
+  fs::create_directories(root / "etc/systemd/system");
+  fs::create_directories(root / "usr/lib/systemd");
+  const fs::path binary = THERMOFORM_BINARY_DIR "/daemon/thermoformd";
+  if (!fs::exists(binary) || !fs::is_directory("/usr/lib/systemd/system")) {
+    fs::remove_all(root);
+    GTEST_SKIP() << "needs the built thermoformd and /usr/lib/systemd/system";
+  }
+  fs::copy_file(binary, root / "usr/local/bin/thermoformd");
+  fs::copy(unit, root / "etc/systemd/system/thermoformd.service");
+  ASSERT_EQ(run("cp -a /usr/lib/systemd/system " + (root / "usr/lib/systemd/").string()).status, 0);
+  auto out = run("systemd-analyze verify --root=" + root.string() + " thermoformd.service");
+  fs::remove_all(root);
+  if (out.text.find("Failed to connect") != std::string::npos ||
+      out.text.find("Failed to initialize manager") != std::string::npos) {
+    GTEST_SKIP() << "systemd-analyze verify cannot run in this container: " << out.text;
+  }
+  EXPECT_EQ(out.status, 0) << out.text;
+  EXPECT_EQ(out.text, "") << "verify should print nothing for a clean unit";
+}
