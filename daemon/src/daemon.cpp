@@ -284,6 +284,13 @@ protocol::JobSpec Daemon::validate_job(const nlohmann::json& job, const std::fil
     throw RpcError(ErrorCode::invalid_job, fmt::format("job.material: {}", e.what()),
                    Json{{"field", "material"}});
   }
+  try {
+    JobRecord probe;
+    probe.spec = spec;
+    planner_.check_plan_options(probe);
+  } catch (const std::exception& e) {
+    throw RpcError(ErrorCode::invalid_job, e.what());
+  }
   return spec;
 }
 

@@ -41,6 +41,9 @@ class PlanningBackend {
   virtual ~PlanningBackend() = default;
   /// The material profile `name` as it is now. Throws std::exception with a one-line message.
   [[nodiscard]] virtual MaterialInfo material(const std::string& name) = 0;
+  /// Checks what can be checked before planning (plan options, machine profile). Throws
+  /// std::exception with a one-line message naming the field.
+  virtual void check_plan_options(const JobRecord& /*job*/) {}
   /// Plans `job` into out_dir (runs on a worker thread). progress(fraction in [0,1], message) may be
   /// called from that thread; stop when `cancel` becomes true. Throws std::exception on failure.
   [[nodiscard]] virtual PlanOutcome plan(const JobRecord& job, const std::filesystem::path& out_dir,

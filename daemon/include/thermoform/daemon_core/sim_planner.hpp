@@ -13,6 +13,8 @@ class SimPlanner final : public PlanningBackend {
   explicit SimPlanner(std::filesystem::path profiles_dir);
   /// The material profile as it is on disk now (its content hash and heat recipe). Throws sim::InputError.
   [[nodiscard]] MaterialInfo material(const std::string& name) override;
+  /// Checks the job's plan options and machine profile (at submit time). Throws sim::InputError.
+  void check_plan_options(const JobRecord& job) override;
   /// Runs the simulation for the job and writes its outputs to out_dir.
   [[nodiscard]] PlanOutcome plan(const JobRecord& job, const std::filesystem::path& out_dir,
                                  const std::function<void(double, const std::string&)>& progress,
