@@ -31,7 +31,7 @@ int DistanceCache::update(const Positions3& x, const std::vector<char>& mask, do
       if (valid_[v] != 0 && (query_mm_[v] == p || distance_lower_bound(v, p) >= radius_mm)) {
         continue;
       }
-      samples_[v] = target_.nearest(p);
+      samples_[v] = target_.nearest_from(p, valid_[v] != 0 ? samples_[v].mold_face : -1);
       query_mm_[v] = p;
       valid_[v] = 1;
       ++queries;
@@ -48,7 +48,7 @@ int DistanceCache::update(const Positions3& x, const std::vector<char>& mask, do
 
 const SurfaceSample& DistanceCache::refresh(int v, const Eigen::Vector3d& point_mm)
 {
-  samples_[v] = target_.nearest(point_mm);
+  samples_[v] = target_.nearest_from(point_mm, valid_[v] != 0 ? samples_[v].mold_face : -1);
   query_mm_[v] = point_mm;
   valid_[v] = 1;
   ++query_count_;
