@@ -253,6 +253,18 @@ void AirPocketTracker::choose_last_vertex(AirPocket& pocket, const Positions3& p
     }
   }
   pocket.last_vertex = best;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (int v : pocket.region_vertices) {
+    const int step = attached[v] < 0 ? std::numeric_limits<int>::max() : attached[v];
+    if (step == best_step) {
+      sum += positions.row(v).transpose();
+      ++count;
+    }
+  }
+  pocket.closing_point_mm = best_step == std::numeric_limits<int>::max() || count == 0
+                                ? Eigen::Vector3d(positions.row(best).transpose())
+                                : Eigen::Vector3d(sum / count);
 }
 
 void AirPocketTracker::death(int id, bool closed, const StepState& state)
@@ -398,6 +410,7 @@ void merge_subtree(AirPocketForest& forest, int id, double threshold_mm3)
   AirPocket& self = forest.pockets[id];
   // A pocket whose branches were all trimmed is vented where its largest branch closed.
   self.vent_vertex = biggest < 0 ? self.last_vertex : forest.pockets[biggest].vent_vertex;
+  self.vent_point_mm = biggest < 0 ? self.closing_point_mm : forest.pockets[biggest].vent_point_mm;
 }
 
 void drop_subtree(AirPocketForest& forest, int id)

@@ -60,8 +60,8 @@ PatternPlanResult PatternPlan::write(const std::filesystem::path& dir, const Mol
   Stopwatch watch;
 
   r.forest = tracker_.forest(formed.positions_mm);
-  mark_plate_vented(r.forest, sheet_.triangles, formed.positions_mm, machine.plate_hole_pitch_mm, machine.working_area_x_mm,
-                    machine.working_area_y_mm, target);
+  mark_plate_vented(r.forest, sheet_.triangles, formed.positions_mm, machine.plate_hole_pitch_mm,
+                    machine.working_area_x_mm, machine.working_area_y_mm, target);
   merge_small_pockets(r.forest, options_.vent_threshold_mm3);
   r.pockets_seconds = tracker_.seconds() + watch.lap();
   r.pockets_raw = r.forest.raw_count();

@@ -21,11 +21,13 @@ VentPlan place_vents(const AirPocketForest& forest, const Positions3& final_posi
       ++plan.plate_vented_pockets;
       continue;
     }
-    if (pocket.vent_vertex < 0) {
+    if (pocket.vent_vertex < 0 || pocket.vent_vertex >= final_positions_mm.rows()) {
       plan.warnings.push_back(fmt::format("air pocket {}: no closing vertex recorded; no vent placed", id));
       continue;
     }
-    const Eigen::Vector3d at = final_positions_mm.row(pocket.vent_vertex).transpose();
+    // The closing point is a centroid of sheet vertices on the floor; on a concave
+    // floor it lies just above it, and its nearest mold point is the floor's bottom.
+    const Eigen::Vector3d at = pocket.vent_point_mm;
     const SurfaceSample s = target.nearest(at);
     if (s.mold_face < 0) {
       plan.warnings.push_back(

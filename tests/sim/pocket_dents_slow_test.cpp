@@ -32,7 +32,7 @@ MaterialProfile material()
   return m;
 }
 
-Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 4.0)
+Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 2.0)
 {
   MachineProfile machine;
   const MoldDistance distance(mold);

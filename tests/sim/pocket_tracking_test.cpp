@@ -64,6 +64,7 @@ TEST(PocketTracking, OneDentIsOnePocketClosingAtItsDeepestPoint)
   ASSERT_EQ(r.forest.vent_leaves(), std::vector<int>{0});
   const Eigen::Vector3d last = r.formed.positions_mm.row(p.vent_vertex).transpose();
   EXPECT_LT((last - Eigen::Vector3d(3.0, -2.0, -3.0)).norm(), 1.0);
+  EXPECT_LT((p.vent_point_mm - Eigen::Vector3d(3.0, -2.0, -3.0)).norm(), 1.0);
   EXPECT_NEAR(p.volume_mm3, cap_volume(10.0, 3.0), 0.1 * cap_volume(10.0, 3.0));
 }
 

@@ -20,7 +20,8 @@ namespace fs = std::filesystem;
 using testing::BruteForceMold;
 
 // A forest of one kept leaf per (vertex, volume) pair, over `positions`.
-AirPocketForest leaves(const std::vector<std::pair<int, double>>& vertex_and_volume)
+AirPocketForest leaves(const Positions3& positions,
+                       const std::vector<std::pair<int, double>>& vertex_and_volume)
 {
   AirPocketForest forest;
   for (const auto& [vertex, volume] : vertex_and_volume) {
@@ -28,6 +29,7 @@ AirPocketForest leaves(const std::vector<std::pair<int, double>>& vertex_and_vol
     p.id = static_cast<int>(forest.pockets.size());
     p.volume_mm3 = volume;
     p.last_vertex = vertex;
+    p.closing_point_mm = positions.row(vertex).transpose();
     forest.pockets.push_back(p);
   }
   merge_small_pockets(forest, 1.0);
@@ -47,7 +49,7 @@ TEST(VentPlacement, VentSitsOnTheMoldUnderTheClosingVertexInModelCoordinates)
   positions << 3.0, -4.0, 20.1,  // just above the top
       0.0, 0.0, 30.0,            // unused
       25.0, 0.0, 0.05;           // over the bed, outside the box
-  AirPocketForest forest = leaves({{0, 50.0}, {2, 20.0}});
+  AirPocketForest forest = leaves(positions, {{0, 50.0}, {2, 20.0}});
   Placement placement;
   placement.scale = 2.0;  // the model was in cm/2
   placement.offset_mm = Eigen::Vector3d(1.0, 2.0, 0.0);
@@ -70,7 +72,7 @@ TEST(VentPlacement, LargePocketsAskForMoreHolesAndPlateVentedOnesForNone)
   const BruteForceMold target(box.vertices_mm, box.faces);
   Positions3 positions(2, 3);
   positions << 0.0, 0.0, 20.0, 5.0, 5.0, 20.0;
-  AirPocketForest forest = leaves({{0, 250000.0}, {1, 30.0}});
+  AirPocketForest forest = leaves(positions, {{0, 250000.0}, {1, 30.0}});
   forest.pockets[1].plate_vented = true;
   MachineProfile machine;  // 100 cm^3/s
   const VentPlan plan = place_vents(forest, positions, target, machine, Placement{}, VentOptions{1.0});

@@ -29,12 +29,16 @@ struct AirPocket {
   std::vector<int> region_vertices;
   Positions3 birth_positions_mm;
   int last_vertex = -1;  ///< leaves: the sheet vertex that attached last (where a vent goes)
+  /// Leaves: centroid of the final positions of the vertices that attached in
+  /// the closing step (on a grid several close at once around the deepest point).
+  Eigen::Vector3d closing_point_mm = Eigen::Vector3d::Zero();
   // Filled by merge_small_pockets():
   double merged_volume_mm3 = 0.0;  ///< own volume plus that of the pockets merged into it
   bool kept = false;               ///< survives merging (false: merged into its parent or dropped)
   bool dropped = false;            ///< part of a whole tree below the threshold
   int vent_vertex = -1;            ///< kept pockets without kept children: vertex the vent goes under
-  bool plate_vented = false;       ///< vented through the fixing plate (see mark_plate_vented)
+  Eigen::Vector3d vent_point_mm = Eigen::Vector3d::Zero();  ///< ... and the closing point it stands for
+  bool plate_vented = false;  ///< vented through the fixing plate (see mark_plate_vented)
 };
 
 /// The forest of all pockets seen during the vacuum stage.
