@@ -11,14 +11,13 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "thermoform/drivers/device_config.hpp"
 #include "thermoform/drivers/machine_io.hpp"
-
-extern char** environ;
 
 namespace td = thermoform::drivers;
 
@@ -48,6 +47,7 @@ int spawn_mockdev(const std::string& path, Child& child)
   posix_spawn_file_actions_addclose(&actions, fds[0]);
   std::vector<std::string> args{path, "--tcp", "127.0.0.1:0", "--operator", "none"};
   std::vector<char*> argv;
+  argv.reserve(args.size() + 1);
   for (auto& a : args) {
     argv.push_back(a.data());
   }
@@ -78,7 +78,7 @@ int spawn_mockdev(const std::string& path, Child& child)
 double percentile(std::vector<double> v, double q)
 {
   std::sort(v.begin(), v.end());
-  auto i = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+  auto i = static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
   return v[std::min(i, v.size() - 1)];
 }
 

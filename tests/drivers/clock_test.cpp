@@ -31,6 +31,7 @@ TEST(VirtualClock, ConcurrentAdvancesAllCount)
   VirtualClock clock;
   auto t0 = clock.now();
   std::vector<std::thread> threads;
+  threads.reserve(4);
   for (int i = 0; i < 4; ++i) {
     threads.emplace_back([&] {
       for (int k = 0; k < 10000; ++k) {

@@ -43,13 +43,16 @@ double now_ms()
   return std::chrono::duration<double, std::milli>(Clock::now().time_since_epoch()).count();
 }
 
+int next_record_number = 0;
+
 /// Real-time mockdev (time scale 1) with a record file, over TCP.
 class RealTime : public ::testing::Test {
  protected:
   void start(Duration watchdog, std::vector<std::string> extra = {})
   {
-    record_ = std::filesystem::temp_directory_path() /
-              ("thermoform-record-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) + ".jsonl");
+    record_ =
+        std::filesystem::temp_directory_path() / ("thermoform-record-" + std::to_string(getpid()) + "-" +
+                                                  std::to_string(next_record_number++) + ".jsonl");
     extra.insert(extra.end(), {"--record", record_.string()});
     backend_ = std::make_unique<ModbusBackend>(false, extra, watchdog, 1.0);
   }
@@ -61,7 +64,6 @@ class RealTime : public ::testing::Test {
   MachineIo& io() { return backend_->io(); }
   std::unique_ptr<ModbusBackend> backend_;
   std::filesystem::path record_;
-  static inline int counter_ = 0;
 };
 
 TEST_F(RealTime, WatchdogCutsTheHeaterWithinItsTimeoutAfterTheHostStopsPolling)

@@ -195,7 +195,6 @@ class SimulatedFormer {
   double sheet_temp_c_ = 20;
   double vacuum_kpa_ = 0;
   TimePoint pulse_start_{};
-  bool heater_relay_was_ = false;
   std::uint16_t status_ = 0;
   Duration watchdog_timeout_{};
   Duration pulse_limit_{};
