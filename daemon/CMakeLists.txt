@@ -50,3 +50,8 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/jobs ${PROJECT_SOURCE_DIR}/config
 install(FILES ${PROJECT_SOURCE_DIR}/docs/protocol.md ${PROJECT_SOURCE_DIR}/docs/jobs.md
               ${PROJECT_SOURCE_DIR}/docs/daemon.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR} OPTIONAL)
+
+# Benchmark, not a test: socket round trip with 64 clients and the e-stop reaction.
+add_executable(thermoform-daemon-bench apps/daemon_bench_main.cpp)
+target_link_libraries(thermoform-daemon-bench PRIVATE thermoform::daemon_core thermoform::warnings
+  CLI11::CLI11 fmt::fmt)
