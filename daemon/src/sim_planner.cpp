@@ -87,7 +87,8 @@ PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path& 
   sim::PlanReport report;
   try {
     report = sim::run_plan(
-        request, [&](double fraction, std::string_view stage) { progress(fraction, std::string(stage)); }, &cancel);
+        request, [&](double fraction, std::string_view stage) { progress(fraction, std::string(stage)); },
+        &cancel);
   } catch (const sim::Cancelled&) {
     throw std::runtime_error("cancelled");
   }
@@ -96,8 +97,9 @@ PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path& 
   outcome.outputs["summary"] = report.summary_path.string();
   outcome.outputs["formed_sheet"] = report.sheet_path.string();
   // Later pipeline stages add the pattern and the vented model; report whatever the plan wrote.
-  for (const auto& [key, name] : {std::pair{"pattern_pdf", "pattern.pdf"}, std::pair{"vented_model", "vented.stl"},
-                                  std::pair{"report", "report.html"}}) {
+  for (const auto& [key, name] :
+       {std::pair{"pattern_pdf", "pattern.pdf"}, std::pair{"vented_model", "vented.stl"},
+        std::pair{"report", "report.html"}}) {
     if (std::filesystem::exists(out_dir / name)) {
       outcome.outputs[key] = (out_dir / name).string();
     }
