@@ -14,6 +14,7 @@ target_link_libraries(thermoform_sim
 
 file(GLOB THERMOFORM_SIM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(thermoform-sim ${THERMOFORM_SIM_APP_SOURCES})
+target_include_directories(thermoform-sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/apps)
 target_link_libraries(thermoform-sim PRIVATE thermoform::sim thermoform::warnings CLI11::CLI11 fmt::fmt
   nlohmann_json::nlohmann_json)
 install(TARGETS thermoform-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

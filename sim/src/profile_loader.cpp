@@ -227,8 +227,18 @@ std::string fnv1a64_hex(const std::string& text)
 MaterialProfile parse_material_profile(const std::string& json_text, const std::string& source_name)
 {
   return parse_profile<MaterialProfile>(
-      json_text, source_name, material_fields(), {"surface"},
+      json_text, source_name, material_fields(), {"surface", "calibrated_from"},
       [&](const json& document, MaterialProfile& profile) {
+        // Written by `thermoform-sim calibrate`: where the fitted values came from.
+        if (document.contains("calibrated_from")) {
+          const json& from = document["calibrated_from"];
+          if (!from.is_object() || !from.contains("measurement_hash") ||
+              !from["measurement_hash"].is_string()) {
+            throw InputError(
+                fmt::format("{}: calibrated_from: expected an object with measurement_hash", source_name));
+          }
+          profile.calibrated_from_measurement_hash = from["measurement_hash"].get<std::string>();
+        }
         if (!document.contains("surface")) {
           throw InputError(fmt::format("{}: surface: missing (smooth or rough)", source_name));
         }

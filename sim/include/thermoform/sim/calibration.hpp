@@ -12,6 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/sim/geometry.hpp"
+#include "thermoform/sim/profiles.hpp"
+
 namespace thermoform::sim {
 
 /// One measured grid crossing: where it was on the flat sheet and where it ended up.
@@ -156,5 +159,33 @@ void write_error_map_png(const CalibrationResult& result, const std::filesystem:
 
 /// A one-line summary: best sigma0, K, RMS error and the neighbours' errors.
 [[nodiscard]] std::string calibration_summary_line(const CalibrationResult& result);
+
+}  // namespace thermoform::sim
+
+namespace thermoform::sim {
+
+/// Where flat-sheet points end up on a formed sheet: the rest triangle that
+/// contains each point, and its barycentric weights, found once and reused
+/// for every simulation of the same sheet mesh.
+class SheetPointMap {
+ public:
+  /// Throws InputError when a point lies outside the sheet mesh.
+  SheetPointMap(const SheetMesh& sheet, const std::vector<Eigen::Vector2d>& points_mm);
+  /// The formed positions of the points (mm), in the order given.
+  [[nodiscard]] std::vector<Eigen::Vector3d> formed(const Positions3& positions_mm) const;
+
+ private:
+  std::vector<Eigen::Vector3i> triangle_;
+  std::vector<Eigen::Vector3d> weights_;
+};
+
+/// The calibration's simulator: the measured cone as a mold, built once (its
+/// distance structure and the sheet mesh are shared by every run), and one
+/// full loading + vacuum simulation per call with sigma0 and K replaced in
+/// `base`. Thread-safe: each call has its own solver state.
+[[nodiscard]] PointSimulator make_cone_point_simulator(const Measurements& measurements,
+                                                       const MaterialProfile& base,
+                                                       const MachineProfile& machine,
+                                                       double max_triangle_area_mm2);
 
 }  // namespace thermoform::sim

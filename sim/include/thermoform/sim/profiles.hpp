@@ -10,18 +10,19 @@ enum class MoldSurface { smooth, rough };
 /// The sheet material and the heat recipe its parameters were calibrated for (SI units).
 struct MaterialProfile {
   std::string name;
-  double youngs_modulus_pa = 1.0e6;           ///< Y
-  double poisson_ratio = 0.5;                 ///< nu, in (0, 0.5]
-  double yield_stress_pa = 220.0;             ///< sigma0
-  double hardening_pa = 1000.0;               ///< K
-  double thickness_mm = 1.0;                  ///< h0
-  double repulsion_n_per_m3 = 5.0e8;          ///< k_r
-  double friction = 0.8;                      ///< mu
-  MoldSurface surface = MoldSurface::smooth;  ///< rough: a vertex sticks as soon as it touches
-  double heat_seconds = 300.0;                ///< the recipe: heater on-time
-  double transfer_limit_seconds = 20.0;       ///< heater off -> clip down on the container
-  double vacuum_hold_seconds = 30.0;          ///< pump on-time after forming
-  std::string content_hash;                   ///< hash of the profile file's canonical content
+  double youngs_modulus_pa = 1.0e6;              ///< Y
+  double poisson_ratio = 0.5;                    ///< nu, in (0, 0.5]
+  double yield_stress_pa = 220.0;                ///< sigma0
+  double hardening_pa = 1000.0;                  ///< K
+  double thickness_mm = 1.0;                     ///< h0
+  double repulsion_n_per_m3 = 5.0e8;             ///< k_r
+  double friction = 0.8;                         ///< mu
+  MoldSurface surface = MoldSurface::smooth;     ///< rough: a vertex sticks as soon as it touches
+  double heat_seconds = 300.0;                   ///< the recipe: heater on-time
+  double transfer_limit_seconds = 20.0;          ///< heater off -> clip down on the container
+  double vacuum_hold_seconds = 30.0;             ///< pump on-time after forming
+  std::string content_hash;                      ///< hash of the profile file's canonical content
+  std::string calibrated_from_measurement_hash;  ///< set in profiles written by `thermoform-sim calibrate`
 };
 
 /// One vacuum former (SI units where not in mm).
