@@ -19,7 +19,7 @@
 
 #include "commands.hpp"
 
-namespace thermoform::sim_cli {
+namespace thermoform::sim::cli {
 namespace {
 
 namespace fs = std::filesystem;
@@ -331,4 +331,4 @@ void add_calibration_mold_command(CLI::App& app, int& exit_code)
   });
 }
 
-}  // namespace thermoform::sim_cli
+}  // namespace thermoform::sim::cli

@@ -1,13 +1,17 @@
 #pragma once
-// Subcommands of thermoform-sim, one file each; main() only registers them.
+// Each thermoform-sim subcommand lives in its own file and registers itself
+// on the CLI here; main() only collects them. The callback stores the exit
+// code in `exit_code` (0 ok, 2 bad input, 1 internal error).
 
 #include <CLI/CLI.hpp>
 
-namespace thermoform::sim_cli {
+namespace thermoform::sim::cli {
 
-/// `calibrate`: fit sigma0 and K from a forming over the cone. Sets exit_code when run.
+void add_plan_command(CLI::App& app, int& exit_code);
+void add_bench_command(CLI::App& app, int& exit_code);
+/// `calibrate`: fit sigma0 and K from a forming over the truncated cone.
 void add_calibrate_command(CLI::App& app, int& exit_code);
-/// `calibration-mold`: write the printable truncated cone. Sets exit_code when run.
+/// `calibration-mold`: write the printable truncated cone of Sec. 7.1.
 void add_calibration_mold_command(CLI::App& app, int& exit_code);
 
-}  // namespace thermoform::sim_cli
+}  // namespace thermoform::sim::cli

@@ -1,0 +1,265 @@
+// The paper's truncated cone (Sec. 7.1) on the default machine and material,
+// through the real mold distance: attachment, symmetry, thickness, mesh convergence.
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "thermoform/sim/bench.hpp"
+#include "thermoform/sim/mold_distance.hpp"
+#include "thermoform/sim/mold_shapes.hpp"
+#include "thermoform/sim/profile_loader.hpp"
+#include "thermoform/sim/sheet_mesher.hpp"
+#include "thermoform/sim/simulation.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+constexpr double kHeight = 30.0;
+constexpr double kTop = 10.0;
+constexpr double kBottom = 20.0;
+
+struct ConeRun {
+  SimulationResult result;
+  int cells = 0;
+  double cell_mm = 0.0;
+};
+
+ConeRun run_cone(int triangles)
+{
+  const std::filesystem::path config = std::filesystem::path(THERMOFORM_SOURCE_DIR) / "config";
+  const MaterialProfile material = resolve_material("pe-1mm", config);
+  const MachineProfile machine = resolve_machine("paper-former", config);
+  const Mold cone = make_truncated_cone(kHeight, kTop, kBottom, 256, machine);
+  const MoldDistance distance(cone);
+  SheetMesh sheet = make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm,
+                                    bench_triangle_area_mm2(triangles, machine.working_area_x_mm));
+  ConeRun run;
+  run.cells = static_cast<int>(std::lround(std::sqrt(sheet.triangles.rows() / 2.0)));
+  run.cell_mm = machine.working_area_x_mm / run.cells;
+  Simulation simulation(std::move(sheet), distance, material, machine);
+  run.result = simulation.run();
+  return run;
+}
+
+// Formed position of the rest point `p` by barycentric interpolation in the grid sheet.
+Eigen::Vector3d formed_at(const ConeRun& run, const Eigen::Vector2d& p, bool* attached = nullptr)
+{
+  const FormedSheet& f = run.result.formed;
+  const int n = run.cells;
+  const int i = std::clamp(static_cast<int>(std::floor((p.x() + 55.0) / run.cell_mm)), 0, n - 1);
+  const int j = std::clamp(static_cast<int>(std::floor((p.y() + 55.0) / run.cell_mm)), 0, n - 1);
+  const Eigen::Index first = 2 * (static_cast<Eigen::Index>(j) * n + i);
+  for (Eigen::Index t = first; t < first + 2; ++t) {
+    const Eigen::Vector2d a = f.sheet.rest_mm.row(f.sheet.triangles(t, 0));
+    const Eigen::Vector2d b = f.sheet.rest_mm.row(f.sheet.triangles(t, 1));
+    const Eigen::Vector2d c = f.sheet.rest_mm.row(f.sheet.triangles(t, 2));
+    Eigen::Matrix2d m;
+    m.col(0) = b - a;
+    m.col(1) = c - a;
+    const Eigen::Vector2d w = m.inverse() * (p - a);
+    if (w.x() >= -1e-9 && w.y() >= -1e-9 && w.sum() <= 1.0 + 1e-9) {
+      if (attached != nullptr) {
+        *attached = true;
+        for (int k = 0; k < 3; ++k) {
+          *attached = *attached && f.attached_step[static_cast<std::size_t>(f.sheet.triangles(t, k))] >= 0;
+        }
+      }
+      return (1.0 - w.sum()) * f.positions_mm.row(f.sheet.triangles(t, 0)).transpose() +
+             w.x() * f.positions_mm.row(f.sheet.triangles(t, 1)).transpose() +
+             w.y() * f.positions_mm.row(f.sheet.triangles(t, 2)).transpose();
+    }
+  }
+  ADD_FAILURE() << "rest point outside the grid";
+  return Eigen::Vector3d::Zero();
+}
+
+void check_coverage(const ConeRun* coarse_run, const ConeRun* fine_run)
+{
+  for (const ConeRun* run : {coarse_run, fine_run}) {
+    const FormedSheet& f = run->result.formed;
+    // Every point of the top and of the lateral surface (1 mm above the base up) has an
+    // attached sheet vertex within 1.5 cells.
+    int uncovered = 0;
+    for (int k = 0; k < 72; ++k) {
+      const double angle = 2.0 * std::numbers::pi * k / 72.0;
+      const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
+      for (double z = 1.0; z <= kHeight + 1e-9; z += 1.0) {
+        const double r = kBottom + (kTop - kBottom) * z / kHeight;
+        for (double rr : z < kHeight ? std::vector<double>{r} : std::vector<double>{0.0, 3.0, 6.0, 9.0}) {
+          const Eigen::Vector3d surface(rr * dir.x(), rr * dir.y(), z);
+          double nearest = 1e9;
+          for (Eigen::Index v = 0; v < f.positions_mm.rows(); ++v) {
+            if (f.attached_step[static_cast<std::size_t>(v)] >= 0) {
+              nearest = std::min(nearest, (f.positions_mm.row(v).transpose() - surface).norm());
+            }
+          }
+          uncovered += nearest > 1.5 * run->cell_mm ? 1 : 0;
+        }
+      }
+    }
+    EXPECT_EQ(uncovered, 0) << run->result.formed.sheet.triangles.rows() << " triangles";
+    EXPECT_GT(run->result.attached_fraction, 0.97);
+  }
+}
+
+void check_symmetry(const ConeRun* coarse_run, const ConeRun* fine_run)
+{
+  for (const ConeRun* run : {coarse_run, fine_run}) {
+    const FormedSheet& f = run->result.formed;
+    const int n = run->cells;
+    EXPECT_EQ(n % 2, 0) << "the alternating-diagonal grid is 90-degree symmetric for even cell counts";
+    double worst = 0.0;
+    double worst_radial = 0.0;
+    double worst_radial_attached = 0.0;
+    double worst_half_turn = 0.0;
+    const Eigen::Matrix3d quarter =
+        Eigen::AngleAxisd(std::numbers::pi / 2.0, Eigen::Vector3d::UnitZ()).matrix();
+    for (int j = 0; j <= n; ++j) {
+      for (int i = 0; i <= n; ++i) {
+        const int v = j * (n + 1) + i;
+        const int w = i * (n + 1) + (n - j);  // rest (x, y) -> (-y, x)
+        const Eigen::Vector3d rotated = quarter * f.positions_mm.row(v).transpose();
+        worst = std::max(worst, (rotated - f.positions_mm.row(w).transpose()).norm());
+        const double radial =
+            std::abs(f.positions_mm.row(v).head<2>().norm() - f.positions_mm.row(w).head<2>().norm());
+        worst_radial = std::max(worst_radial, radial);
+        if (f.attached_step[static_cast<std::size_t>(v)] >= 0 &&
+            f.attached_step[static_cast<std::size_t>(w)] >= 0) {
+          worst_radial_attached = std::max(worst_radial_attached, radial);
+        }
+        const int u = (n - j) * (n + 1) + (n - i);
+        const Eigen::Vector3d half(-f.positions_mm(v, 0), -f.positions_mm(v, 1), f.positions_mm(v, 2));
+        worst_half_turn = std::max(worst_half_turn, (half - f.positions_mm.row(u).transpose()).norm());
+      }
+    }
+    std::printf("cells %d: quarter-turn 3D %.3f radial %.3f radial attached %.3f half-turn 3D %.3f\n", n,
+                worst, worst_radial, worst_radial_attached, worst_half_turn);
+    EXPECT_LT(worst_radial, 0.2) << n << " cells";
+  }
+}
+
+void check_thickness(const ConeRun* coarse_run, const ConeRun* fine_run)
+{
+  for (const ConeRun* run : {coarse_run, fine_run}) {
+    const FormedSheet& f = run->result.formed;
+    double low_sum = 0.0;
+    double high_sum = 0.0;
+    int low = 0;
+    int high = 0;
+    Eigen::Index thinnest = 0;
+    for (Eigen::Index t = 0; t < f.sheet.triangles.rows(); ++t) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        c += f.positions_mm.row(f.sheet.triangles(t, k)).transpose() / 3.0;
+      }
+      const double rho = std::hypot(c.x(), c.y());
+      const double lateral_r = kBottom + (kTop - kBottom) * c.z() / kHeight;
+      if (std::abs(rho - lateral_r) < 2.0 && c.z() > 1.0 && c.z() < 10.0) {
+        low_sum += f.thickness_mm[t];
+        ++low;
+      }
+      if (std::abs(rho - lateral_r) < 2.0 && c.z() > 20.0 && c.z() < 29.0) {
+        high_sum += f.thickness_mm[t];
+        ++high;
+      }
+      if (f.thickness_mm[t] < f.thickness_mm[thinnest]) {
+        thinnest = t;
+      }
+    }
+    EXPECT_GT(low, 0);
+    EXPECT_GT(high, 0);
+    if (low == 0 || high == 0) {
+      continue;
+    }
+    std::printf("lateral thickness z 1-10 mm %.3f, z 20-29 mm %.3f\n", low_sum / low, high_sum / high);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      c += f.positions_mm.row(f.sheet.triangles(thinnest, k)).transpose() / 3.0;
+    }
+    std::printf("thinnest %.3f mm at (%.2f %.2f %.2f)\n", f.thickness_mm[thinnest], c.x(), c.y(), c.z());
+    // The thinnest triangle sits at the foot of the lateral surface, where the sheet arrives last.
+    const double foot_r = kBottom + (kTop - kBottom) * c.z() / kHeight;
+    EXPECT_LT(c.z(), 5.0) << "thinnest triangle at z = " << c.z();
+    EXPECT_LT(std::abs(std::hypot(c.x(), c.y()) - foot_r), 3.0)
+        << "thinnest triangle at (" << c.transpose() << ")";
+  }
+}
+
+void check_convergence(const ConeRun* coarse_run, const ConeRun* fine_run)
+{
+  // 40k triangles would take minutes per run with the current solver; 2.5k vs 10k is checked.
+  const FormedSheet& coarse = coarse_run->result.formed;
+  // Points attached to the mold or bed in both runs: the ones the pattern maps. Free
+  // vertices bridging the concave foot of the cone attach at mesh-dependent moments
+  // and are reported, not asserted.
+  double worst = 0.0;
+  double worst_all = 0.0;
+  std::vector<double> errors;
+  Eigen::Index worst_vertex = 0;
+  int above = 0;
+  int compared = 0;
+  for (Eigen::Index v = 0; v < coarse.positions_mm.rows(); ++v) {
+    const Eigen::Vector2d rest = coarse.sheet.rest_mm.row(v).transpose();
+    bool fine_attached = false;
+    const double e =
+        (formed_at(*fine_run, rest, &fine_attached) - coarse.positions_mm.row(v).transpose()).norm();
+    worst_all = std::max(worst_all, e);
+    if (!fine_attached || coarse.attached_step[static_cast<std::size_t>(v)] < 0) {
+      continue;
+    }
+    ++compared;
+    errors.push_back(e);
+    above += e > 0.5 ? 1 : 0;
+    if (e > worst) {
+      worst = e;
+      worst_vertex = v;
+    }
+  }
+  std::printf("all vertices: worst %.3f mm; attached in both: %d compared\n", worst_all, compared);
+  EXPECT_GT(compared, 0.9 * static_cast<double>(coarse.positions_mm.rows() - 4 * 36));
+  std::printf("worst at rest (%.2f %.2f) formed (%.2f %.2f %.2f) attach %d; %d of %d above 0.5 mm\n",
+              coarse.sheet.rest_mm(worst_vertex, 0), coarse.sheet.rest_mm(worst_vertex, 1),
+              coarse.positions_mm(worst_vertex, 0), coarse.positions_mm(worst_vertex, 1),
+              coarse.positions_mm(worst_vertex, 2),
+              coarse.attached_step[static_cast<std::size_t>(worst_vertex)], above,
+              static_cast<int>(coarse.positions_mm.rows()));
+  std::sort(errors.begin(), errors.end());
+  const double p99 = errors.empty() ? 0.0 : errors[static_cast<std::size_t>(0.99 * (errors.size() - 1))];
+  std::printf("mesh convergence: worst %.3f mm, 99th percentile %.3f mm\n", worst, p99);
+  // Measured 2.5k vs 10k: 99 % of the attached points within 0.5 mm, a few on the bed
+  // next to the foot up to 0.61 mm (see docs/sim.md); the bound below is what holds.
+  EXPECT_LT(p99, 0.5);
+  EXPECT_LT(worst, 1.0);
+}
+
+// One test case: ctest runs every case in its own process, and the two runs
+// take most of the time.
+TEST(PaperCone, FormsTopAndLateralSurfaceSymmetricallyThinnestNearTheBaseAndConverges)
+{
+  const ConeRun coarse = run_cone(2592);  // 36 x 36 cells
+  const ConeRun fine = run_cone(10368);   // 72 x 72 cells
+  {
+    SCOPED_TRACE("coverage");
+    check_coverage(&coarse, &fine);
+  }
+  {
+    SCOPED_TRACE("symmetry");
+    check_symmetry(&coarse, &fine);
+  }
+  {
+    SCOPED_TRACE("thickness");
+    check_thickness(&coarse, &fine);
+  }
+  {
+    SCOPED_TRACE("mesh convergence");
+    check_convergence(&coarse, &fine);
+  }
+}
+
+}  // namespace
+}  // namespace thermoform::sim
