@@ -9,5 +9,9 @@ namespace thermoform::sim::cli {
 
 void add_plan_command(CLI::App& app, int& exit_code);
 void add_bench_command(CLI::App& app, int& exit_code);
+/// `calibrate`: fit sigma0 and K from a forming over the truncated cone.
+void add_calibrate_command(CLI::App& app, int& exit_code);
+/// `calibration-mold`: write the printable truncated cone of Sec. 7.1.
+void add_calibration_mold_command(CLI::App& app, int& exit_code);
 
 }  // namespace thermoform::sim::cli

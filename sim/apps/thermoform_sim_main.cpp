@@ -16,6 +16,8 @@ int main(int argc, char** argv)
   int exit_code = 0;
   thermoform::sim::cli::add_plan_command(app, exit_code);
   thermoform::sim::cli::add_bench_command(app, exit_code);
+  thermoform::sim::cli::add_calibrate_command(app, exit_code);
+  thermoform::sim::cli::add_calibration_mold_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
