@@ -226,8 +226,7 @@ void check_convergence(const ConeRun* coarse_run, const ConeRun* fine_run)
               coarse.sheet.rest_mm(worst_vertex, 0), coarse.sheet.rest_mm(worst_vertex, 1),
               coarse.positions_mm(worst_vertex, 0), coarse.positions_mm(worst_vertex, 1),
               coarse.positions_mm(worst_vertex, 2),
-              coarse.attached_step[static_cast<std::size_t>(worst_vertex)], above,
-              static_cast<int>(coarse.positions_mm.rows()));
+              coarse.attached_step[static_cast<std::size_t>(worst_vertex)], above, compared);
   std::sort(errors.begin(), errors.end());
   const double p99 = errors.empty() ? 0.0 : errors[static_cast<std::size_t>(0.99 * (errors.size() - 1))];
   std::printf("mesh convergence: worst %.3f mm, 99th percentile %.3f mm\n", worst, p99);
