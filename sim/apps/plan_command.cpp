@@ -6,6 +6,7 @@
 
 #include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/plan.hpp"
+#include "thermoform/sim/texture.hpp"
 
 #include "commands.hpp"
 
@@ -24,6 +25,14 @@ struct PlanOptions {
   std::string out;
   std::string config_dir;
   bool quiet = false;
+  // The pattern and vent stages (pattern_plan.hpp).
+  double vent_threshold_mm3 = 1.0;
+  bool no_vents = false;
+  std::string texture;
+  std::string color;
+  bool grid_texture = false;
+  double dpi = 300.0;
+  bool no_color_compensation = false;
 };
 
 int run(const PlanOptions& o)
@@ -44,7 +53,16 @@ int run(const PlanOptions& o)
   request.max_triangle_area_mm2 = o.max_triangle_area_mm2;
   request.out_dir = o.out;
   request.config_dir = o.config_dir;
+  request.pattern.vent_threshold_mm3 = o.vent_threshold_mm3;
+  request.pattern.vents = !o.no_vents;
+  request.pattern.texture.texture_path = o.texture;
+  request.pattern.texture.grid = o.grid_texture;
+  request.pattern.pattern.dpi = o.dpi;
+  request.pattern.pattern.compensate = !o.no_color_compensation;
   try {
+    if (!o.color.empty()) {
+      request.pattern.texture.color = parse_color(o.color);
+    }
     int last_percent = -1;
     const PlanReport report = run_plan(request, [&](double fraction, std::string_view stage) {
       const int percent = static_cast<int>(fraction * 100.0);
@@ -74,8 +92,9 @@ int run(const PlanOptions& o)
 void add_plan_command(CLI::App& app, int& exit_code)
 {
   auto options = std::make_shared<PlanOptions>();
-  CLI::App* cmd =
-      app.add_subcommand("plan", "simulate forming MODEL and write DIR/summary.json, DIR/sheet_formed.ply");
+  CLI::App* cmd = app.add_subcommand("plan",
+                                     "simulate forming MODEL and write DIR/summary.json, the formed sheet, "
+                                     "air pockets, vents, the vented model and the pattern");
   cmd->add_option("model", options->model, "the mold: STL, OBJ, PLY or OFF")->required();
   cmd->add_option("--material", options->material, "material profile name or path")->capture_default_str();
   cmd->add_option("--machine", options->machine, "machine profile name or path")->capture_default_str();
@@ -88,6 +107,16 @@ void add_plan_command(CLI::App& app, int& exit_code)
   cmd->add_option("--config-dir", options->config_dir, "profile directory (default: the installed config)");
   cmd->add_option("--out", options->out, "output directory")->required();
   cmd->add_flag("--quiet", options->quiet, "no progress or summary on the terminal");
+  cmd->add_option("--vent-threshold-mm3", options->vent_threshold_mm3,
+                  "air pockets below this volume merge into their parents or are dropped")
+      ->capture_default_str();
+  cmd->add_flag("--no-vents", options->no_vents, "do not cut vents (no DIR/vented_model.stl)");
+  cmd->add_option("--texture", options->texture, "PNG or JPEG texture, overrides the model's material");
+  cmd->add_option("--color", options->color, "solid color #rrggbb or r,g,b (0..255) instead of a texture");
+  cmd->add_flag("--grid-texture", options->grid_texture, "a calibration grid instead of a texture");
+  cmd->add_option("--dpi", options->dpi, "pattern resolution")->capture_default_str();
+  cmd->add_flag("--no-color-compensation", options->no_color_compensation,
+                "do not scale pigment density by the sheet's stretch");
   cmd->callback([options, &exit_code] { exit_code = run(*options); });
 }
 

@@ -5,6 +5,7 @@
 #include <chrono>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/mold_distance.hpp"
 #include "thermoform/sim/mold_loader.hpp"
 #include "thermoform/sim/pattern_output.hpp"
 #include "thermoform/sim/previews.hpp"
@@ -31,8 +32,8 @@ class Stopwatch {
 
 }  // namespace
 
-PatternPlan::PatternPlan(const SheetMesh& sheet, PatternPlanOptions options)
-    : sheet_(sheet), options_(std::move(options)), tracker_(sheet)
+PatternPlan::PatternPlan(SheetMesh sheet, PatternPlanOptions options)
+    : sheet_(std::move(sheet)), options_(std::move(options)), tracker_(sheet_)
 {
   if (!(options_.vent_threshold_mm3 >= 0.0)) {
     throw InputError(fmt::format("--vent-threshold-mm3: must be >= 0, got {}", options_.vent_threshold_mm3));
@@ -128,9 +129,9 @@ PatternPlanResult PatternPlan::write(const std::filesystem::path& dir, const Mol
 
 namespace detail {
 
-nlohmann::json pattern_plan_summary(const PatternPlanResult& r)
+nlohmann::json pattern_plan_summary(const PatternPlanResult& r, bool with_timings)
 {
-  return {
+  nlohmann::json j = {
       {"air_pockets",
        {{"raw", r.pockets_raw}, {"after_merging", r.pockets_kept}, {"plate_vented", r.pockets_plate_vented}}},
       {"vents",
@@ -141,14 +142,46 @@ nlohmann::json pattern_plan_summary(const PatternPlanResult& r)
        {{"width_px", r.pattern_width_px},
         {"height_px", r.pattern_height_px},
         {"dpi", r.pattern_dpi},
-        {"passes", r.pattern_passes}}},
-      {"stage_seconds",
-       {{"air_pockets", r.pockets_seconds},
-        {"vents", r.vents_seconds},
-        {"vented_model", r.vented_model_seconds},
-        {"pattern", r.pattern_seconds},
-        {"pattern_outputs", r.outputs_seconds}}}};
+        {"passes", r.pattern_passes}}}};
+  if (with_timings) {
+    j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},
+                          {"vents", r.vents_seconds},
+                          {"vented_model", r.vented_model_seconds},
+                          {"pattern", r.pattern_seconds},
+                          {"pattern_outputs", r.outputs_seconds}};
+  }
+  return j;
 }
 
 }  // namespace detail
 }  // namespace thermoform::sim
+
+namespace thermoform::sim::detail {
+
+void start_pattern_stages(PlanReport& report, const SheetMesh& sheet)
+{
+  if (!report.request.pattern_stages) {
+    return;
+  }
+  PatternPlanOptions options = report.request.pattern;
+  if (options.title.empty()) {
+    options.title = report.request.model_path.filename().string();
+  }
+  report.pattern_plan = std::make_shared<PatternPlan>(sheet, std::move(options));
+  (void)report.pattern_plan->texture(report.mold);
+  report.request.observers.push_back(&report.pattern_plan->observer());
+}
+
+void write_pattern_stages(PlanReport& report, const std::filesystem::path& dir)
+{
+  if (!report.pattern_plan) {
+    return;
+  }
+  const MoldDistance distance(report.mold);
+  report.pattern =
+      report.pattern_plan->write(dir, report.mold, distance, report.result.formed, report.machine);
+  report.warnings.insert(report.warnings.end(), report.pattern.warnings.begin(),
+                         report.pattern.warnings.end());
+}
+
+}  // namespace thermoform::sim::detail

@@ -15,6 +15,8 @@
 #include "thermoform/sim/sheet_mesher.hpp"
 #include "thermoform/sim/version.hpp"
 
+#include "pattern_plan_json.hpp"
+
 namespace thermoform::sim {
 
 namespace fs = std::filesystem;
@@ -129,6 +131,9 @@ std::string summary_json(const PlanReport& report, bool with_timings)
                       {"min_thickness_mm", r.min_thickness_mm},
                       {"converged", r.converged},
                       {"warnings", report.warnings}};
+  if (report.pattern_plan) {
+    j.update(detail::pattern_plan_summary(report.pattern, with_timings));
+  }
   return j.dump(2) + "\n";
 }
 
@@ -183,6 +188,7 @@ void write_plan_outputs(PlanReport& report)
   try {
     write_formed_sheet_ply(report.result.formed, tmp / "sheet_formed.ply");
     report.stage_times.push_back({"write", seconds_since(started)});
+    detail::write_pattern_stages(report, tmp);
     {
       std::ofstream out(tmp / "summary.json", std::ios::binary);
       out << summary_json(report, true);
@@ -190,8 +196,16 @@ void write_plan_outputs(PlanReport& report)
         throw InputError((tmp / "summary.json").string() + ": write failed");
       }
     }
-    // The summary goes last: its presence means the sheet next to it is complete.
-    fs::rename(tmp / "sheet_formed.ply", dir / "sheet_formed.ply");
+    // The summary goes last: its presence means the files next to it are complete.
+    std::vector<fs::path> written;
+    for (const fs::directory_entry& entry : fs::directory_iterator(tmp)) {
+      if (entry.path().filename() != "summary.json") {
+        written.push_back(entry.path().filename());
+      }
+    }
+    for (const fs::path& name : written) {
+      fs::rename(tmp / name, dir / name);
+    }
     fs::rename(tmp / "summary.json", dir / "summary.json");
     fs::remove(tmp, ec);
   } catch (const fs::filesystem_error& e) {
@@ -216,6 +230,7 @@ PlanReport run_plan(const PlanRequest& request, const ProgressCallback& progress
   started = Clock::now();
   SheetMesh sheet = mesh_plan_sheet(report);
   report.stage_times.push_back({"mesh", seconds_since(started)});
+  detail::start_pattern_stages(report, sheet);
   simulate_plan(report, std::move(sheet), progress, cancel);
   write_plan_outputs(report);
   return report;

@@ -80,13 +80,21 @@ TEST(PocketDents, OneDentOneVentAtItsDeepestPoint)
   const Eigen::Vector3d deepest(0.0, 0.0, height - 3.0);
   EXPECT_LT((v.position_mm - deepest).norm(), 1.0) << v.position_mm.transpose();
   EXPECT_GT(v.normal.z(), 0.9);
-  // The dent's air, against the analytic cap volume.
-  const AirPocket& pocket = f.forest.pockets[v.pocket_id];
-  double tree = pocket.merged_volume_mm3;
-  for (int p = pocket.parent; p >= 0; p = f.forest.pockets[p].parent) {
-    tree += f.forest.pockets[p].merged_volume_mm3 - pocket.merged_volume_mm3;
+  // The dent's air (its whole tree: it may split near the bottom), against the analytic cap volume.
+  int root = v.pocket_id;
+  while (f.forest.pockets[root].parent >= 0) {
+    root = f.forest.pockets[root].parent;
   }
-  EXPECT_NEAR(pocket.merged_volume_mm3, cap_volume(10.0, 3.0), 0.1 * cap_volume(10.0, 3.0));
+  double tree = 0.0;
+  std::vector<int> stack{root};
+  while (!stack.empty()) {
+    const AirPocket& p = f.forest.pockets[stack.back()];
+    stack.pop_back();
+    tree += p.volume_mm3;
+    stack.insert(stack.end(), p.children.begin(), p.children.end());
+  }
+  std::printf("dent tree volume %.1f mm^3, cap %.1f mm^3\n", tree, cap_volume(10.0, 3.0));
+  EXPECT_NEAR(tree, cap_volume(10.0, 3.0), 0.1 * cap_volume(10.0, 3.0));
   EXPECT_LT(f.tracker_seconds, 0.1 * f.result.vacuum.seconds)
       << "tracking must not dominate the vacuum stage";
 }

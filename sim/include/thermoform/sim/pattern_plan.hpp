@@ -55,9 +55,11 @@ struct PatternPlanResult {
 /// Attach observer() to the simulation before it runs, then call write().
 class PatternPlan {
  public:
-  /// `sheet` must outlive this object (the tracker follows it). Validates the
-  /// options (InputError for a negative threshold or dpi out of range).
-  PatternPlan(const SheetMesh& sheet, PatternPlanOptions options);
+  /// Keeps a copy of `sheet` for the tracker. Validates the options
+  /// (InputError for a negative threshold or dpi out of range).
+  PatternPlan(SheetMesh sheet, PatternPlanOptions options);
+  PatternPlan(const PatternPlan&) = delete;
+  PatternPlan& operator=(const PatternPlan&) = delete;
 
   [[nodiscard]] StepObserver& observer() { return tracker_; }
 
@@ -73,7 +75,7 @@ class PatternPlan {
   const PatternTexture& texture(const Mold& mold);
 
  private:
-  const SheetMesh& sheet_;
+  SheetMesh sheet_;  // before tracker_, which refers to it
   PatternPlanOptions options_;
   AirPocketTracker tracker_;
   std::unique_ptr<PatternTexture> texture_;

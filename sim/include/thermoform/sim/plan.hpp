@@ -6,11 +6,13 @@
 
 #include <atomic>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "thermoform/sim/geometry.hpp"
 #include "thermoform/sim/mold_loader.hpp"
+#include "thermoform/sim/pattern_plan.hpp"
 #include "thermoform/sim/profiles.hpp"
 #include "thermoform/sim/simulation.hpp"
 #include "thermoform/sim/step_observer.hpp"
@@ -27,6 +29,8 @@ struct PlanRequest {
   std::filesystem::path config_dir;      ///< empty: default_config_dir()
   SimulationSettings settings;
   std::vector<StepObserver*> observers;  ///< extra per-step hooks (not owned)
+  bool pattern_stages = true;            ///< air pockets, vents, vented model, pattern (pattern_plan.hpp)
+  PatternPlanOptions pattern;            ///< their options
 };
 
 /// Wall time of one pipeline stage.
@@ -50,6 +54,8 @@ struct PlanReport {
   std::vector<std::string> warnings;   ///< Mold::notes, then the simulation's warnings
   std::filesystem::path summary_path;
   std::filesystem::path sheet_path;
+  std::shared_ptr<PatternPlan> pattern_plan;  ///< the post-forming stages, when request.pattern_stages
+  PatternPlanResult pattern;                  ///< what they did and wrote
 };
 
 /// Stage 1: profiles and the mold. Throws InputError naming the file and problem.
