@@ -192,13 +192,21 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
   p.covered.assign(n, 0);
   p.area_ratio.assign(n, 0.0f);
 
-  // Triangles that can land on the model: all three corners attached.
+  // Triangles that can land on the model: all three corners attached, and not
+  // all three on the bed (their pixels would be blank; skipping them saves most
+  // distance queries, as the model covers a small part of the sheet).
   const auto n_tris = sheet.triangles.rows();
+  std::vector<char> on_bed(formed.positions_mm.rows(), 0);
+  for (Eigen::Index v = 0; v < formed.positions_mm.rows(); ++v) {
+    if (formed.attached_step[v] >= 0) {
+      on_bed[v] = target.nearest(formed.positions_mm.row(v).transpose()).mold_face < 0 ? 1 : 0;
+    }
+  }
   std::vector<char> usable(n_tris, 0);
   for (Eigen::Index t = 0; t < n_tris; ++t) {
-    usable[t] = formed.attached_step[sheet.triangles(t, 0)] >= 0 &&
-                formed.attached_step[sheet.triangles(t, 1)] >= 0 &&
-                formed.attached_step[sheet.triangles(t, 2)] >= 0;
+    const int a = sheet.triangles(t, 0), b = sheet.triangles(t, 1), c = sheet.triangles(t, 2);
+    usable[t] = formed.attached_step[a] >= 0 && formed.attached_step[b] >= 0 &&
+                formed.attached_step[c] >= 0 && !(on_bed[a] != 0 && on_bed[b] != 0 && on_bed[c] != 0);
   }
   const bool has_ratio = formed.area_ratio.size() == n_tris;
   const int closing = mold.closing_faces_begin;
