@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/mold_loader.hpp"
 #include "thermoform/sim/pattern.hpp"
 #include "thermoform/sim/pattern_output.hpp"
 #include "thermoform/sim/texture.hpp"
@@ -92,6 +93,23 @@ TEST(TextureInput, JpegDecodes)
   EXPECT_GT(t.height(), 0);
   const Eigen::Vector3d c = t.sample({0.5, 0.5});
   EXPECT_TRUE((c.array() >= 0.0).all() && (c.array() <= 1.0).all());
+}
+
+TEST(TextureInput, SpiderWithWindowsPathMtlLoadsItsTexture)
+{
+  if (!fs::exists(kSpider / "spider.obj")) {
+    GTEST_SKIP() << "../shared/data/meshes/spider is absent";
+  }
+  // The MTL says map_Kd .\SpiderTex.jpg; the loader resolves it beside the .mtl.
+  const std::vector<std::string> textures = model_texture_paths(kSpider / "spider.obj");
+  bool spider_texture = false;
+  for (const std::string& path : textures) {
+    spider_texture = spider_texture || fs::path(path).filename() == "SpiderTex.jpg";
+    const Texture t = load_texture(path);
+    EXPECT_GT(t.width(), 0) << path;
+    EXPECT_GT(t.height(), 0) << path;
+  }
+  EXPECT_TRUE(spider_texture);
 }
 
 TEST(TextureInput, BadTexturesAreOneLineErrors)
