@@ -45,7 +45,9 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.service DESTINATION lib/systemd/system)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.json
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/thermoform)
+# The daemon config names config/devices/mock.json; sim installs machines/ and materials/ beside it.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/jobs ${PROJECT_SOURCE_DIR}/config/examples
+                  ${PROJECT_SOURCE_DIR}/config/devices
         DESTINATION ${CMAKE_INSTALL_DATADIR}/thermoform/config OPTIONAL)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/protocol.md ${PROJECT_SOURCE_DIR}/docs/jobs.md
               ${PROJECT_SOURCE_DIR}/docs/daemon.md
