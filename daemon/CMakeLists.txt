@@ -19,12 +19,13 @@ target_compile_definitions(thermoformd PRIVATE
 target_link_libraries(thermoformd PRIVATE thermoform::daemon_core thermoform::warnings
   CLI11::CLI11 spdlog::spdlog fmt::fmt PkgConfig::SYSTEMD)
 
-# The operator CLI speaks only the protocol; it never links the daemon's internals.
+# The operator CLI speaks only the protocol; it never links the daemon's internals, and links the
+# drivers only for `thermoformctl ports` (their serial port listing).
 add_executable(thermoformctl apps/thermoformctl_main.cpp)
 # The client is header-only (rpc_client.hpp): the CLI needs the daemon's include path, not its library.
 target_include_directories(thermoformctl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(thermoformctl PRIVATE thermoform::protocol thermoform::warnings
-  CLI11::CLI11 fmt::fmt PkgConfig::SERIALPORT)
+target_link_libraries(thermoformctl PRIVATE thermoform::protocol thermoform::drivers thermoform::warnings
+  CLI11::CLI11 fmt::fmt)
 
 install(TARGETS thermoformd thermoformctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

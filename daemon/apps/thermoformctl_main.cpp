@@ -4,7 +4,6 @@
 // 2 bad usage or an unreadable job file; 3 the daemon cannot be reached (the socket path is named);
 // 4 `watch ID` saw the job end failed, cancelled or interrupted.
 #include <fmt/format.h>
-#include <libserialport.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -16,6 +15,7 @@
 #include <sstream>
 
 #include "thermoform/daemon_core/rpc_client.hpp"
+#include "thermoform/drivers/serial.hpp"
 #include "thermoform/protocol/version.hpp"
 
 namespace {
@@ -176,25 +176,27 @@ int watch(RpcClient& client, const Options& options, const std::string& id, cons
 
 int list_ports(const Options& options)
 {
-  sp_port** ports = nullptr;
-  if (sp_list_ports(&ports) != SP_OK) {
-    std::cerr << "thermoformctl: cannot list serial ports\n";
+  auto ports = thermoform::drivers::list_serial_ports();
+  if (!ports) {
+    std::cerr << "thermoformctl: " << ports.error().message << "\n";
     return exit_refused;
   }
   Json list = Json::array();
-  for (int i = 0; ports[i] != nullptr; ++i) {
-    const char* description = sp_get_port_description(ports[i]);
-    list.push_back(
-        Json{{"name", sp_get_port_name(ports[i])}, {"description", description ? description : ""}});
+  for (const auto& p : *ports) {
+    Json entry{{"path", p.path}, {"description", p.description}, {"transport", p.transport}};
+    if (p.usb_vid && p.usb_pid) {
+      entry["usb"] = fmt::format("{:04x}:{:04x}", *p.usb_vid, *p.usb_pid);
+    }
+    list.push_back(entry);
   }
-  sp_free_port_list(ports);
   if (options.json) {
     std::cout << list.dump(2) << "\n";
   } else if (list.empty()) {
     std::cout << "no serial ports\n";
   } else {
     for (const auto& p : list) {
-      fmt::print("{}  {}\n", p["name"].get<std::string>(), p["description"].get<std::string>());
+      fmt::print("{}  {} ({})\n", p["path"].get<std::string>(), p["description"].get<std::string>(),
+                 p["transport"].get<std::string>());
     }
   }
   return 0;
