@@ -96,10 +96,13 @@ PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path& 
   outcome.material_hash = report.material.content_hash;
   outcome.outputs["summary"] = report.summary_path.string();
   outcome.outputs["formed_sheet"] = report.sheet_path.string();
-  // Later pipeline stages add the pattern and the vented model; report whatever the plan wrote.
+  // The plan's report is its summary; the rest are what the user takes to the printers.
+  outcome.outputs["report"] = report.summary_path.string();
   for (const auto& [key, name] :
-       {std::pair{"pattern_pdf", "pattern.pdf"}, std::pair{"vented_model", "vented.stl"},
-        std::pair{"report", "report.html"}}) {
+       {std::pair{"pattern_pdf", "pattern.pdf"}, std::pair{"pattern_png", "pattern.png"},
+        std::pair{"vented_model", "vented_model.stl"}, std::pair{"vents", "vents.json"},
+        std::pair{"air_pockets", "air_pockets.json"}, std::pair{"stretch_map", "stretch_map.png"},
+        std::pair{"vents_preview", "vents_preview.png"}}) {
     if (std::filesystem::exists(out_dir / name)) {
       outcome.outputs[key] = (out_dir / name).string();
     }
