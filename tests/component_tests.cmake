@@ -13,7 +13,12 @@ function(thermoform_component_tests component)
   endif()
   foreach(label unit hil slow)
     if(${label}_tests)
-      thermoform_add_test(test_${component}_${label} LABEL ${label}
+      # Slow cases run whole simulations; on a loaded 2-core machine they need room.
+      set(timeout 300)
+      if(label STREQUAL "slow")
+        set(timeout 1200)
+      endif()
+      thermoform_add_test(test_${component}_${label} LABEL ${label} TIMEOUT ${timeout}
         SOURCES ${${label}_tests} ${support} LIBS ${ARG_LIBS})
     endif()
   endforeach()
