@@ -88,12 +88,26 @@ PatternPlanResult PatternPlan::write(const std::filesystem::path& dir, const Mol
   r.vents_seconds = watch.lap();
 
   if (options_.vents) {
-    const VentedModel vented = cut_vent_channels(mold, r.vent_plan.vents, machine);
-    r.model_volume_mm3 = vented.model_volume_mm3;
-    r.vented_model_volume_mm3 = vented.vented_volume_mm3;
     const auto stl = dir / "vented_model.stl";
-    write_stl(vented.mold, stl, true);
-    r.files.push_back(stl.string());
+    try {
+      const VentedModel vented = cut_vent_channels(mold, r.vent_plan.vents, machine);
+      r.model_volume_mm3 = vented.model_volume_mm3;
+      r.vented_model_volume_mm3 = vented.vented_volume_mm3;
+      write_stl(vented.mold, stl, true);
+      r.files.push_back(stl.string());
+    } catch (const InputError& e) {
+      // The pattern is still right for such a model; only the boolean needs a clean solid.
+      if (r.vent_plan.vents.empty()) {
+        write_stl(mold, stl, true);
+        r.files.push_back(stl.string());
+        r.warnings.push_back(
+            fmt::format("no vents needed; vented_model.stl is the model as loaded ({})", e.what()));
+      } else {
+        r.warnings.push_back(
+            fmt::format("vented_model.stl not written: {}; drill the {} vent(s) of vents.json by hand",
+                        e.what(), r.vent_plan.vents.size()));
+      }
+    }
     r.vented_model_seconds = watch.lap();
   }
 
