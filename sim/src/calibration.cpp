@@ -16,21 +16,12 @@
 #include <thread>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/profile_loader.hpp"
 
 namespace thermoform::sim {
 namespace {
 
 using nlohmann::json;
-
-std::string fnv1a_hex(const std::string& text)
-{
-  std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ULL;
-  }
-  return fmt::format("{:016x}", h);
-}
 
 void reject_unknown_keys(const json& object, std::initializer_list<const char*> known,
                          const std::string& where)
@@ -142,7 +133,7 @@ Measurements load_measurements(const std::filesystem::path& file, double working
 
   Measurements m;
   m.source = name;
-  m.content_hash = fnv1a_hex(doc.dump());
+  m.content_hash = fnv1a64_hex(doc.dump());
 
   if (doc.contains("cone")) {
     const json& cone = doc["cone"];
