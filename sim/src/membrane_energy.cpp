@@ -22,6 +22,60 @@ Eigen::Matrix<double, 3, 2> corner_weights(const Eigen::Matrix2d& elastic_map)
   return a;
 }
 
+// The 9x9 Hessian is V (A x I3) dpsi (A x I3)^T with A = corner_weights (3x2).
+// With the thin QR A = Q R it equals (Q x I3) M (Q x I3)^T, M = V (R x I3)
+// dpsi (R x I3)^T (6x6), and Q x I3 has orthonormal columns: the nonzero
+// eigenpairs of the Hessian are those of M, the other three (rigid
+// translations) are zero. So the PSD projection of the Hessian is (Q x I3)
+// proj(M) (Q x I3)^T, the same matrix as projecting the 9x9 directly, for a
+// 6x6 eigen-decomposition (about a third of the cost). Leaves `local`
+// unchanged when M is already PSD.
+void project_through_corner_weights(const Eigen::Matrix<double, 3, 2>& a, const Matrix6d& dpsi,
+                                    double rest_volume_mm3, Matrix9d& local)
+{
+  // Gram-Schmidt: the columns of A are independent (the elastic map is invertible).
+  const double r00 = a.col(0).norm();
+  const Eigen::Vector3d q0 = a.col(0) / r00;
+  const double r01 = q0.dot(a.col(1));
+  const Eigen::Vector3d w = a.col(1) - r01 * q0;
+  const double r11 = w.norm();
+  Eigen::Matrix<double, 3, 2> q;
+  q.col(0) = q0;
+  q.col(1) = w / r11;
+  Eigen::Matrix2d r;
+  r << r00, r01, 0.0, r11;
+  Matrix6d m;
+  for (int i = 0; i < 2; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int j = 0; j < 2; ++j) {
+        for (int l = 0; l < 2; ++l) {
+          block += r(i, j) * r(k, l) * dpsi.block<3, 3>(3 * j, 3 * l);
+        }
+      }
+      m.block<3, 3>(3 * i, 3 * k) = rest_volume_mm3 * block;
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(m);
+  Eigen::Matrix<double, 6, 1> values = eigen.eigenvalues();
+  if (values.minCoeff() >= 0.0) {
+    return;
+  }
+  values = values.cwiseMax(0.0);
+  const Matrix6d projected = eigen.eigenvectors() * values.asDiagonal() * eigen.eigenvectors().transpose();
+  for (int mm = 0; mm < 3; ++mm) {
+    for (int n = 0; n < 3; ++n) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int i = 0; i < 2; ++i) {
+        for (int k = 0; k < 2; ++k) {
+          block += q(mm, i) * q(n, k) * projected.block<3, 3>(3 * i, 3 * k);
+        }
+      }
+      local.block<3, 3>(3 * mm, 3 * n) = block;
+    }
+  }
+}
+
 }  // namespace
 
 Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio)
@@ -83,10 +137,10 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   }
   // The material part c((1-nu) dG:dG + nu tr(dG)^2) is PSD, the geometric part
   // dF S dF^T is PSD when S is: then the exact Hessian is already its own
-  // projection and the 9x9 eigen-decomposition can be skipped.
+  // projection and the eigen-decomposition can be skipped.
   const bool stress_psd = stress.trace() >= 0.0 && stress.determinant() >= 0.0;
   if (project_psd && !stress_psd) {
-    project_to_psd(local);
+    project_through_corner_weights(a, dpsi, rest_volume_mm3, local);
   }
   hessian += local;
   return value;

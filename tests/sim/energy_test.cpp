@@ -63,6 +63,11 @@ void check_membrane(const MembraneCase& c)
                     projected);
   const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(projected);
   EXPECT_GT(eigen.eigenvalues().minCoeff(), -1e-10 * h.norm());
+  // The element projects through a 6x6 system: the result must be the nearest
+  // PSD matrix to the exact Hessian, i.e. the direct 9x9 projection.
+  Matrix9d direct = h;
+  project_to_psd(direct);
+  EXPECT_LT((projected - direct).cwiseAbs().maxCoeff(), 1e-10 * (h.cwiseAbs().maxCoeff() + 1e-300));
 }
 
 TEST(MembraneEnergy, GradientAndHessianMatchFiniteDifferences)
