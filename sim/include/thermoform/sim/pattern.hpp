@@ -41,8 +41,11 @@ struct PatternTexture {
 
 struct PatternOptions {
   double dpi = 300.0;
-  bool compensate = true;        ///< scale density by A'/A (--no-color-compensation turns it off)
-  double max_distance_mm = 0.5;  ///< formed points farther from the mold stay blank
+  bool compensate = true;  ///< scale density by A'/A (--no-color-compensation turns it off)
+  /// Formed points farther from the mold stay blank. Attached vertices rest h0/2 = 0.5 mm off the
+  /// mold and a flat facet between them bulges further over a curved surface, so a 0.5 mm bound
+  /// blanked specks inside attached regions; a full sheet thickness (1 mm) keeps them.
+  double max_distance_mm = 1.0;
   int threads = 2;
 };
 
