@@ -385,21 +385,29 @@ void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles
 
 namespace {
 
+bool below_bounds(const AirPocket& pocket, double threshold_mm3, double min_gap_mm)
+{
+  return pocket.merged_volume_mm3 < threshold_mm3 || pocket.subtree_gap_mm < min_gap_mm;
+}
+
 // Post-order: a pocket's children are settled before the pocket itself.
-void merge_subtree(AirPocketForest& forest, int id, double threshold_mm3)
+void merge_subtree(AirPocketForest& forest, int id, double threshold_mm3, double min_gap_mm)
 {
   AirPocket& pocket = forest.pockets[id];
   pocket.merged_volume_mm3 = pocket.volume_mm3;
+  pocket.subtree_gap_mm = pocket.birth_gap_mm;
   pocket.kept = true;
   for (int c : pocket.children) {
-    merge_subtree(forest, c, threshold_mm3);
+    merge_subtree(forest, c, threshold_mm3, min_gap_mm);
+    forest.pockets[id].subtree_gap_mm =
+        std::max(forest.pockets[id].subtree_gap_mm, forest.pockets[c].subtree_gap_mm);
   }
   int biggest = -1;
   for (int c : forest.pockets[id].children) {
     AirPocket& child = forest.pockets[c];
     const bool child_is_leaf = std::none_of(child.children.begin(), child.children.end(),
                                             [&](int g) { return forest.pockets[g].kept; });
-    if (child_is_leaf && child.merged_volume_mm3 < threshold_mm3) {
+    if (child_is_leaf && below_bounds(child, threshold_mm3, min_gap_mm)) {
       child.kept = false;
       forest.pockets[id].merged_volume_mm3 += child.merged_volume_mm3;
     }
@@ -425,10 +433,29 @@ void drop_subtree(AirPocketForest& forest, int id)
 
 }  // namespace
 
-void merge_small_pockets(AirPocketForest& forest, double threshold_mm3)
+void measure_pocket_gaps(AirPocketForest& forest, const CollisionTarget& target)
+{
+  for (AirPocket& pocket : forest.pockets) {
+    double gap = 0.0;
+    for (Eigen::Index i = 0; i < pocket.birth_positions_mm.rows(); ++i) {
+      gap = std::max(gap, target.nearest(pocket.birth_positions_mm.row(i).transpose()).signed_distance_mm);
+    }
+    pocket.birth_gap_mm = gap;
+  }
+}
+
+double sliver_gap_mm(double thickness_mm)
+{
+  return 1.5 * thickness_mm;
+}
+
+void merge_small_pockets(AirPocketForest& forest, double threshold_mm3, double min_gap_mm)
 {
   if (!(threshold_mm3 >= 0.0)) {
     throw InputError(fmt::format("--vent-threshold-mm3: must be >= 0, got {}", threshold_mm3));
+  }
+  if (!(min_gap_mm >= 0.0)) {
+    throw InputError(fmt::format("pocket gap bound: must be >= 0 mm, got {}", min_gap_mm));
   }
   for (AirPocket& pocket : forest.pockets) {
     pocket.kept = false;
@@ -438,11 +465,11 @@ void merge_small_pockets(AirPocketForest& forest, double threshold_mm3)
     if (pocket.parent >= 0) {
       continue;
     }
-    merge_subtree(forest, pocket.id, threshold_mm3);
+    merge_subtree(forest, pocket.id, threshold_mm3, min_gap_mm);
     const AirPocket& root = forest.pockets[pocket.id];
     const bool kept_child = std::any_of(root.children.begin(), root.children.end(),
                                         [&](int c) { return forest.pockets[c].kept; });
-    if (!kept_child && root.merged_volume_mm3 < threshold_mm3) {
+    if (!kept_child && below_bounds(root, threshold_mm3, min_gap_mm)) {
       drop_subtree(forest, pocket.id);
     }
   }
@@ -462,6 +489,8 @@ void write_air_pockets_json(const std::string& path, const AirPocketForest& fore
          {"kind", p.children.empty() ? (p.closed ? "leaf" : "open") : "split"},
          {"volume_mm3", p.volume_mm3},
          {"merged_volume_mm3", p.merged_volume_mm3},
+         {"birth_gap_mm", p.birth_gap_mm},
+         {"subtree_gap_mm", p.subtree_gap_mm},
          {"state", state},
          {"plate_vented", p.plate_vented},
          {"triangles", p.triangles.size()},

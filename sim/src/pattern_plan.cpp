@@ -53,7 +53,7 @@ const PatternTexture& PatternPlan::texture(const Mold& mold)
 
 PatternPlanResult PatternPlan::write(const std::filesystem::path& dir, const Mold& mold,
                                      const CollisionTarget& target, const FormedSheet& formed,
-                                     const MachineProfile& machine)
+                                     const MachineProfile& machine, const MaterialProfile& material)
 {
   PatternPlanResult r;
   const PatternTexture& tex = texture(mold);
@@ -63,7 +63,8 @@ PatternPlanResult PatternPlan::write(const std::filesystem::path& dir, const Mol
   r.forest = tracker_.forest(formed.positions_mm);
   mark_plate_vented(r.forest, sheet_.triangles, formed.positions_mm, machine.plate_hole_pitch_mm,
                     machine.working_area_x_mm, machine.working_area_y_mm, target);
-  merge_small_pockets(r.forest, options_.vent_threshold_mm3);
+  measure_pocket_gaps(r.forest, target);
+  merge_small_pockets(r.forest, options_.vent_threshold_mm3, sliver_gap_mm(material.thickness_mm));
   r.pockets_seconds = tracker_.seconds() + watch.lap();
   r.pockets_raw = r.forest.raw_count();
   r.pockets_kept = r.forest.kept_count();
@@ -192,8 +193,8 @@ void write_pattern_stages(PlanReport& report, const std::filesystem::path& dir)
     return;
   }
   const MoldDistance distance(report.mold);
-  report.pattern =
-      report.pattern_plan->write(dir, report.mold, distance, report.result.formed, report.machine);
+  report.pattern = report.pattern_plan->write(dir, report.mold, distance, report.result.formed,
+                                              report.machine, report.material);
   report.warnings.insert(report.warnings.end(), report.pattern.warnings.begin(),
                          report.pattern.warnings.end());
 }

@@ -50,7 +50,8 @@ Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 2.0)
   f.forest = tracker.forest(f.result.formed.positions_mm);
   mark_plate_vented(f.forest, sheet.triangles, f.result.formed.positions_mm, machine.plate_hole_pitch_mm,
                     machine.working_area_x_mm, machine.working_area_y_mm, distance);
-  merge_small_pockets(f.forest, 1.0);
+  measure_pocket_gaps(f.forest, distance);
+  merge_small_pockets(f.forest, 1.0, sliver_gap_mm(material().thickness_mm));
   f.vents = place_vents(f.forest, f.result.formed.positions_mm, distance, machine, mold.placement);
   std::printf("simulation %.1f s (tracker %.3f s), attached %.3f, %d pockets raw, %d kept, %zu vents\n",
               f.seconds, f.tracker_seconds, f.result.attached_fraction, f.forest.raw_count(),
@@ -59,10 +60,17 @@ Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 2.0)
     const AirPocket& p = f.forest.pockets[id];
     const Eigen::Vector3d at = f.result.formed.positions_mm.row(p.vent_vertex).transpose();
     std::printf(
-        "  pocket %d: steps %d..%d, %.2f mm^3 (merged), %zu triangles, plate %d, closes at (%.1f %.1f "
-        "%.1f)\n",
-        id, p.birth_step, p.death_step, p.merged_volume_mm3, p.triangles.size(), p.plate_vented ? 1 : 0,
-        at.x(), at.y(), at.z());
+        "  pocket %d: steps %d..%d, %.2f mm^3 (merged), gap %.2f mm, %zu triangles, plate %d, closes at "
+        "(%.1f "
+        "%.1f %.1f)\n",
+        id, p.birth_step, p.death_step, p.merged_volume_mm3, p.subtree_gap_mm, p.triangles.size(),
+        p.plate_vented ? 1 : 0, at.x(), at.y(), at.z());
+  }
+  for (const AirPocket& p : f.forest.pockets) {
+    if (p.parent < 0 && p.volume_mm3 >= 1.0) {
+      std::printf("  root %d: %.2f mm^3, gap %.2f mm, %s\n", p.id, p.merged_volume_mm3, p.subtree_gap_mm,
+                  p.kept ? "kept" : "dropped");
+    }
   }
   return f;
 }
@@ -165,17 +173,16 @@ TEST(PocketDents, DentWithTwoSubDentsSplitsIntoTwoVents)
   EXPECT_FALSE(f.forest.pockets[parent].closed);
 }
 
-// Disabled: measured at the default 2 mm^2 sheet, the real simulation leaves 1
-// discretization pocket of a few mm^3 on the bump field (and 4 on the cone's
-// flank) above the 1 mm^3 threshold, so they get vents. See docs/pattern.md.
-TEST(PocketDents, DISABLED_BumpFieldNeedsNoVent)
+// At the default 2 mm^2 sheet these molds leave discretization pockets of a
+// few mm^3 (above 1 mm^3) but well under 1.5 h0 high; the gap bound drops them.
+TEST(PocketDents, BumpFieldNeedsNoVent)
 {
   const Mold mold = make_bump_field();
   const Formed f = form(mold);
   EXPECT_TRUE(f.vents.vents.empty());
 }
 
-TEST(PocketDents, DISABLED_ConeNeedsNoVent)
+TEST(PocketDents, ConeNeedsNoVent)
 {
   const Mold mold = make_truncated_cone();
   const Formed f = form(mold);

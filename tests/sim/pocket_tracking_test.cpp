@@ -264,6 +264,38 @@ TEST(PocketTracking, PlateHoleUnderThePocketVentsIt)
   EXPECT_FALSE(mark(30.0, ProbeTarget(false, 19.0)));
 }
 
+TEST(PocketMerging, SliversBelowTheGapBoundCountAsSmallWhateverTheirVolume)
+{
+  AirPocketForest forest = hand_forest({
+      {-1, 5.0},  // 0: a sliver root of 5 mm^3 standing 0.8 mm high: dropped
+      {-1, 5.0},  // 1: root of a dent whose air stands 1.2 mm ...
+      {1, 4.0},   // 2: ... one branch a sliver (merged into 1) ...
+      {1, 6.0},   // 3: ... the other deep (kept, vented)
+      {-1, 2.0},  // 4: a shallow root whose late-born child stands high: the tree counts
+      {4, 2.0},   // 5
+  });
+  const double gap[] = {0.8, 1.2, 0.9, 3.0, 1.0, 2.0};
+  for (AirPocket& p : forest.pockets) {
+    p.birth_gap_mm = gap[p.id];
+  }
+  merge_small_pockets(forest, 1.0, sliver_gap_mm(1.0));
+  EXPECT_TRUE(forest.pockets[0].dropped);
+  EXPECT_TRUE(forest.pockets[1].kept);
+  EXPECT_FALSE(forest.pockets[2].kept);
+  EXPECT_FALSE(forest.pockets[2].dropped);
+  EXPECT_TRUE(forest.pockets[3].kept);
+  EXPECT_NEAR(forest.pockets[1].merged_volume_mm3, 9.0, 1e-12);
+  EXPECT_NEAR(forest.pockets[1].subtree_gap_mm, 3.0, 1e-12);
+  EXPECT_TRUE(forest.pockets[5].kept);
+  EXPECT_NEAR(forest.pockets[4].subtree_gap_mm, 2.0, 1e-12);
+  EXPECT_EQ(forest.vent_leaves(), (std::vector<int>{3, 5}));
+  // Without the gap bound every one of these is above 1 mm^3.
+  merge_small_pockets(forest, 1.0);
+  EXPECT_TRUE(forest.pockets[0].kept);
+  EXPECT_TRUE(forest.pockets[2].kept);
+  EXPECT_THROW(merge_small_pockets(forest, 1.0, -0.1), InputError);
+}
+
 TEST(PocketTracking, NegativeThresholdIsAnInputError)
 {
   AirPocketForest forest;

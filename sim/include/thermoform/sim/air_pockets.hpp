@@ -32,8 +32,12 @@ struct AirPocket {
   /// Leaves: centroid of the final positions of the vertices that attached in
   /// the closing step (on a grid several close at once around the deepest point).
   Eigen::Vector3d closing_point_mm = Eigen::Vector3d::Zero();
+  /// Largest signed distance to the mold of the region's vertices at birth
+  /// (mm; filled by measure_pocket_gaps, 0 before): how high the trapped air stands.
+  double birth_gap_mm = 0.0;
   // Filled by merge_small_pockets():
   double merged_volume_mm3 = 0.0;  ///< own volume plus that of the pockets merged into it
+  double subtree_gap_mm = 0.0;     ///< max birth_gap_mm over this pocket and its descendants
   bool kept = false;               ///< survives merging (false: merged into its parent or dropped)
   bool dropped = false;            ///< part of a whole tree below the threshold
   int vent_vertex = -1;            ///< kept pockets without kept children: vertex the vent goes under
@@ -119,11 +123,24 @@ void mark_plate_vented(AirPocketForest& forest, const Triangles& sheet_triangles
                        const Positions3& final_positions_mm, double plate_hole_pitch_mm,
                        double working_area_x_mm, double working_area_y_mm, const CollisionTarget& target);
 
+/// Fills each pocket's birth_gap_mm: the largest signed distance from `target`
+/// (mold or bed) of its region's vertices at birth.
+void measure_pocket_gaps(AirPocketForest& forest, const CollisionTarget& target);
+
+/// The gap below which a pocket is a discretization sliver rather than
+/// trapped air: 1.5 h0 (mm) for a sheet of thickness `thickness_mm`. The
+/// mid-surface rests h0/2 above the mold, so this allows one thickness of
+/// air between a flat sheet facet and a curved mold (docs/pattern.md).
+[[nodiscard]] double sliver_gap_mm(double thickness_mm);
+
 /// Sec. 5.2: merges pockets below `threshold_mm3` into their parents, bottom
 /// up, and drops whole trees whose total stays below it; fills `kept`,
-/// `dropped`, `merged_volume_mm3` and `vent_vertex`. Throws InputError if
-/// the threshold is negative.
-void merge_small_pockets(AirPocketForest& forest, double threshold_mm3);
+/// `dropped`, `merged_volume_mm3`, `subtree_gap_mm` and `vent_vertex`. A
+/// pocket (with its descendants) whose largest birth gap stays below
+/// `min_gap_mm` counts as below the threshold whatever its volume: a sliver
+/// between a sheet facet and the mold, not air (call measure_pocket_gaps
+/// first; 0 turns this off). Throws InputError if either bound is negative.
+void merge_small_pockets(AirPocketForest& forest, double threshold_mm3, double min_gap_mm = 0.0);
 
 /// Writes the forest as JSON (nodes, parent/children, birth/death step,
 /// volumes, merged or kept) to `path`, via a temporary file.

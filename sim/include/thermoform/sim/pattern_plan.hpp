@@ -67,9 +67,11 @@ class PatternPlan {
   /// when called early), then writes DIR/air_pockets.json, vents.json,
   /// vented_model.stl (unless --no-vents), pattern.png, pattern_pass_N.tiff,
   /// pattern.pdf, stretch_map.png and vents_preview.png. `target` is the
-  /// mold's distance (MoldDistance). Throws InputError for bad input.
+  /// mold's distance (MoldDistance); `material`'s thickness sets the gap
+  /// below which a pocket is a sliver (sliver_gap_mm). Throws InputError for bad input.
   PatternPlanResult write(const std::filesystem::path& dir, const Mold& mold, const CollisionTarget& target,
-                          const FormedSheet& formed, const MachineProfile& machine);
+                          const FormedSheet& formed, const MachineProfile& machine,
+                          const MaterialProfile& material);
 
   /// The texture, resolved once; call before the simulation to fail fast.
   const PatternTexture& texture(const Mold& mold);
