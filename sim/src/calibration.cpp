@@ -367,10 +367,10 @@ void run_round(int round, const CalibrationGrid& grid, const Measurements& measu
       cells[static_cast<std::size_t>(run.i * nk + run.j)] = run;
     }
   }
-  std::vector<int> todo;
+  std::vector<int> pending;
   for (int c = 0; c < total; ++c) {
     if (!cells[static_cast<std::size_t>(c)]) {
-      todo.push_back(c);
+      pending.push_back(c);
     } else if (better(*cells[static_cast<std::size_t>(c)], best)) {
       best = cells[static_cast<std::size_t>(c)];
     }
@@ -378,13 +378,13 @@ void run_round(int round, const CalibrationGrid& grid, const Measurements& measu
 
   std::mutex mutex;
   std::atomic<std::size_t> next{0};
-  int done = total - static_cast<int>(todo.size());
+  int done = total - static_cast<int>(pending.size());
   double busy_seconds = 0.0;
   int fresh = 0;
   const auto started = std::chrono::steady_clock::now();
   const unsigned hw = std::max(1U, std::thread::hardware_concurrency());
   const int threads = std::max(1, std::min<int>(options.threads > 0 ? options.threads : static_cast<int>(hw),
-                                                static_cast<int>(std::max<std::size_t>(1, todo.size()))));
+                                                static_cast<int>(std::max<std::size_t>(1, pending.size()))));
 
   auto report = [&] {
     if (!options.on_progress) {
@@ -407,10 +407,10 @@ void run_round(int round, const CalibrationGrid& grid, const Measurements& measu
         return;
       }
       const std::size_t k = next.fetch_add(1);
-      if (k >= todo.size()) {
+      if (k >= pending.size()) {
         return;
       }
-      const int c = todo[k];
+      const int c = pending[k];
       CalibrationRun run;
       run.round = round;
       run.i = c / nk;

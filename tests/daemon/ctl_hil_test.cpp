@@ -11,7 +11,8 @@ TEST(Thermoformctl, RefusesWithoutASocketNamingThePath)
 {
   MachineRig rig("ctl_nosocket", 2.0, 1.0);
   if (!rig.binaries_exist()) {
-    GTEST_SKIP() << "binaries not built";
+    GTEST_SKIP() << "thermoformd or thermoformctl is not built in " THERMOFORM_BINARY_DIR
+                    " (build the default target first)";
   }
   auto [code, out] = rig.ctl("status");
   EXPECT_EQ(code, 3);
@@ -23,7 +24,8 @@ TEST(Thermoformctl, DaemonErrorsAreOneLineWithExitOne)
 {
   MachineRig rig("ctl_errors", 2.0, 1.0);
   if (!rig.binaries_exist()) {
-    GTEST_SKIP() << "binaries not built";
+    GTEST_SKIP() << "thermoformd or thermoformctl is not built in " THERMOFORM_BINARY_DIR
+                    " (build the default target first)";
   }
   ASSERT_TRUE(rig.start_mockdev());
   ASSERT_TRUE(rig.start_daemon());

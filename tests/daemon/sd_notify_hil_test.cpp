@@ -40,7 +40,8 @@ TEST(SdNotify, ReadyAfterListeningAndWatchdogFromTheLoop)
 {
   MachineRig rig("sdnotify", 2.0, 1.0);
   if (!rig.binaries_exist()) {
-    GTEST_SKIP() << "binaries not built";
+    GTEST_SKIP() << "thermoformd or thermoformctl is not built in " THERMOFORM_BINARY_DIR
+                    " (build the default target first)";
   }
   const auto notify_path = rig.dir / "notify";
   const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
