@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -93,6 +94,12 @@ json run_json(const sim::CalibrationRun& r)
   return j;
 }
 
+// JSON has no NaN or infinity.
+json finite_or_null(double value)
+{
+  return std::isfinite(value) ? json(value) : json(nullptr);
+}
+
 json axis_json(const sim::ParameterAxis& a)
 {
   return {{"min", a.min}, {"max", a.max}, {"count", a.count}, {"spacing", a.log_spacing ? "log" : "linear"}};
@@ -134,7 +141,7 @@ struct CalibrateOptions {
   int refine_count = 0;
   bool resume = false;
   int threads = 0;
-  double max_triangle_area_mm2 = 4.0;
+  double max_triangle_area_mm2 = 8.0;
 };
 
 int run_calibrate(const CalibrateOptions& o)
@@ -236,6 +243,9 @@ int run_calibrate(const CalibrateOptions& o)
                       {"grid", {{"sigma0", axis_json(grid.sigma0)}, {"K", axis_json(grid.hardening)}}},
                       {"best", run_json(*result.best)},
                       {"neighbours", neighbours},
+                      {"determined", result.determined},
+                      {"minimum_contrast", finite_or_null(result.minimum_contrast)},
+                      {"grid_spread", finite_or_null(result.grid_spread)},
                       {"runs", runs}};
   if (result.refined_grid) {
     calibration["refined_grid"] = {{"sigma0", axis_json(result.refined_grid->sigma0)},
@@ -252,13 +262,20 @@ int run_calibrate(const CalibrateOptions& o)
   profile["calibrated_from"] = {{"measurements", measurements.source},
                                 {"measurement_hash", measurements.content_hash},
                                 {"base_material_hash", base.content_hash},
-                                {"rms_mm", result.best->rms_mm}};
+                                {"rms_mm", result.best->rms_mm},
+                                {"determined", result.determined}};
   const fs::path profile_path = o.out / (fitted.name + ".json");
   write_json_atomically(profile_path, profile);
   // Read it back: the profile we hand the user must load like any other.
   (void)sim::load_material_profile(profile_path);
 
   fmt::print("{}\n", sim::calibration_summary_line(result));
+  if (!result.determined) {
+    fmt::print(
+        stderr,
+        "warning: the error map has no sharp minimum; the written values fit no better than their "
+        "neighbours, and simulations with any of them predict the same sheet within the errors above\n");
+  }
   fmt::print("wrote {}, {}, {}\n", profile_path.string(), (o.out / "calibration.json").string(),
              (o.out / "error_map.png").string());
   return 0;

@@ -518,6 +518,30 @@ CalibrationResult run_calibration(const CalibrationGrid& grid, const Measurement
         result.neighbours.push_back(run);
       }
     }
+    double lowest_neighbour = std::numeric_limits<double>::infinity();
+    for (const CalibrationRun& n : result.neighbours) {
+      if (n.ok) {
+        lowest_neighbour = std::min(lowest_neighbour, n.rms_mm);
+      }
+    }
+    if (std::isfinite(lowest_neighbour) && best->rms_mm > 0.0) {
+      result.minimum_contrast = lowest_neighbour / best->rms_mm - 1.0;
+    } else if (std::isfinite(lowest_neighbour)) {
+      result.minimum_contrast = lowest_neighbour > 0.0 ? std::numeric_limits<double>::infinity() : 0.0;
+    }
+    // NaN (no neighbour succeeded) compares false: not determined.
+    result.determined = result.minimum_contrast >= kDeterminedContrast;
+    double lowest = std::numeric_limits<double>::infinity();
+    double highest = 0.0;
+    for (const CalibrationRun& run : result.runs) {
+      if (run.round == 0 && run.ok) {
+        lowest = std::min(lowest, run.rms_mm);
+        highest = std::max(highest, run.rms_mm);
+      }
+    }
+    if (std::isfinite(lowest) && lowest > 0.0) {
+      result.grid_spread = highest / lowest;
+    }
   }
   return result;
 }
@@ -540,6 +564,12 @@ std::string calibration_summary_line(const CalibrationResult& result)
   if (std::isfinite(lowest_neighbour)) {
     line += fmt::format("; neighbouring cells {:.3f} mm or more (x{:.2f})", lowest_neighbour,
                         b.rms_mm > 0 ? lowest_neighbour / b.rms_mm : std::numeric_limits<double>::infinity());
+  }
+  if (!result.determined && !result.cancelled) {
+    line += fmt::format(
+        "; NOT DETERMINED: the neighbours fit within {:.0f} % of the best, so this forming does not pin "
+        "sigma0 and K down (docs/calibration.md)",
+        100.0 * kDeterminedContrast);
   }
   if (result.cancelled) {
     line += "; interrupted: resume with --resume";

@@ -1,5 +1,6 @@
 // The calibration over the real cone simulation (issue: synthetic round trip).
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -61,13 +62,36 @@ Measurements measured(const Profiles& p, double area_mm2, double sigma0, double 
 
 }  // namespace
 
-// Disabled: it fails today, and that is a finding, not a flaky test. With the
-// current simulation the formed positions of the measured points move by less
-// than the 0.1 mm measurement noise across sigma0 = 100..500 Pa and
-// K = 500..2500 Pa (every cell's RMS error is 0.18 mm), so the grid search
-// cannot tell the parameters apart. Enable it when the physics makes the cone
-// sensitive to them (see docs/calibration.md).
-TEST(CalibrationCone, DISABLED_FitsTheParametersTheFormingWasMadeWithWithinOneCell)
+// The issue asks for sigma0 = 300 Pa, K = 1500 Pa to be fitted back within one
+// grid cell. The paper's model cannot do that from the formed geometry: its
+// plasticity is rate independent, the pressure is ramped until the sheet has
+// attached and the elastic strain (sigma / Y, about 1e-3) is negligible, so
+// scaling sigma0 and K together leaves the formed sheet unchanged; and with
+// K * plastic strain >> sigma0 the ratio barely matters either. These tests
+// assert what holds instead (docs/calibration.md has the numbers).
+
+// The 3D RMS of the 0.1 mm per-axis measurement noise: what a measurement cannot resolve.
+constexpr double kNoiseRmsMm = 0.1 * 1.7320508075688772;
+
+TEST(CalibrationCone, ScalingSigma0AndKTogetherMovesTheSheetLessThanTheMeasurementNoise)
+{
+  const Profiles p = default_profiles();
+  Measurements m = sheet_points();
+  const auto simulate = thermoform::sim::make_cone_point_simulator(m, p.material, p.machine, 8.0);
+  const auto base = simulate(300, 1500);
+  ASSERT_TRUE(base.ok);
+  for (double scale : {0.5, 2.0}) {
+    const auto scaled = simulate(300 * scale, 1500 * scale);
+    ASSERT_TRUE(scaled.ok);
+    std::vector<Eigen::Vector3d> measured = base.formed_mm;
+    for (std::size_t i = 0; i < m.points.size(); ++i) {
+      m.points[i].formed_mm = measured[i];
+    }
+    EXPECT_LT(thermoform::sim::rms_error_mm(m, scaled.formed_mm), kNoiseRmsMm) << "scale " << scale;
+  }
+}
+
+TEST(CalibrationCone, BestFitReproducesTheFormingWithinTheNoiseAndSaysWhetherItIsDetermined)
 {
   const Profiles p = default_profiles();
   constexpr double area = 8.0;
@@ -82,12 +106,14 @@ TEST(CalibrationCone, DISABLED_FitsTheParametersTheFormingWasMadeWithWithinOneCe
     const auto result = thermoform::sim::run_calibration(grid, m, simulate, options, nullptr);
     ASSERT_TRUE(result.best);
     const std::string summary = thermoform::sim::calibration_summary_line(result);
-    EXPECT_LE(std::abs(result.best->sigma0_pa - 300), 100 + 1e-9)
-        << "heights_only " << heights_only << ": " << summary;
-    EXPECT_LE(std::abs(result.best->hardening_pa - 1500), 500 + 1e-9)
-        << "heights_only " << heights_only << ": " << summary;
+    // A height-only point carries one noisy axis instead of three.
+    const double noise = heights_only ? 0.1 : kNoiseRmsMm;
+    EXPECT_LE(result.best->rms_mm, 1.2 * noise) << summary;
+    EXPECT_EQ(summary.find("NOT DETERMINED") == std::string::npos, result.determined) << summary;
     for (const auto& r : result.runs) {
       EXPECT_TRUE(r.ok) << "sigma0 " << r.sigma0_pa << " K " << r.hardening_pa << ": " << r.failure;
     }
+    std::printf("heights_only %d: %s (grid spread x%.3f)\n", heights_only ? 1 : 0, summary.c_str(),
+                result.grid_spread);
   }
 }

@@ -216,7 +216,38 @@ TEST(Calibration, FitsTheStandInBackWithinOneCellWithNoise)
       EXPECT_GE(n.rms_mm, result.best->rms_mm);
     }
     EXPECT_NE(thermoform::sim::calibration_summary_line(result).find("best sigma0"), std::string::npos);
+    EXPECT_TRUE(result.determined) << "contrast " << result.minimum_contrast;
+    EXPECT_GE(result.minimum_contrast, thermoform::sim::kDeterminedContrast);
+    EXPECT_GT(result.grid_spread, 2.0);
+    EXPECT_EQ(thermoform::sim::calibration_summary_line(result).find("NOT DETERMINED"), std::string::npos);
   }
+}
+
+// A forming that depends only on K / sigma0 (as a rate-independent plastic
+// sheet does when stresses scale together): the error valley runs along the
+// diagonal, no cell is better than its neighbours, and the fit says so.
+TEST(Calibration, AValleyInsteadOfAMinimumIsReportedAsNotDetermined)
+{
+  Measurements m = synthetic_measurements(300, 1500, 0.1, false);
+  const thermoform::sim::PointSimulator ratio_only = [&m](double sigma0, double k) {
+    SimulatedPoints out;
+    out.ok = true;
+    for (const auto& p : m.points) {
+      out.formed_mm.push_back(stand_in_position(p.sheet_mm, 300.0, 1500.0 * (k / sigma0) / 5.0));
+    }
+    return out;
+  };
+  CalibrationGrid grid;
+  grid.sigma0 = {"sigma0", 100, 800, 9, true};
+  grid.hardening = {"K", 500, 4000, 9, true};  // same log steps: the valley follows the grid diagonal
+  CalibrationOptions options;
+  options.threads = 2;
+  const auto result = thermoform::sim::run_calibration(grid, m, ratio_only, options, nullptr);
+  ASSERT_TRUE(result.best);
+  EXPECT_FALSE(result.determined) << "contrast " << result.minimum_contrast;
+  EXPECT_LT(result.minimum_contrast, thermoform::sim::kDeterminedContrast);
+  EXPECT_NEAR(result.best->hardening_pa / result.best->sigma0_pa, 5.0, 0.5);
+  EXPECT_NE(thermoform::sim::calibration_summary_line(result).find("NOT DETERMINED"), std::string::npos);
 }
 
 TEST(Calibration, RefinementSearchesAroundTheBestCell)

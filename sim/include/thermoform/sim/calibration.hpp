@@ -7,6 +7,7 @@
 #include <atomic>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -140,7 +141,17 @@ struct CalibrationResult {
   CalibrationGrid grid;                    ///< the main grid
   std::optional<CalibrationGrid> refined_grid;
   bool cancelled = false;
+  /// (lowest neighbour RMS / best RMS) - 1: how much worse the next cells fit; NaN without neighbours.
+  double minimum_contrast = std::numeric_limits<double>::quiet_NaN();
+  /// Worst over best RMS across the main grid's successful runs (1: every cell fits the same).
+  double grid_spread = std::numeric_limits<double>::quiet_NaN();
+  /// The forming pins sigma0 and K down: every neighbour fits at least kDeterminedContrast worse.
+  bool determined = false;
 };
+
+/// A fit counts as determined when every neighbouring cell's RMS error is at
+/// least this fraction above the best cell's.
+inline constexpr double kDeterminedContrast = 0.05;
 
 /// The grid search, in parallel, resuming from and recording into `journal`
 /// (may be null). Throws InputError for an invalid grid or fewer measured
