@@ -44,6 +44,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/systemd/thermoformd.service ${PROJECT_SOURCE_DIR}/config/thermoformd.json)
 
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.service DESTINATION lib/systemd/system)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/thermoform.sysusers DESTINATION lib/sysusers.d RENAME thermoform.conf)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoformd.json
         DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/thermoform)
 # The daemon config names config/devices/mock.json; sim installs machines/ and materials/ beside it.

@@ -83,3 +83,26 @@ TEST(SystemdUnit, VerifiesCleanInATemporaryRoot)
   EXPECT_EQ(out.status, 0) << out.text;
   EXPECT_EQ(out.text, "") << "verify should print nothing for a clean unit";
 }
+
+TEST(SystemdUnit, SysusersFileCreatesTheAccountTheUnitRunsAs)
+{
+  if (run("command -v systemd-sysusers").status != 0) {
+    GTEST_SKIP() << "systemd-sysusers is not installed";
+  }
+  const fs::path root = fs::temp_directory_path() / ("tf_sysusers_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "etc");
+  auto out = run("systemd-sysusers --root=" + root.string() +
+                 " " THERMOFORM_SOURCE_DIR "/systemd/thermoform.sysusers");
+  ASSERT_EQ(out.status, 0) << out.text;
+  auto passwd = run("cat " + (root / "etc/passwd").string());
+  auto group = run("cat " + (root / "etc/group").string());
+  fs::remove_all(root);
+  EXPECT_TRUE(std::regex_search(passwd.text, std::regex(R"((^|\n)thermoform:x:[0-9]+:[0-9]+:)")))
+      << passwd.text;
+  EXPECT_TRUE(std::regex_search(group.text, std::regex(R"((^|\n)thermoform:x:[0-9]+:)"))) << group.text;
+  // The unit must name exactly this account.
+  auto unit_text = run("cat " + unit);
+  EXPECT_NE(unit_text.text.find("\nUser=thermoform\n"), std::string::npos);
+  EXPECT_NE(unit_text.text.find("\nGroup=thermoform\n"), std::string::npos);
+}
