@@ -1,6 +1,7 @@
 // thermoform-sim plan MODEL --out DIR: the simulation pipeline for one model.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -22,6 +23,7 @@ struct PlanOptions {
   double fit_mm = 0.0;
   std::string up = "z";
   double max_triangle_area_mm2 = 2.0;
+  double bending_stiffness_n_mm = 0.0;
   std::string out;
   std::string config_dir;
   bool quiet = false;
@@ -51,6 +53,12 @@ int run(const PlanOptions& o)
   }
   request.load.up = o.up[0];
   request.max_triangle_area_mm2 = o.max_triangle_area_mm2;
+  if (!(o.bending_stiffness_n_mm >= 0.0) || !std::isfinite(o.bending_stiffness_n_mm)) {
+    fmt::print(stderr, "--bending-stiffness {}: must be a finite number >= 0 (N mm)\n",
+               o.bending_stiffness_n_mm);
+    return 2;
+  }
+  request.settings.bending_stiffness_n_mm = o.bending_stiffness_n_mm;
   request.out_dir = o.out;
   request.config_dir = o.config_dir;
   request.pattern.vent_threshold_mm3 = o.vent_threshold_mm3;
@@ -102,6 +110,9 @@ void add_plan_command(CLI::App& app, int& exit_code)
       ->capture_default_str();
   cmd->add_option("--fit-mm", options->fit_mm, "scale so the larger horizontal extent is this many mm");
   cmd->add_option("--up", options->up, "the model's up axis: z or y")->capture_default_str();
+  cmd->add_option("--bending-stiffness", options->bending_stiffness_n_mm,
+                  "experimental: hinge bending stiffness in N mm (0: the paper's pure membrane; docs/sim.md)")
+      ->capture_default_str();
   cmd->add_option("--max-triangle-area", options->max_triangle_area_mm2, "sheet mesh bound in mm^2")
       ->capture_default_str();
   cmd->add_option("--config-dir", options->config_dir, "profile directory (default: the installed config)");

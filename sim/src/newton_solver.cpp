@@ -17,6 +17,16 @@ bool triangle_skipped(int t, const Triangles& triangles, const std::vector<char>
          fixed[static_cast<std::size_t>(triangles(t, 2))] != 0;
 }
 
+bool hinge_fixed(int h, const Hinges& hinges, const std::vector<char>& fixed)
+{
+  for (int k = 0; k < 4; ++k) {
+    if (fixed[static_cast<std::size_t>(hinges(h, k))] == 0) {
+      return false;
+    }
+  }
+  return true;
+}
+
 int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
 {
   const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
@@ -40,6 +50,17 @@ NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonS
   vertex_gradient_.resize(static_cast<std::size_t>(vertex_count));
   vertex_hessian_.resize(static_cast<std::size_t>(vertex_count));
   gradient_.resize(3 * vertex_count);
+}
+
+void NewtonSolver::set_bending(const BendingEnergy* bending)
+{
+  bending_ = bending;
+  pattern_fixed_.clear();  // the pattern changes: rebuild at the next solve
+  const auto count = static_cast<std::size_t>(bending != nullptr ? bending->hinges().rows() : 0);
+  hinge_slots_.assign(count * 144, -1);
+  hinge_value_.assign(count, 0.0);
+  hinge_gradient_.resize(count);
+  hinge_hessian_.resize(count);
 }
 
 void NewtonSolver::rebuild(const std::vector<char>& fixed)
@@ -70,6 +91,21 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       }
     }
   }
+  const auto hinge_dof = [&](Eigen::Index h, int r) {
+    return dof_index_[static_cast<std::size_t>(3 * bending_->hinges()(h, r / 3) + r % 3)];
+  };
+  const Eigen::Index hinge_count = bending_ != nullptr ? bending_->hinges().rows() : 0;
+  for (Eigen::Index h = 0; h < hinge_count; ++h) {
+    for (int r = 0; r < 12; ++r) {
+      const int row = hinge_dof(h, r);
+      for (int c = 0; c < 12 && row >= 0; ++c) {
+        const int col = hinge_dof(h, c);
+        if (col >= 0) {
+          triplets.emplace_back(row, col, 1.0);
+        }
+      }
+    }
+  }
   for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
     const int row = dof_index_[static_cast<std::size_t>(dof)];
     if (row >= 0) {
@@ -87,6 +123,16 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
         const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
         const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
         triangle_slots_[static_cast<std::size_t>(t) * 81 + static_cast<std::size_t>(9 * r + c)] =
+            row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
+      }
+    }
+  }
+  for (Eigen::Index h = 0; h < hinge_count; ++h) {
+    for (int r = 0; r < 12; ++r) {
+      for (int c = 0; c < 12; ++c) {
+        const int row = hinge_dof(h, r);
+        const int col = hinge_dof(h, c);
+        hinge_slots_[static_cast<std::size_t>(h) * 144 + static_cast<std::size_t>(12 * r + c)] =
             row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
       }
     }
@@ -173,8 +219,32 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
       vertex_value_[static_cast<std::size_t>(v)] = value;
     }
   });
+  const int hinge_count = bending_ != nullptr ? static_cast<int>(bending_->hinges().rows()) : 0;
+  if (hinge_count > 0) {
+    const Hinges& hinges = bending_->hinges();
+    parallel_for(hinge_count, settings_.threads, [&](int begin, int end, int /*piece*/) {
+      for (int h = begin; h < end; ++h) {
+        double value = 0.0;
+        hinge_value_[static_cast<std::size_t>(h)] = 0.0;
+        if (hinge_fixed(h, hinges, fixed)) {
+          continue;
+        }
+        Vector12d& g = hinge_gradient_[static_cast<std::size_t>(h)];
+        Matrix12d& hh = hinge_hessian_[static_cast<std::size_t>(h)];
+        g.setZero();
+        if (what == Derivatives::hessian) {
+          hh.setZero();
+        }
+        bending_->element(h, x, what, value, g, hh);
+        hinge_value_[static_cast<std::size_t>(h)] = value;
+      }
+    });
+  }
   // Fixed-order reductions keep the result independent of the thread count.
   double total = 0.0;
+  for (double v : hinge_value_) {
+    total += v;
+  }
   for (double v : triangle_value_) {
     total += v;
   }
@@ -197,6 +267,15 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
   for (int v = 0; v < vertex_count_; ++v) {
     gradient_.segment<3>(3 * v) += vertex_gradient_[static_cast<std::size_t>(v)];
   }
+  for (int h = 0; h < hinge_count; ++h) {
+    if (hinge_fixed(h, bending_->hinges(), fixed)) {
+      continue;
+    }
+    for (int c = 0; c < 4; ++c) {
+      gradient_.segment<3>(3 * bending_->hinges()(h, c)) +=
+          hinge_gradient_[static_cast<std::size_t>(h)].segment<3>(3 * c);
+    }
+  }
   if (what == Derivatives::gradient) {
     return total;
   }
@@ -213,6 +292,21 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
         const int slot = slots[9 * r + c];
         if (slot >= 0) {
           values[slot] += h(r, c);
+        }
+      }
+    }
+  }
+  for (int h = 0; h < hinge_count; ++h) {
+    if (hinge_fixed(h, bending_->hinges(), fixed)) {
+      continue;
+    }
+    const Matrix12d& block = hinge_hessian_[static_cast<std::size_t>(h)];
+    const int* slots = &hinge_slots_[static_cast<std::size_t>(h) * 144];
+    for (int r = 0; r < 12; ++r) {
+      for (int c = 0; c < 12; ++c) {
+        const int slot = slots[12 * r + c];
+        if (slot >= 0) {
+          values[slot] += block(r, c);
         }
       }
     }

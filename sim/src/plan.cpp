@@ -101,7 +101,8 @@ std::string summary_json(const PlanReport& report, bool with_timings)
         {"offset_mm", {placement.offset_mm.x(), placement.offset_mm.y(), placement.offset_mm.z()}}}},
       {"material", {{"name", report.material.name}, {"hash", report.material.content_hash}}},
       {"machine", {{"name", report.machine.name}, {"hash", report.machine.content_hash}}},
-      {"max_triangle_area_mm2", report.request.max_triangle_area_mm2}};
+      {"max_triangle_area_mm2", report.request.max_triangle_area_mm2},
+      {"bending_stiffness_n_mm", report.request.settings.bending_stiffness_n_mm}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};
   if (with_timings) {

@@ -5,7 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 
+#include "thermoform/sim/bending_energy.hpp"
 #include "thermoform/sim/contact_energy.hpp"
 #include "thermoform/sim/distance_cache.hpp"
 #include "thermoform/sim/errors.hpp"
@@ -111,6 +113,8 @@ struct Simulation::State {
   ContactEnergy contact;
   FrictionEnergy friction;
   NewtonSolver solver;
+  Hinges hinges;
+  std::unique_ptr<BendingEnergy> bending;
   PlasticityParameters plasticity;
   StageStats loading;
   StageStats vacuum;
@@ -263,6 +267,11 @@ Simulation::Simulation(SheetMesh sheet, const CollisionTarget& target, MaterialP
   s.attached_step.assign(static_cast<std::size_t>(n), -1);
   s.plastic.assign(static_cast<std::size_t>(s.sheet.triangles.rows()), Eigen::Matrix2d::Identity());
   s.plastic_frozen.assign(static_cast<std::size_t>(s.sheet.triangles.rows()), 0);
+  if (s.settings.bending_stiffness_n_mm > 0.0) {
+    s.hinges = make_hinges(s.sheet.triangles);
+    s.bending = std::make_unique<BendingEnergy>(s.hinges, s.sheet, s.settings.bending_stiffness_n_mm);
+    s.solver.set_bending(s.bending.get());
+  }
   s.plasticity.stiffness_pa =
       s.material.youngs_modulus_pa / (1.0 - s.material.poisson_ratio * s.material.poisson_ratio);
   s.plasticity.poisson_ratio = s.material.poisson_ratio;

@@ -7,6 +7,7 @@
 #include <Eigen/SparseCore>
 #include <vector>
 
+#include "thermoform/sim/bending_energy.hpp"
 #include "thermoform/sim/energy.hpp"
 
 namespace thermoform::sim {
@@ -62,6 +63,10 @@ class NewtonSolver {
                     const std::vector<VertexEnergy*>& vertex_terms, StepLimiter* limiter = nullptr,
                     IterateHook* hook = nullptr);
 
+  /// Adds a hinge bending term to every following solve (null: none). The
+  /// sparsity pattern then also couples the two vertices opposite each edge.
+  void set_bending(const BendingEnergy* bending);
+
   [[nodiscard]] const NewtonSettings& settings() const { return settings_; }
   /// Settings may change between solves (e.g. the tolerance per step).
   NewtonSettings& settings() { return settings_; }
@@ -81,6 +86,11 @@ class NewtonSolver {
   Eigen::SparseMatrix<double> hessian_;
   std::vector<int> triangle_slots_;  // per triangle 81 value indices, row-major over the 9x9
   std::vector<int> vertex_slots_;    // per vertex 9 value indices
+  const BendingEnergy* bending_ = nullptr;
+  std::vector<int> hinge_slots_;  // per hinge 144 value indices, row-major over the 12x12
+  std::vector<double> hinge_value_;
+  std::vector<Vector12d> hinge_gradient_;
+  std::vector<Matrix12d> hinge_hessian_;
   std::vector<int> diagonal_slots_;  // per dof
   std::vector<int> slot_row_;        // per nonzero, its row
   std::vector<int> slot_col_;
