@@ -46,7 +46,7 @@ void print_stats(const std::string& what, std::vector<double> us)
              pct(0.9), pct(0.99), us.back());
 }
 
-int bench_status(int clients, int calls)
+int bench_status(int clients, int calls, double interval_ms)
 {
   const auto dir = std::filesystem::temp_directory_path() / ("tf_bench_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
@@ -72,7 +72,16 @@ int bench_status(int clients, int calls)
       while (ready < clients) {
         std::this_thread::yield();
       }
+      // Paced clients (a status display polling) start at staggered phases so
+      // that the load is spread like independent pollers, not a synchronised burst.
+      const auto interval =
+          std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(interval_ms));
+      auto next = Clock::now() + interval * c / std::max(clients, 1);
       for (int i = 0; i < calls; ++i) {
+        if (interval_ms > 0) {
+          std::this_thread::sleep_until(next);
+          next += interval;
+        }
         const auto t0 = Clock::now();
         (void)client.call("machine.status");
         samples[c].push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
@@ -86,7 +95,11 @@ int bench_status(int clients, int calls)
   for (const auto& s : samples) {
     all.insert(all.end(), s.begin(), s.end());
   }
-  print_stats(fmt::format("machine.status round trip, {} concurrent clients", clients), all);
+  print_stats(interval_ms > 0
+                  ? fmt::format("machine.status round trip, {} clients each polling every {} ms", clients,
+                                interval_ms)
+                  : fmt::format("machine.status round trip, {} concurrent clients back to back", clients),
+              all);
   asio::post(io, [&] { daemon.stop(); });
   loop.join();
   std::filesystem::remove_all(dir);
@@ -170,13 +183,18 @@ int main(int argc, char** argv)
   auto* status = app.add_subcommand("status", "machine.status round trip with concurrent clients");
   status->add_option("--clients", clients)->capture_default_str();
   status->add_option("--calls", calls, "calls per client")->capture_default_str();
+  double interval_ms = 0.0;
+  status
+      ->add_option("--interval-ms", interval_ms,
+                   "each client polls at this interval (0: back to back, which measures saturation)")
+      ->capture_default_str();
   auto* estop = app.add_subcommand("estop", "e-stop input -> heater off command latency");
   estop->add_option("--runs", runs)->capture_default_str();
   estop->add_option("--scan-period-ms", scan_period_ms)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
   if (status->parsed()) {
-    return bench_status(clients, calls);
+    return bench_status(clients, calls, interval_ms);
   }
   return bench_estop(runs, scan_period_ms);
 }
