@@ -166,7 +166,12 @@ TEST(MockMachine, ScanLoopAndTestThreadMayRunConcurrently)
   VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   std::atomic<bool> done{false};
+  std::atomic<bool> scanning{false};
   std::thread poker([&] {
+    // Start only once the scan loop runs, or the poker may finish before a single scan.
+    while (!scanning) {
+      std::this_thread::yield();
+    }
     for (int i = 0; i < 200; ++i) {
       m->former().set_estop(i % 2 == 0);
       m->machine_operator().request(OperatorAction::prepare_heating);
@@ -181,6 +186,7 @@ TEST(MockMachine, ScanLoopAndTestThreadMayRunConcurrently)
     (void)m->scan();
     (void)m->set_heater(false);
     ++scans;
+    scanning = true;
     clock.advance(std::chrono::milliseconds(1));
   }
   poker.join();
