@@ -15,17 +15,19 @@ namespace thermoform::sim::cli {
 
 namespace {
 
-struct BenchOptions {
+struct BenchCommandOptions {
   std::vector<int> sizes{2500, 10000, 40000};
   std::string config_dir;
   SimulationSettings settings;
+  thermoform::sim::BenchOptions bench;
+  bool no_plan_stages = false;
 };
 
 }  // namespace
 
 void add_bench_command(CLI::App& app, int& exit_code)
 {
-  auto options = std::make_shared<BenchOptions>();
+  auto options = std::make_shared<BenchCommandOptions>();
   CLI::App* cmd = app.add_subcommand("bench", "time the truncated cone at about 2.5k, 10k and 40k triangles");
   cmd->add_option("--sizes", options->sizes, "target triangle counts")->delimiter(',')->capture_default_str();
   cmd->add_option("--config-dir", options->config_dir, "profile directory (default: the installed config)");
@@ -40,19 +42,26 @@ void add_bench_command(CLI::App& app, int& exit_code)
   cmd->add_option("--step-fraction", options->settings.step_fraction,
                   "loading: max move as a fraction of the distance to the mold")
       ->capture_default_str();
+  cmd->add_flag("--no-plan-stages", options->no_plan_stages,
+                "time the simulation only (no air pockets, vents, vented model or pattern)");
+  cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->callback([options, &exit_code] {
     try {
+      options->bench.plan_stages = !options->no_plan_stages;
+      const BenchOptions bench = options->bench;
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
-      fmt::print("{}", bench_table_header());
+      fmt::print("{}", bench_table_header(bench));
       std::fflush(stdout);
       run_bench(
           options->sizes, config,
-          [](const BenchRow& row) {
-            fmt::print("{}", bench_table_row(row));
+          [&bench](const BenchRow& row) {
+            fmt::print("{}", bench_table_row(row, bench));
             std::fflush(stdout);
           },
-          options->settings);
+          options->settings, bench);
       exit_code = 0;
     } catch (const InputError& e) {
       fmt::print(stderr, "{}\n", e.what());

@@ -2,12 +2,17 @@
 
 #include <fmt/format.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <memory>
+#include <system_error>
 
 #include "thermoform/sim/mold_distance.hpp"
 #include "thermoform/sim/mold_shapes.hpp"
+#include "thermoform/sim/pattern.hpp"
+#include "thermoform/sim/pattern_plan.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 #include "thermoform/sim/sheet_mesher.hpp"
 #include "thermoform/sim/simulation.hpp"
@@ -38,7 +43,7 @@ double bench_triangle_area_mm2(int triangles, double working_area_mm)
 std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
                                 const std::filesystem::path& config_dir,
                                 const std::function<void(const BenchRow&)>& on_row,
-                                const SimulationSettings& settings)
+                                const SimulationSettings& settings, const BenchOptions& bench)
 {
   const MaterialProfile material = resolve_material("pe-1mm", config_dir);
   const MachineProfile machine = resolve_machine("paper-former", config_dir);
@@ -51,10 +56,52 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     SheetMesh sheet = make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm,
                                       bench_triangle_area_mm2(target, machine.working_area_x_mm));
     row.triangles = static_cast<int>(sheet.triangles.rows());
+    PatternPlanOptions plan_options;
+    plan_options.texture.grid = true;
+    plan_options.pattern.dpi = bench.pattern_dpi.empty() ? 300.0 : bench.pattern_dpi.front();
+    plan_options.pattern.threads = settings.threads;
+    plan_options.title = "bench cone";
+    std::unique_ptr<PatternPlan> plan;
+    if (bench.plan_stages) {
+      plan = std::make_unique<PatternPlan>(sheet, plan_options);
+      (void)plan->texture(cone);
+    }
     Simulation simulation(std::move(sheet), distance, material, machine, settings);
+    if (plan) {
+      simulation.add_observer(&plan->observer());
+    }
     row.setup_seconds = std::chrono::duration<double>(Clock::now() - started).count();
     const SimulationResult result = simulation.run();
     row.total_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    if (plan) {
+      // The stages write their files as in `plan`; the bench keeps only the times.
+      const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                        fmt::format("thermoform-bench-{}-{}", ::getpid(), row.triangles);
+      std::filesystem::create_directories(dir);
+      const PatternPlanResult stages = plan->write(dir, cone, distance, result.formed, machine, material);
+      std::error_code ignored;
+      std::filesystem::remove_all(dir, ignored);
+      row.pockets_seconds = stages.pockets_seconds;
+      const double simulated = result.loading.seconds + result.vacuum.seconds;
+      row.pockets_share = simulated > 0.0 ? stages.pockets_seconds / simulated : 0.0;
+      row.vents_seconds = stages.vents_seconds;
+      row.vented_model_seconds = stages.vented_model_seconds;
+      row.outputs_seconds = stages.outputs_seconds;
+      row.pockets_raw = stages.pockets_raw;
+      row.pockets_kept = stages.pockets_kept;
+      row.vents = stages.vent_count;
+      const PatternTexture texture = choose_pattern_texture(cone, plan_options.texture);
+      for (double dpi : bench.pattern_dpi) {
+        PatternOptions options = plan_options.pattern;
+        options.dpi = dpi;
+        const auto pattern_started = Clock::now();
+        const Pattern pattern = compute_pattern(result.formed, cone, distance, texture, options);
+        row.pattern_seconds.push_back(std::chrono::duration<double>(Clock::now() - pattern_started).count());
+        row.pattern_dpi.push_back(dpi);
+        row.pattern_width_px.push_back(pattern.width_px);
+        row.pattern_passes.push_back(pattern.passes);
+      }
+    }
     row.loading_seconds = result.loading.seconds;
     row.vacuum_seconds = result.vacuum.seconds;
     row.loading_iterations = result.loading.newton_iterations;
@@ -71,19 +118,39 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
   return rows;
 }
 
-std::string bench_table_header()
+std::string bench_table_header(const BenchOptions& bench)
 {
-  return "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
-         "attached | converged | peak RSS MB |\n"
-         "|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|\n";
+  std::string names =
+      "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
+      "attached | converged | peak RSS MB |";
+  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
+  if (bench.plan_stages) {
+    names += " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s |";
+    rule += "---:|---:|---:|---:|---:|---:|";
+    for (double dpi : bench.pattern_dpi) {
+      names += fmt::format(" pattern {:g} dpi s (px, passes) |", dpi);
+      rule += "---:|";
+    }
+  }
+  return names + "\n" + rule + "\n";
 }
 
-std::string bench_table_row(const BenchRow& r)
+std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
 {
-  return fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.4f} | {} | {} |\n",
-                     r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds, r.total_seconds,
-                     r.loading_iterations, r.vacuum_iterations, r.factorizations, r.attached_fraction,
-                     r.converged ? "yes" : "no", r.peak_rss_mb);
+  std::string line = fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.4f} | {} | {} |",
+                                 r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds,
+                                 r.total_seconds, r.loading_iterations, r.vacuum_iterations, r.factorizations,
+                                 r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
+  if (bench.plan_stages) {
+    line += fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} |", r.pockets_seconds,
+                        100.0 * r.pockets_share, r.pockets_raw, r.pockets_kept, r.vents, r.vents_seconds,
+                        r.vented_model_seconds, r.outputs_seconds);
+    for (std::size_t k = 0; k < r.pattern_seconds.size(); ++k) {
+      line +=
+          fmt::format(" {:.3f} ({}, {}) |", r.pattern_seconds[k], r.pattern_width_px[k], r.pattern_passes[k]);
+    }
+  }
+  return line + "\n";
 }
 
 }  // namespace thermoform::sim

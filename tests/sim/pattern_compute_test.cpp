@@ -176,6 +176,90 @@ TEST(PatternCompute, GridOnAConeLandsWhereTheTextureHasIt)
   EXPECT_LT(error_sum / runs, 0.5);
 }
 
+TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
+{
+  // compute_pattern() searches only the mold faces near each sheet triangle.
+  // Recompute every pixel the slow way (its formed point, one whole-mold
+  // query, the same blanking rules) and compare. The sheet is the draped cone
+  // lifted by a wave of +-1.3 mm, so pixels lie outside, inside, within and
+  // beyond the 1 mm reach, and some are nearer to the bed.
+  const double r0 = 20.0, r1 = 8.0, height = 12.0;
+  const Mold mold = testing::truncated_cone_mold(r0, r1, height, 48);
+  const BruteForceMold target(mold.vertices_mm, mold.faces);
+  FormedSheet f;
+  f.sheet = grid_sheet(50.0, 50);
+  const auto n = f.sheet.rest_mm.rows();
+  f.positions_mm.resize(n, 3);
+  f.attached_step.assign(n, 1);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+    const double r = std::hypot(x, y);
+    const double z = r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
+    f.positions_mm.row(v) << x, y, z + 0.2 + 1.1 * std::sin(0.7 * x) * std::cos(0.5 * y);
+  }
+  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
+  PatternTexture grid;
+  grid.texture = grid_texture(10, 0.1, 500);
+  PatternOptions options;
+  options.dpi = 60;
+  const Pattern p = compute_pattern(f, mold, target, grid, options);
+  int covered = 0, blank_on_sheet = 0, mismatched = 0;
+  for (int y = 0; y < p.height_px; ++y) {
+    for (int x = 0; x < p.width_px; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * p.width_px + x;
+      const int t = p.triangle[i];
+      if (t < 0) {
+        EXPECT_EQ(p.covered[i], 0);
+        continue;
+      }
+      const Eigen::Vector2d q(p.x_min_mm + (x + 0.5) * p.pixel_mm(), p.y_max_mm - (y + 0.5) * p.pixel_mm());
+      Eigen::Vector3d w;
+      const Eigen::Vector2d a = f.sheet.rest_mm.row(f.sheet.triangles(t, 0)).transpose();
+      const Eigen::Vector2d b = f.sheet.rest_mm.row(f.sheet.triangles(t, 1)).transpose();
+      const Eigen::Vector2d c = f.sheet.rest_mm.row(f.sheet.triangles(t, 2)).transpose();
+      auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+        return u.x() * v.y() - u.y() * v.x();
+      };
+      const double area = cross(b - a, c - a);
+      w.x() = cross(c - b, q - b) / area;
+      w.y() = cross(a - c, q - c) / area;
+      w.z() = 1.0 - w.x() - w.y();
+      ASSERT_GT(w.minCoeff(), -1e-6) << "pixel " << x << ", " << y << " is not in its triangle " << t;
+      Eigen::Vector3d formed = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        formed += w[k] * f.positions_mm.row(f.sheet.triangles(t, k)).transpose();
+      }
+      const SurfaceSample s = target.nearest(formed);
+      // compute_pattern() also blanks triangles whose three corners are nearest to the bed.
+      bool all_on_bed = true;
+      for (int k = 0; k < 3; ++k) {
+        all_on_bed = all_on_bed &&
+                     target.nearest(f.positions_mm.row(f.sheet.triangles(t, k)).transpose()).mold_face < 0;
+      }
+      const bool expect_covered =
+          !all_on_bed && s.mold_face >= 0 && std::abs(s.signed_distance_mm) <= options.max_distance_mm;
+      if (expect_covered != (p.covered[i] != 0)) {
+        ++mismatched;  // allowed only at the reach boundary, where float weights can tip it
+        EXPECT_NEAR(std::abs(s.signed_distance_mm), options.max_distance_mm, 1e-4) << x << ", " << y;
+        continue;
+      }
+      if (!expect_covered) {
+        ++blank_on_sheet;
+        continue;
+      }
+      ++covered;
+      const std::array<double, 4> cmyk =
+          rgb_to_cmyk(grid.texture.sample(mold_uv(mold, s.mold_face, s.closest_point_mm, grid)));
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_NEAR(p.cmyk[4 * i + k], cmyk[k], 2e-3) << x << ", " << y;
+      }
+    }
+  }
+  EXPECT_GT(covered, 1000);
+  EXPECT_GT(blank_on_sheet, 1000);
+  EXPECT_LE(mismatched, 3);
+}
+
 TEST(PatternCompute, WrappedUvsAreCountedAndReported)
 {
   Mold mold = testing::box_mold(-15, 15, -15, 15, 10);

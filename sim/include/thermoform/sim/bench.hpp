@@ -22,6 +22,25 @@ struct BenchRow {
   double attached_fraction = 0.0;
   bool converged = false;
   long peak_rss_mb = 0;  ///< process peak resident set after this size (getrusage, monotonic)
+  // The plan stages after forming (Sec. 4.3, 5); zero when BenchOptions::plan_stages is off.
+  double pockets_seconds = 0.0;       ///< air-pocket tracking during the vacuum stage plus merging
+  double pockets_share = 0.0;         ///< pockets_seconds / (loading + vacuum seconds)
+  double vents_seconds = 0.0;         ///< vent placement
+  double vented_model_seconds = 0.0;  ///< CGAL corefinement (or the copy when no vent is needed)
+  double outputs_seconds = 0.0;       ///< pattern.png, TIFFs, PDF, stretch map and vents preview
+  int pockets_raw = 0;
+  int pockets_kept = 0;
+  int vents = 0;
+  std::vector<double> pattern_dpi;      ///< one entry per BenchOptions::pattern_dpi
+  std::vector<double> pattern_seconds;  ///< compute_pattern() alone, same order
+  std::vector<int> pattern_width_px;
+  std::vector<int> pattern_passes;
+};
+
+/// What run_bench() measures besides the simulation.
+struct BenchOptions {
+  bool plan_stages = true;                    ///< track air pockets, place vents, cut the vented model
+  std::vector<double> pattern_dpi{300, 600};  ///< grid-texture pattern resolutions to time
 };
 
 /// Sheet side cells for about `triangles` triangles on the 110 mm working area:
@@ -30,14 +49,19 @@ struct BenchRow {
 
 /// Runs the cone (height 30, radii 10 / 20 mm) on the default machine and
 /// material from `config_dir` for each target triangle count, calling `on_row`
-/// after each size. Throws InputError when the profiles cannot be read.
+/// after each size. With `bench.plan_stages` the air-pocket tracker observes
+/// the simulation and the plan stages run after it (their files go to a
+/// temporary directory that is removed again), then compute_pattern() with
+/// the grid texture is timed at each of `bench.pattern_dpi`. Throws
+/// InputError when the profiles cannot be read.
 std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
                                 const std::filesystem::path& config_dir,
                                 const std::function<void(const BenchRow&)>& on_row = {},
-                                const SimulationSettings& settings = {});
+                                const SimulationSettings& settings = {}, const BenchOptions& bench = {});
 
-/// The table header and one line per row, aligned, for the terminal and the README.
-[[nodiscard]] std::string bench_table_header();
-[[nodiscard]] std::string bench_table_row(const BenchRow& row);
+/// The table header and one line per row, aligned, for the terminal and the
+/// README; `bench` says which plan-stage columns follow the simulation's.
+[[nodiscard]] std::string bench_table_header(const BenchOptions& bench = {});
+[[nodiscard]] std::string bench_table_row(const BenchRow& row, const BenchOptions& bench = {});
 
 }  // namespace thermoform::sim
