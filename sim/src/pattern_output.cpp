@@ -12,6 +12,9 @@
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
+#include <system_error>
+
+#include "thermoform/sim/errors.hpp"
 
 #include "output_file.hpp"
 
@@ -84,6 +87,40 @@ void write_pattern_png(const std::string& path, const Pattern& pattern, int pass
     throw std::runtime_error(fmt::format("{}: cannot write PNG", path));
   }
   pending.commit();
+}
+
+std::vector<std::string> remove_stale_pass_tiffs(const std::string& dir, int passes)
+{
+  namespace fs = std::filesystem;
+  std::vector<std::string> removed;
+  std::error_code ec;
+  const std::string prefix = "pattern_pass_", suffix = ".tiff";
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() <= prefix.size() + suffix.size() || name.rfind(prefix, 0) != 0 ||
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0) {
+      continue;
+    }
+    const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+    if (digits.size() > 9 || digits.front() == '0' ||
+        digits.find_first_not_of("0123456789") != std::string::npos) {
+      continue;
+    }
+    if (std::stoi(digits) <= passes || !entry.is_regular_file(ec)) {
+      continue;
+    }
+    if (fs::remove(entry.path(), ec)) {
+      removed.push_back(entry.path().string());
+    }
+    if (ec) {
+      throw InputError(
+          fmt::format("{}: cannot remove the stale pass ({})", entry.path().string(), ec.message()));
+    }
+  }
+  if (ec) {
+    throw InputError(fmt::format("{}: cannot list the output directory ({})", dir, ec.message()));
+  }
+  return removed;
 }
 
 std::vector<std::string> write_pattern_tiffs(const std::string& dir, const Pattern& pattern)

@@ -11,6 +11,7 @@
 
 #include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/mold_distance.hpp"
+#include "thermoform/sim/pattern_output.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 #include "thermoform/sim/sheet_mesher.hpp"
 #include "thermoform/sim/version.hpp"
@@ -205,6 +206,10 @@ void write_plan_outputs(PlanReport& report)
     }
     for (const fs::path& name : written) {
       fs::rename(tmp / name, dir / name);
+    }
+    if (report.pattern_plan) {
+      // An earlier run with more passes left pattern_pass_N.tiff files this run did not replace.
+      (void)remove_stale_pass_tiffs(dir.string(), report.pattern.pattern_passes);
     }
     fs::rename(tmp / "summary.json", dir / "summary.json");
     fs::remove(tmp, ec);

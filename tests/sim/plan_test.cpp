@@ -1,6 +1,7 @@
 // The plan pipeline and the thermoform-sim plan CLI on a small machine.
 #include "thermoform/sim/plan.hpp"
 
+#include <fmt/format.h>
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -115,6 +116,37 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   }
   EXPECT_NE(s.find("element vertex " + std::to_string(report.sheet_vertices)), std::string::npos);
   EXPECT_NE(s.find("element face " + std::to_string(report.sheet_triangles)), std::string::npos);
+}
+
+TEST(Plan, StalePassTiffsOfAnEarlierRunAreRemoved)
+{
+  const Fixture f;
+  const fs::path out = f.dir.path() / "out";
+  fs::create_directories(out);
+  // An earlier run with 12 passes, plus files that only look alike.
+  for (int pass = 1; pass <= 12; ++pass) {
+    std::ofstream(out / fmt::format("pattern_pass_{}.tiff", pass)) << "old";
+  }
+  const std::vector<std::string> decoys{"pattern_pass_07.tiff", "pattern_pass_x.tiff",
+                                        "pattern_pass_13.tiff.bak", "my_pattern_pass_13.tiff",
+                                        "pattern_pass_.tiff"};
+  for (const std::string& name : decoys) {
+    std::ofstream(out / name) << "keep";
+  }
+  const PlanReport report = run_plan(f.request("out"));
+  const int passes = report.pattern.pattern_passes;
+  ASSERT_GE(passes, 1);
+  ASSERT_LT(passes, 12);
+  for (int pass = 1; pass <= 12; ++pass) {
+    const fs::path tiff = out / fmt::format("pattern_pass_{}.tiff", pass);
+    EXPECT_EQ(fs::exists(tiff), pass <= passes) << tiff;
+    if (pass <= passes) {
+      EXPECT_GT(fs::file_size(tiff), 100u) << tiff << " is still the old one";
+    }
+  }
+  for (const std::string& name : decoys) {
+    EXPECT_TRUE(fs::exists(out / name)) << name;
+  }
 }
 
 TEST(Plan, TwoRunsGiveTheSameSummaryExceptTimings)

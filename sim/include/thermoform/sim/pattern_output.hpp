@@ -18,6 +18,12 @@ void write_pattern_png(const std::string& path, const Pattern& pattern, int pass
 /// (separated, ink set CMYK), resolution tags in dpi. Returns the paths.
 std::vector<std::string> write_pattern_tiffs(const std::string& dir, const Pattern& pattern);
 
+/// Removes `dir`/pattern_pass_N.tiff for every N > `passes` (N a positive
+/// decimal without leading zeros; no other file is touched), so a folder that
+/// held a run with more passes does not mix runs. Returns the removed paths.
+/// Throws InputError naming the file when one cannot be removed.
+std::vector<std::string> remove_stale_pass_tiffs(const std::string& dir, int passes);
+
 /// Writes a PDF with one A4 page per pass: the pass at exact physical size,
 /// centred, crop marks at the corners of the pattern (the clip's inner
 /// boundary) and a registration mark below it. `title` is printed in the margin.
