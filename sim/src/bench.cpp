@@ -74,6 +74,17 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     const SimulationResult result = simulation.run();
     row.total_seconds = std::chrono::duration<double>(Clock::now() - started).count();
     if (plan) {
+      const PatternTexture texture = choose_pattern_texture(cone, plan_options.texture);
+      for (double dpi : bench.pattern_dpi) {
+        PatternOptions options = plan_options.pattern;
+        options.dpi = dpi;
+        const auto pattern_started = Clock::now();
+        const Pattern pattern = compute_pattern(result.formed, cone, distance, texture, options);
+        row.pattern_seconds.push_back(std::chrono::duration<double>(Clock::now() - pattern_started).count());
+        row.pattern_dpi.push_back(dpi);
+        row.pattern_width_px.push_back(pattern.width_px);
+        row.pattern_passes.push_back(pattern.passes);
+      }
       // The stages write their files as in `plan`; the bench keeps only the times.
       const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                         fmt::format("thermoform-bench-{}-{}", ::getpid(), row.triangles);
@@ -90,17 +101,6 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
       row.pockets_raw = stages.pockets_raw;
       row.pockets_kept = stages.pockets_kept;
       row.vents = stages.vent_count;
-      const PatternTexture texture = choose_pattern_texture(cone, plan_options.texture);
-      for (double dpi : bench.pattern_dpi) {
-        PatternOptions options = plan_options.pattern;
-        options.dpi = dpi;
-        const auto pattern_started = Clock::now();
-        const Pattern pattern = compute_pattern(result.formed, cone, distance, texture, options);
-        row.pattern_seconds.push_back(std::chrono::duration<double>(Clock::now() - pattern_started).count());
-        row.pattern_dpi.push_back(dpi);
-        row.pattern_width_px.push_back(pattern.width_px);
-        row.pattern_passes.push_back(pattern.passes);
-      }
     }
     row.loading_seconds = result.loading.seconds;
     row.vacuum_seconds = result.vacuum.seconds;
