@@ -92,10 +92,12 @@ AirPocketTracker::AirPocketTracker(const SheetMesh& sheet) : sheet_(sheet)
 
 void AirPocketTracker::on_step(const StepState& state)
 {
+  const auto start = std::chrono::steady_clock::now();
   if (state.stage != Stage::vacuum) {
+    step_start_mm_ = state.positions_mm;
+    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return;
   }
-  const auto start = std::chrono::steady_clock::now();
   attached_ = state.attached_step;
   std::vector<int> dirty;
   if (!started_) {
@@ -121,6 +123,7 @@ void AirPocketTracker::on_step(const StepState& state)
   if (!dirty.empty()) {
     rescan(dirty, state);
   }
+  step_start_mm_ = state.positions_mm;
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
@@ -204,9 +207,17 @@ void AirPocketTracker::birth(const std::vector<int>& component, int parent, cons
   pocket.region_vertices.erase(std::unique(pocket.region_vertices.begin(), pocket.region_vertices.end()),
                                pocket.region_vertices.end());
   pocket.birth_positions_mm.resize(static_cast<Eigen::Index>(pocket.region_vertices.size()), 3);
+  // A root sealed during this step: the air it holds is what lay under its free vertices when the
+  // step began (on the first pumped step the rim is held before the solve, so exactly then). Taking
+  // the end of the step lost the air pressed out during it (the first step at 20 Pa alone sags a
+  // sheet over a dent by 0.4 mm). The attached rim stays at its attach points so R^birth and R^death
+  // share their boundary. A child's region starts where its parent's ended: at this step's end.
+  const bool from_step_start = parent < 0 && step_start_mm_.rows() == state.positions_mm.rows();
   for (std::size_t i = 0; i < pocket.region_vertices.size(); ++i) {
-    pocket.birth_positions_mm.row(static_cast<Eigen::Index>(i)) =
-        state.positions_mm.row(pocket.region_vertices[i]);
+    const int v = pocket.region_vertices[i];
+    const bool free = attached_[static_cast<std::size_t>(v)] < 0;
+    const Positions3& source = from_step_start && free ? step_start_mm_ : state.positions_mm;
+    pocket.birth_positions_mm.row(static_cast<Eigen::Index>(i)) = source.row(v);
   }
   if (parent >= 0) {
     pockets_[parent].children.push_back(pocket.id);

@@ -98,6 +98,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
       row.vents_seconds = stages.vents_seconds;
       row.vented_model_seconds = stages.vented_model_seconds;
       row.outputs_seconds = stages.outputs_seconds;
+      row.max_area_ratio = result.max_area_ratio;
       row.pockets_raw = stages.pockets_raw;
       row.pockets_kept = stages.pockets_kept;
       row.vents = stages.vent_count;
@@ -125,8 +126,9 @@ std::string bench_table_header(const BenchOptions& bench)
       "attached | converged | peak RSS MB |";
   std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
   if (bench.plan_stages) {
-    names += " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s |";
-    rule += "---:|---:|---:|---:|---:|---:|";
+    names +=
+        " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |";
+    rule += "---:|---:|---:|---:|---:|---:|---:|";
     for (double dpi : bench.pattern_dpi) {
       names += fmt::format(" pattern {:g} dpi s (px, passes) |", dpi);
       rule += "---:|";
@@ -142,9 +144,9 @@ std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
                                  r.total_seconds, r.loading_iterations, r.vacuum_iterations, r.factorizations,
                                  r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {
-    line += fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} |", r.pockets_seconds,
-                        100.0 * r.pockets_share, r.pockets_raw, r.pockets_kept, r.vents, r.vents_seconds,
-                        r.vented_model_seconds, r.outputs_seconds);
+    line += fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} |",
+                        r.pockets_seconds, 100.0 * r.pockets_share, r.pockets_raw, r.pockets_kept, r.vents,
+                        r.vents_seconds, r.vented_model_seconds, r.outputs_seconds, r.max_area_ratio);
     for (std::size_t k = 0; k < r.pattern_seconds.size(); ++k) {
       line +=
           fmt::format(" {:.3f} ({}, {}) |", r.pattern_seconds[k], r.pattern_width_px[k], r.pattern_passes[k]);

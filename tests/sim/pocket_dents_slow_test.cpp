@@ -34,14 +34,15 @@ MaterialProfile material()
   return m;
 }
 
-Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 2.0)
+Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 2.0,
+            const MaterialProfile& sheet_material = material(), const SimulationSettings& settings = {})
 {
   MachineProfile machine;
   const MoldDistance distance(mold);
   const SheetMesh sheet =
       make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm, sheet_triangle_area_mm2);
   AirPocketTracker tracker(sheet);
-  Simulation simulation(sheet, distance, material(), machine);
+  Simulation simulation(sheet, distance, sheet_material, machine, settings);
   simulation.add_observer(&tracker);
   const auto start = std::chrono::steady_clock::now();
   Formed f{sheet, simulation.run(), {}, {}, 0.0, 0.0};
@@ -51,7 +52,7 @@ Formed form(const Mold& mold, double sheet_triangle_area_mm2 = 2.0)
   mark_plate_vented(f.forest, sheet.triangles, f.result.formed.positions_mm, machine.plate_hole_pitch_mm,
                     machine.working_area_x_mm, machine.working_area_y_mm, distance);
   measure_pocket_gaps(f.forest, distance);
-  merge_small_pockets(f.forest, 1.0, sliver_gap_mm(material().thickness_mm));
+  merge_small_pockets(f.forest, 1.0, sliver_gap_mm(sheet_material.thickness_mm));
   f.vents = place_vents(f.forest, f.result.formed.positions_mm, distance, machine, mold.placement);
   std::printf("simulation %.1f s (tracker %.3f s), attached %.3f, %d pockets raw, %d kept, %zu vents\n",
               f.seconds, f.tracker_seconds, f.result.attached_fraction, f.forest.raw_count(),
@@ -143,10 +144,75 @@ TEST(PocketDents, OneDentOneVentAtItsDeepestPoint)
       "dent tree volume %.1f mm^3, analytic air below the sheet at birth %.1f mm^3, whole cap %.1f mm^3\n",
       tree, below_sheet, cap_volume(10.0, 3.0));
   EXPECT_NEAR(tree, below_sheet, 0.1 * below_sheet);
+  // And against the dent's analytic volume in the mid-surface frame (see
+  // RoughMoldTrapsTheDentsAnalyticVolume): the smooth sheet slides a little before the rim seals but stays
+  // flat over the dent.
+  const double mid_sphere = sphere_r - 0.5 * material().thickness_mm;
+  const double mid_cap = std::numbers::pi * 3.0 * 3.0 * (3 * mid_sphere - 3.0) / 3.0;
+  EXPECT_NEAR(tree, mid_cap, 0.1 * mid_cap);
   EXPECT_GT(tree, 0.6 * cap_volume(10.0, 3.0));
   EXPECT_LT(tree, 1.05 * cap_volume(10.0, 3.0));
   EXPECT_LT(f.tracker_seconds, 0.1 * f.result.vacuum.seconds)
       << "tracking must not dominate the vacuum stage";
+}
+
+double tree_volume_mm3(const AirPocketForest& forest, int root)
+{
+  double tree = 0.0;
+  std::vector<int> stack{root};
+  while (!stack.empty()) {
+    const AirPocket& p = forest.pockets[static_cast<std::size_t>(stack.back())];
+    stack.pop_back();
+    tree += p.volume_mm3;
+    stack.insert(stack.end(), p.children.begin(), p.children.end());
+  }
+  return tree;
+}
+
+// The "pocket volume against the analytic volume of a simple dent".
+// On a rough (stick-on-touch) mold the flat sheet lands on the block's flat
+// top all at once and sticks there, which seals the dent before the sheet can
+// sag into it, so the trapped air is the dent itself. In the mid-surface's
+// frame: the mid-surface is flat at H + h0/2 when the pocket forms and ends
+// h0/2 above the dent floor, i.e. on the sphere of radius R - h0/2 about the
+// dent's centre. That is a cap of the same depth d cut from the smaller
+// sphere, V = pi d^2 (3 (R - h0/2) - d) / 3: the dent's cap volume
+// pi d^2 (3 R - d) / 3 minus pi d^2 h0 / 2 (485.4 - 14.1 = 471.2 mm^3 here).
+// Loading steps of 0.5 mm, not the default 2 mm: with 2 mm the loading
+// predictor moves the free sheet over the dent down onto its floor in the
+// step after the top face is reached, before any pumping, and no pocket
+// forms at all (docs/sim.md, "Air-pocket volumes").
+TEST(PocketDents, RoughMoldTrapsTheDentsAnalyticVolume)
+{
+  const double height = 6.0, rim = 10.0, depth = 3.0;
+  const Mold mold = make_block_with_dents(40, 40, height, {Dent{0.0, 0.0, rim, depth}});
+  MaterialProfile rough = material();
+  rough.name = "pe-1mm-rough";
+  rough.surface = MoldSurface::rough;
+  SimulationSettings settings;
+  settings.loading_step_mm = 0.5;
+  const Formed f = form(mold, 2.0, rough, settings);
+  ASSERT_EQ(f.vents.vents.size(), 1u);
+  EXPECT_LT((f.vents.vents[0].position_mm - Eigen::Vector3d(0.0, 0.0, height - depth)).norm(), 1.0);
+  int root = f.vents.vents[0].pocket_id;
+  while (f.forest.pockets[static_cast<std::size_t>(root)].parent >= 0) {
+    root = f.forest.pockets[static_cast<std::size_t>(root)].parent;
+  }
+  const AirPocket& r = f.forest.pockets[static_cast<std::size_t>(root)];
+  const double h0 = rough.thickness_mm;
+  // The premise: when the pocket formed, the sheet over the dent was still flat at the top's rest height.
+  const double birth_low = r.birth_positions_mm.col(2).minCoeff();
+  const double birth_high = r.birth_positions_mm.col(2).maxCoeff();
+  EXPECT_NEAR(birth_low, height + 0.5 * h0, 0.1);
+  EXPECT_NEAR(birth_high, height + 0.5 * h0, 0.1);
+  const double mid_sphere = (rim * rim + depth * depth) / (2 * depth) - 0.5 * h0;
+  const double analytic = std::numbers::pi * depth * depth * (3 * mid_sphere - depth) / 3.0;
+  const double tree = tree_volume_mm3(f.forest, root);
+  std::printf(
+      "rough dent: tree volume %.1f mm^3, analytic mid-surface cap %.1f mm^3 (dent's cap %.1f), "
+      "sheet at birth z %.3f..%.3f\n",
+      tree, analytic, cap_volume(rim, depth), birth_low, birth_high);
+  EXPECT_NEAR(tree, analytic, 0.1 * analytic);
 }
 
 TEST(PocketDents, TwoDentsTwoVents)

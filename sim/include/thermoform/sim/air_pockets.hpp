@@ -25,7 +25,9 @@ struct AirPocket {
   bool closed = false;         ///< true: died as a leaf (all its vertices attached)
   double volume_mm3 = 0.0;     ///< own volume, between R^birth and R^death
   std::vector<int> triangles;  ///< sheet triangles of the region at birth
-  /// Formed positions of the region's vertices at birth (rows match `region_vertices`).
+  /// Formed positions of the region's vertices at birth (rows match `region_vertices`). A root
+  /// pocket seals during its birth step, so its free vertices are taken where they were when that
+  /// step began (its attached rim where it attached); a child starts where its parent split.
   std::vector<int> region_vertices;
   Positions3 birth_positions_mm;
   int last_vertex = -1;  ///< leaves: the sheet vertex that attached last (where a vent goes)
@@ -65,7 +67,7 @@ class AirPocketTracker : public StepObserver {
   /// (the clamped edge of the clip) are the pump side.
   explicit AirPocketTracker(const SheetMesh& sheet);
 
-  /// Observes one step; loading steps are ignored (the pump is not on).
+  /// Observes one step; loading steps only record the positions (the pump is not on).
   void on_step(const StepState& state) override;
 
   /// The forest so far: pockets still open are leaves with death_step -1 and
@@ -97,6 +99,7 @@ class AirPocketTracker : public StepObserver {
   std::vector<std::vector<int>> members_;
   std::vector<AirPocket> pockets_;
   std::vector<int> attached_;  ///< attached_step as of the last step seen
+  Positions3 step_start_mm_;   ///< positions after the previous step (empty before the first one)
   std::vector<int> visit_;     ///< BFS epoch per triangle
   int epoch_ = 0;
   bool started_ = false;

@@ -28,6 +28,7 @@ struct BenchRow {
   double vents_seconds = 0.0;         ///< vent placement
   double vented_model_seconds = 0.0;  ///< CGAL corefinement (or the copy when no vent is needed)
   double outputs_seconds = 0.0;       ///< pattern.png, TIFFs, PDF, stretch map and vents preview
+  double max_area_ratio = 0.0;        ///< largest A'/A of a formed triangle (sets the pattern's passes)
   int pockets_raw = 0;
   int pockets_kept = 0;
   int vents = 0;
