@@ -294,6 +294,9 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
   if (!(options.dpi >= 10.0 && options.dpi <= 2400.0)) {
     throw InputError(fmt::format("--dpi: must be in [10, 2400], got {}", options.dpi));
   }
+  if (options.max_passes < 1) {
+    throw InputError(fmt::format("max_passes: must be >= 1, got {}", options.max_passes));
+  }
   const SheetMesh& sheet = formed.sheet;
   Pattern p;
   p.dpi = options.dpi;
@@ -465,7 +468,26 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
                     texture.texture.source(), p.wrapped_pixels));
   }
   const float max_density = p.cmyk.empty() ? 0.0f : *std::max_element(p.cmyk.begin(), p.cmyk.end());
-  p.passes = std::max(1, static_cast<int>(std::ceil(max_density - 1e-4f)));
+  const auto cap = static_cast<float>(options.max_passes);
+  if (max_density > cap) {
+    float max_ratio = 0.0f;
+    for (std::size_t i = 0; i < n; ++i) {
+      bool over = false;
+      for (int k = 0; k < 4; ++k) {
+        over = over || p.cmyk[4 * i + k] > cap;
+        p.cmyk[4 * i + k] = std::min(p.cmyk[4 * i + k], cap);
+      }
+      if (over) {
+        ++p.clamped_pixels;
+        max_ratio = std::max(max_ratio, p.area_ratio[i]);
+      }
+    }
+    p.warnings.push_back(
+        fmt::format("{} pattern pixels need more than {} print passes (area ratio A'/A up to "
+                    "{:.3g}, a sheet stretched beyond what ink can make up for); clamped to {}",
+                    p.clamped_pixels, options.max_passes, max_ratio, options.max_passes));
+  }
+  p.passes = std::max(1, static_cast<int>(std::ceil(std::min(max_density, cap) - 1e-4f)));
   return p;
 }
 

@@ -1,6 +1,8 @@
+#include <fmt/format.h>
 #include <png.h>
 #include <tiffio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -258,6 +260,45 @@ TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
   EXPECT_GT(covered, 1000);
   EXPECT_GT(blank_on_sheet, 1000);
   EXPECT_LE(mismatched, 3);
+}
+
+TEST(PatternCompute, DensityBeyondMaxPassesIsClampedAndReported)
+{
+  const Mold mold = testing::box_mold(-15, 15, -15, 15, 10);
+  const BruteForceMold target(mold.vertices_mm, mold.faces);
+  FormedSheet f = sheet_on_box(1.0);
+  // One broken triangle (as an unconverged step can leave) with A'/A = 3000 over the top face.
+  Eigen::Index broken = -1;
+  for (Eigen::Index t = 0; t < f.sheet.triangles.rows() && broken < 0; ++t) {
+    if (f.sheet.rest_mm.row(f.sheet.triangles(t, 0)).norm() < 3.0) {
+      broken = t;
+    }
+  }
+  ASSERT_GE(broken, 0);
+  f.area_ratio[broken] = 3000.0;
+  PatternOptions options;
+  options.dpi = 200;
+  const Pattern p = compute_pattern(f, mold, target, solid({0.0, 0.0, 0.0}), options);  // K = 1
+  EXPECT_EQ(p.passes, options.max_passes);
+  EXPECT_GT(p.clamped_pixels, 0);
+  int broken_pixels = 0;
+  for (std::size_t i = 0; i < p.covered.size(); ++i) {
+    EXPECT_LE(p.cmyk[4 * i + 3], static_cast<float>(options.max_passes));
+    if (p.triangle[i] == broken && p.covered[i] != 0) {
+      ++broken_pixels;
+      EXPECT_EQ(p.cmyk[4 * i + 3], static_cast<float>(options.max_passes));
+    } else if (p.covered[i] != 0) {
+      EXPECT_NEAR(p.cmyk[4 * i + 3], 1.0f, 1e-6f);
+    }
+  }
+  EXPECT_EQ(broken_pixels, p.clamped_pixels);
+  const bool warned = std::any_of(p.warnings.begin(), p.warnings.end(), [&](const std::string& w) {
+    return w.find(fmt::format("{} pattern pixels need more than 8 print passes", p.clamped_pixels)) !=
+           std::string::npos;
+  });
+  EXPECT_TRUE(warned);
+  options.max_passes = 0;
+  EXPECT_THROW((void)compute_pattern(f, mold, target, solid({0.0, 0.0, 0.0}), options), InputError);
 }
 
 TEST(PatternCompute, WrappedUvsAreCountedAndReported)

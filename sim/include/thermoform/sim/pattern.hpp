@@ -46,6 +46,10 @@ struct PatternOptions {
   /// mold and a flat facet between them bulges further over a curved surface, so a 0.5 mm bound
   /// blanked specks inside attached regions; a full sheet thickness (1 mm) keeps them.
   double max_distance_mm = 1.0;
+  /// Densities above this many passes are clamped to it (and warned about): an A'/A that large is a
+  /// sheet thinned below a tenth of its thickness, which no amount of ink compensates, and an
+  /// unconverged simulation can leave single triangles with ratios in the thousands.
+  int max_passes = 8;
   int threads = 2;
 };
 
@@ -63,6 +67,7 @@ struct Pattern {
   std::vector<int> triangle;          ///< per pixel: sheet triangle, -1 outside the sheet
   int passes = 1;
   int wrapped_pixels = 0;  ///< pixels whose UV lay outside [0, 1] and wrapped
+  int clamped_pixels = 0;  ///< pixels whose density exceeded PatternOptions::max_passes
   std::vector<std::string> warnings;
 
   [[nodiscard]] double pixel_mm() const { return 25.4 / dpi; }
@@ -83,8 +88,9 @@ struct Pattern {
 /// projects it to the nearest mold point, reads that point's UV and the
 /// texture color. Blank (white, density 0): pixels outside the sheet, on
 /// triangles with a free vertex, nearest to the bed or to faces the loader
-/// added to close the model, or farther than max_distance_mm. Throws
-/// InputError for dpi outside [10, 2400].
+/// added to close the model, or farther than max_distance_mm. Densities are
+/// clamped to options.max_passes (a warning counts the pixels). Throws
+/// InputError for dpi outside [10, 2400] or max_passes < 1.
 [[nodiscard]] Pattern compute_pattern(const FormedSheet& formed, const Mold& mold,
                                       const CollisionTarget& target, const PatternTexture& texture,
                                       const PatternOptions& options);
