@@ -342,6 +342,8 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
                            (p.y_max_mm - sheet.rest_mm(v, 1)) / pitch - 0.5);
   };
   std::atomic<int> wrapped_total{0};
+  // Past this many candidate faces for one sheet triangle the per-pixel scan costs more than a tree query.
+  constexpr std::size_t kMaxCandidates = 384;
   // Rows are cut into one band per thread; each band visits the triangles in
   // index order, so a pixel on a shared edge gets the same triangle as in one thread.
   auto band = [&](int row_begin, int row_end, int /*piece*/) {
@@ -405,41 +407,47 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
           const Eigen::Vector3d formed_mm = static_cast<double>(static_cast<float>(wa)) * f0 +
                                             static_cast<double>(static_cast<float>(wb)) * f1 +
                                             static_cast<double>(static_cast<float>(wc)) * f2;
-          double best = std::numeric_limits<double>::infinity();
-          int best_face = -1;
-          Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
-          auto consider = [&](int f) {
-            const FaceGrid::Face& face = grid.face(f);
-            const Eigen::Vector3d point = closest_on_triangle(formed_mm, face.a, face.b, face.c);
-            const double d = (point - formed_mm).squaredNorm();
-            if (d < best || (d == best && f < best_face)) {
-              best = d;
-              best_face = f;
-              best_point = point;
-            }
-          };
-          // The neighbouring pixel's face first: usually the answer, it sets a tight bound.
-          if (hint >= 0) {
-            consider(hint);
-          }
-          for (int f : candidates) {
-            if (f != hint && box_distance_squared(formed_mm, grid.face(f).low, grid.face(f).high) <= best) {
-              consider(f);
-            }
-          }
-          const double distance = std::sqrt(best);
-          if (best_face < 0 || distance > reach_mm) {
-            continue;  // nothing of the mold within reach: bed or far, blank either way
-          }
-          hint = best_face;
           SurfaceSample s;
-          if (formed_mm.z() < distance) {
-            // The bed might be nearer, depending on which side of the mold the point is: ask the target.
-            s = target.nearest(formed_mm);
+          if (candidates.size() > kMaxCandidates) {
+            // A mold much finer than the sheet: the tree, warm-started from the neighbouring pixel, wins.
+            s = target.nearest_from(formed_mm, hint);
+            hint = s.mold_face;
           } else {
-            s.mold_face = best_face;
-            s.closest_point_mm = best_point;
-            s.signed_distance_mm = distance;
+            double best = std::numeric_limits<double>::infinity();
+            int best_face = -1;
+            Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
+            auto consider = [&](int f) {
+              const FaceGrid::Face& face = grid.face(f);
+              const Eigen::Vector3d point = closest_on_triangle(formed_mm, face.a, face.b, face.c);
+              const double d = (point - formed_mm).squaredNorm();
+              if (d < best || (d == best && f < best_face)) {
+                best = d;
+                best_face = f;
+                best_point = point;
+              }
+            };
+            // The neighbouring pixel's face first: usually the answer, it sets a tight bound.
+            if (hint >= 0) {
+              consider(hint);
+            }
+            for (int f : candidates) {
+              if (f != hint && box_distance_squared(formed_mm, grid.face(f).low, grid.face(f).high) <= best) {
+                consider(f);
+              }
+            }
+            const double distance = std::sqrt(best);
+            if (best_face < 0 || distance > reach_mm) {
+              continue;  // nothing of the mold within reach: bed or far, blank either way
+            }
+            hint = best_face;
+            if (formed_mm.z() < distance) {
+              // The bed might be nearer, depending on which side of the mold the point is: ask the target.
+              s = target.nearest(formed_mm);
+            } else {
+              s.mold_face = best_face;
+              s.closest_point_mm = best_point;
+              s.signed_distance_mm = distance;
+            }
           }
           if (s.mold_face < 0 || (closing >= 0 && s.mold_face >= closing) ||
               std::abs(s.signed_distance_mm) > options.max_distance_mm) {

@@ -11,6 +11,8 @@
 #include <gtest/gtest.h>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/mold_distance.hpp"
+#include "thermoform/sim/mold_shapes.hpp"
 #include "thermoform/sim/pattern.hpp"
 #include "thermoform/sim/pattern_output.hpp"
 #include "thermoform/sim/previews.hpp"
@@ -178,33 +180,12 @@ TEST(PatternCompute, GridOnAConeLandsWhereTheTextureHasIt)
   EXPECT_LT(error_sum / runs, 0.5);
 }
 
-TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
+// Recomputes every pixel of `p` the slow way (its formed point, one
+// whole-mold query of `target`, the same blanking rules) and compares.
+void expect_same_as_whole_mold_queries(const Pattern& p, const FormedSheet& f, const Mold& mold,
+                                       const CollisionTarget& target, const PatternTexture& grid,
+                                       const PatternOptions& options)
 {
-  // compute_pattern() searches only the mold faces near each sheet triangle.
-  // Recompute every pixel the slow way (its formed point, one whole-mold
-  // query, the same blanking rules) and compare. The sheet is the draped cone
-  // lifted by a wave of +-1.3 mm, so pixels lie outside, inside, within and
-  // beyond the 1 mm reach, and some are nearer to the bed.
-  const double r0 = 20.0, r1 = 8.0, height = 12.0;
-  const Mold mold = testing::truncated_cone_mold(r0, r1, height, 48);
-  const BruteForceMold target(mold.vertices_mm, mold.faces);
-  FormedSheet f;
-  f.sheet = grid_sheet(50.0, 50);
-  const auto n = f.sheet.rest_mm.rows();
-  f.positions_mm.resize(n, 3);
-  f.attached_step.assign(n, 1);
-  for (Eigen::Index v = 0; v < n; ++v) {
-    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
-    const double r = std::hypot(x, y);
-    const double z = r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
-    f.positions_mm.row(v) << x, y, z + 0.2 + 1.1 * std::sin(0.7 * x) * std::cos(0.5 * y);
-  }
-  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
-  PatternTexture grid;
-  grid.texture = grid_texture(10, 0.1, 500);
-  PatternOptions options;
-  options.dpi = 60;
-  const Pattern p = compute_pattern(f, mold, target, grid, options);
   int covered = 0, blank_on_sheet = 0, mismatched = 0;
   for (int y = 0; y < p.height_px; ++y) {
     for (int x = 0; x < p.width_px; ++x) {
@@ -260,6 +241,66 @@ TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
   EXPECT_GT(covered, 1000);
   EXPECT_GT(blank_on_sheet, 1000);
   EXPECT_LE(mismatched, 3);
+}
+
+TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
+{
+  // compute_pattern() searches only the mold faces near each sheet triangle.
+  // Recompute every pixel the slow way (its formed point, one whole-mold
+  // query, the same blanking rules) and compare. The sheet is the draped cone
+  // lifted by a wave of +-1.3 mm, so pixels lie outside, inside, within and
+  // beyond the 1 mm reach, and some are nearer to the bed.
+  const double r0 = 20.0, r1 = 8.0, height = 12.0;
+  const Mold mold = testing::truncated_cone_mold(r0, r1, height, 48);
+  const BruteForceMold target(mold.vertices_mm, mold.faces);
+  FormedSheet f;
+  f.sheet = grid_sheet(50.0, 50);
+  const auto n = f.sheet.rest_mm.rows();
+  f.positions_mm.resize(n, 3);
+  f.attached_step.assign(n, 1);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+    const double r = std::hypot(x, y);
+    const double z = r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
+    f.positions_mm.row(v) << x, y, z + 0.2 + 1.1 * std::sin(0.7 * x) * std::cos(0.5 * y);
+  }
+  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
+  PatternTexture grid;
+  grid.texture = grid_texture(10, 0.1, 500);
+  PatternOptions options;
+  options.dpi = 60;
+  const Pattern p = compute_pattern(f, mold, target, grid, options);
+  expect_same_as_whole_mold_queries(p, f, mold, target, grid, options);
+}
+
+TEST(PatternCompute, FineMoldFallsBackToTreeQueriesWithTheSameResult)
+{
+  // A block whose top is a 0.2 mm grid with a dent (about 80k faces): each
+  // 1 mm sheet cell's grown box holds more faces than the per-pixel scan is
+  // worth, so compute_pattern() asks the MoldDistance tree (warm-started from
+  // the neighbouring pixel) instead. Same check against one query per pixel.
+  MachineProfile machine;
+  const Mold mold = make_block_with_dents(40, 40, 10, {Dent{5.0, -3.0, 8.0, 2.0}}, machine, 0.2);
+  ASSERT_GT(mold.faces.rows(), 50000);
+  const MoldDistance target(mold);
+  FormedSheet f;
+  f.sheet = grid_sheet(50.0, 50);
+  const auto n = f.sheet.rest_mm.rows();
+  f.positions_mm.resize(n, 3);
+  f.attached_step.assign(n, 1);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+    const bool top = std::abs(x) <= 20.0 && std::abs(y) <= 20.0;
+    f.positions_mm.row(v) << x, y, top ? 10.3 + 0.8 * std::sin(0.9 * x) * std::cos(0.6 * y) : 0.5;
+  }
+  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
+  TextureRequest request;
+  request.grid = true;
+  const PatternTexture grid = choose_pattern_texture(mold, request);
+  PatternOptions options;
+  options.dpi = 60;
+  const Pattern p = compute_pattern(f, mold, target, grid, options);
+  expect_same_as_whole_mold_queries(p, f, mold, target, grid, options);
 }
 
 TEST(PatternCompute, DensityBeyondMaxPassesIsClampedAndReported)
