@@ -51,6 +51,11 @@ void add_bench_command(CLI::App& app, int& exit_code)
     try {
       options->bench.plan_stages = !options->no_plan_stages;
       const BenchOptions bench = options->bench;
+      for (double dpi : bench.pattern_dpi) {
+        if (!(dpi >= 10.0 && dpi <= 2400.0)) {
+          throw InputError(fmt::format("--pattern-dpi: must be in [10, 2400], got {}", dpi));
+        }
+      }
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
       fmt::print("{}", bench_table_header(bench));
