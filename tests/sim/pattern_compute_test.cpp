@@ -1,6 +1,8 @@
+#include <fmt/format.h>
 #include <png.h>
 #include <tiffio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +11,8 @@
 #include <gtest/gtest.h>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/mold_distance.hpp"
+#include "thermoform/sim/mold_shapes.hpp"
 #include "thermoform/sim/pattern.hpp"
 #include "thermoform/sim/pattern_output.hpp"
 #include "thermoform/sim/previews.hpp"
@@ -174,6 +178,168 @@ TEST(PatternCompute, GridOnAConeLandsWhereTheTextureHasIt)
   }
   ASSERT_GT(runs, 50);
   EXPECT_LT(error_sum / runs, 0.5);
+}
+
+// Recomputes every pixel of `p` the slow way (its formed point, one
+// whole-mold query of `target`, the same blanking rules) and compares.
+void expect_same_as_whole_mold_queries(const Pattern& p, const FormedSheet& f, const Mold& mold,
+                                       const CollisionTarget& target, const PatternTexture& grid,
+                                       const PatternOptions& options)
+{
+  int covered = 0, blank_on_sheet = 0, mismatched = 0;
+  for (int y = 0; y < p.height_px; ++y) {
+    for (int x = 0; x < p.width_px; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * p.width_px + x;
+      const int t = p.triangle[i];
+      if (t < 0) {
+        EXPECT_EQ(p.covered[i], 0);
+        continue;
+      }
+      const Eigen::Vector2d q(p.x_min_mm + (x + 0.5) * p.pixel_mm(), p.y_max_mm - (y + 0.5) * p.pixel_mm());
+      Eigen::Vector3d w;
+      const Eigen::Vector2d a = f.sheet.rest_mm.row(f.sheet.triangles(t, 0)).transpose();
+      const Eigen::Vector2d b = f.sheet.rest_mm.row(f.sheet.triangles(t, 1)).transpose();
+      const Eigen::Vector2d c = f.sheet.rest_mm.row(f.sheet.triangles(t, 2)).transpose();
+      auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+        return u.x() * v.y() - u.y() * v.x();
+      };
+      const double area = cross(b - a, c - a);
+      w.x() = cross(c - b, q - b) / area;
+      w.y() = cross(a - c, q - c) / area;
+      w.z() = 1.0 - w.x() - w.y();
+      ASSERT_GT(w.minCoeff(), -1e-6) << "pixel " << x << ", " << y << " is not in its triangle " << t;
+      Eigen::Vector3d formed = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        formed += w[k] * f.positions_mm.row(f.sheet.triangles(t, k)).transpose();
+      }
+      const SurfaceSample s = target.nearest(formed);
+      // compute_pattern() also blanks triangles whose three corners are nearest to the bed.
+      bool all_on_bed = true;
+      for (int k = 0; k < 3; ++k) {
+        all_on_bed = all_on_bed &&
+                     target.nearest(f.positions_mm.row(f.sheet.triangles(t, k)).transpose()).mold_face < 0;
+      }
+      const bool expect_covered =
+          !all_on_bed && s.mold_face >= 0 && std::abs(s.signed_distance_mm) <= options.max_distance_mm;
+      if (expect_covered != (p.covered[i] != 0)) {
+        ++mismatched;  // allowed only at the reach boundary, where float weights can tip it
+        EXPECT_NEAR(std::abs(s.signed_distance_mm), options.max_distance_mm, 1e-4) << x << ", " << y;
+        continue;
+      }
+      if (!expect_covered) {
+        ++blank_on_sheet;
+        continue;
+      }
+      ++covered;
+      const std::array<double, 4> cmyk =
+          rgb_to_cmyk(grid.texture.sample(mold_uv(mold, s.mold_face, s.closest_point_mm, grid)));
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_NEAR(p.cmyk[4 * i + k], cmyk[k], 2e-3) << x << ", " << y;
+      }
+    }
+  }
+  EXPECT_GT(covered, 1000);
+  EXPECT_GT(blank_on_sheet, 1000);
+  EXPECT_LE(mismatched, 3);
+}
+
+TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
+{
+  // compute_pattern() searches only the mold faces near each sheet triangle.
+  // Recompute every pixel the slow way (its formed point, one whole-mold
+  // query, the same blanking rules) and compare. The sheet is the draped cone
+  // lifted by a wave of +-1.3 mm, so pixels lie outside, inside, within and
+  // beyond the 1 mm reach, and some are nearer to the bed.
+  const double r0 = 20.0, r1 = 8.0, height = 12.0;
+  const Mold mold = testing::truncated_cone_mold(r0, r1, height, 48);
+  const BruteForceMold target(mold.vertices_mm, mold.faces);
+  FormedSheet f;
+  f.sheet = grid_sheet(50.0, 50);
+  const auto n = f.sheet.rest_mm.rows();
+  f.positions_mm.resize(n, 3);
+  f.attached_step.assign(n, 1);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+    const double r = std::hypot(x, y);
+    const double z = r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
+    f.positions_mm.row(v) << x, y, z + 0.2 + 1.1 * std::sin(0.7 * x) * std::cos(0.5 * y);
+  }
+  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
+  PatternTexture grid;
+  grid.texture = grid_texture(10, 0.1, 500);
+  PatternOptions options;
+  options.dpi = 60;
+  const Pattern p = compute_pattern(f, mold, target, grid, options);
+  expect_same_as_whole_mold_queries(p, f, mold, target, grid, options);
+}
+
+TEST(PatternCompute, FineMoldFallsBackToTreeQueriesWithTheSameResult)
+{
+  // A block whose top is a 0.2 mm grid with a dent (about 80k faces): each
+  // 1 mm sheet cell's grown box holds more faces than the per-pixel scan is
+  // worth, so compute_pattern() asks the MoldDistance tree (warm-started from
+  // the neighbouring pixel) instead. Same check against one query per pixel.
+  MachineProfile machine;
+  const Mold mold = make_block_with_dents(40, 40, 10, {Dent{5.0, -3.0, 8.0, 2.0}}, machine, 0.2);
+  ASSERT_GT(mold.faces.rows(), 50000);
+  const MoldDistance target(mold);
+  FormedSheet f;
+  f.sheet = grid_sheet(50.0, 50);
+  const auto n = f.sheet.rest_mm.rows();
+  f.positions_mm.resize(n, 3);
+  f.attached_step.assign(n, 1);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+    const bool top = std::abs(x) <= 20.0 && std::abs(y) <= 20.0;
+    f.positions_mm.row(v) << x, y, top ? 10.3 + 0.8 * std::sin(0.9 * x) * std::cos(0.6 * y) : 0.5;
+  }
+  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
+  TextureRequest request;
+  request.grid = true;
+  const PatternTexture grid = choose_pattern_texture(mold, request);
+  PatternOptions options;
+  options.dpi = 60;
+  const Pattern p = compute_pattern(f, mold, target, grid, options);
+  expect_same_as_whole_mold_queries(p, f, mold, target, grid, options);
+}
+
+TEST(PatternCompute, DensityBeyondMaxPassesIsClampedAndReported)
+{
+  const Mold mold = testing::box_mold(-15, 15, -15, 15, 10);
+  const BruteForceMold target(mold.vertices_mm, mold.faces);
+  FormedSheet f = sheet_on_box(1.0);
+  // One broken triangle (as an unconverged step can leave) with A'/A = 3000 over the top face.
+  Eigen::Index broken = -1;
+  for (Eigen::Index t = 0; t < f.sheet.triangles.rows() && broken < 0; ++t) {
+    if (f.sheet.rest_mm.row(f.sheet.triangles(t, 0)).norm() < 3.0) {
+      broken = t;
+    }
+  }
+  ASSERT_GE(broken, 0);
+  f.area_ratio[broken] = 3000.0;
+  PatternOptions options;
+  options.dpi = 200;
+  const Pattern p = compute_pattern(f, mold, target, solid({0.0, 0.0, 0.0}), options);  // K = 1
+  EXPECT_EQ(p.passes, options.max_passes);
+  EXPECT_GT(p.clamped_pixels, 0);
+  int broken_pixels = 0;
+  for (std::size_t i = 0; i < p.covered.size(); ++i) {
+    EXPECT_LE(p.cmyk[4 * i + 3], static_cast<float>(options.max_passes));
+    if (p.triangle[i] == broken && p.covered[i] != 0) {
+      ++broken_pixels;
+      EXPECT_EQ(p.cmyk[4 * i + 3], static_cast<float>(options.max_passes));
+    } else if (p.covered[i] != 0) {
+      EXPECT_NEAR(p.cmyk[4 * i + 3], 1.0f, 1e-6f);
+    }
+  }
+  EXPECT_EQ(broken_pixels, p.clamped_pixels);
+  const bool warned = std::any_of(p.warnings.begin(), p.warnings.end(), [&](const std::string& w) {
+    return w.find(fmt::format("{} pattern pixels need more than 8 print passes", p.clamped_pixels)) !=
+           std::string::npos;
+  });
+  EXPECT_TRUE(warned);
+  options.max_passes = 0;
+  EXPECT_THROW((void)compute_pattern(f, mold, target, solid({0.0, 0.0, 0.0}), options), InputError);
 }
 
 TEST(PatternCompute, WrappedUvsAreCountedAndReported)
