@@ -122,6 +122,9 @@ struct Simulation::State {
 
   [[nodiscard]] double tolerance_n(double pressure) const;
   [[nodiscard]] std::vector<char> free_mask() const;
+  /// Free vertices joined to the clamped rim by a path of free vertices.
+  [[nodiscard]] std::vector<char> pulled_by_clip() const;
+  std::vector<std::vector<int>> neighbours;  // per vertex, the vertices sharing an edge
   void plastic_update();
   void record(StageStats& stats, const NewtonStats& newton);
 
@@ -272,6 +275,15 @@ Simulation::Simulation(SheetMesh sheet, const CollisionTarget& target, MaterialP
     s.bending = std::make_unique<BendingEnergy>(s.hinges, s.sheet, s.settings.bending_stiffness_n_mm);
     s.solver.set_bending(s.bending.get());
   }
+  s.neighbours.assign(static_cast<std::size_t>(n), {});
+  for (Eigen::Index t = 0; t < s.sheet.triangles.rows(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      s.neighbours[static_cast<std::size_t>(s.sheet.triangles(t, k))].push_back(
+          s.sheet.triangles(t, (k + 1) % 3));
+      s.neighbours[static_cast<std::size_t>(s.sheet.triangles(t, (k + 1) % 3))].push_back(
+          s.sheet.triangles(t, k));
+    }
+  }
   s.plasticity.stiffness_pa =
       s.material.youngs_modulus_pa / (1.0 - s.material.poisson_ratio * s.material.poisson_ratio);
   s.plasticity.poisson_ratio = s.material.poisson_ratio;
@@ -301,6 +313,27 @@ double Simulation::State::tolerance_n(double pressure) const
   const double yield_force = material.yield_stress_pa * 1e-6 * material.thickness_mm * mean_edge_mm;
   const double pressure_force = pressure * 1e-6 * mean_vertex_area_mm2;
   return settings.residual_relative * (yield_force + pressure_force);
+}
+
+std::vector<char> Simulation::State::pulled_by_clip() const
+{
+  std::vector<char> pulled(fixed.size(), 0);
+  std::vector<int> queue;
+  for (int v = 0; v < vertex_count; ++v) {
+    if (sheet.clamped[static_cast<std::size_t>(v)] != 0) {
+      pulled[static_cast<std::size_t>(v)] = 1;
+      queue.push_back(v);
+    }
+  }
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    for (int w : neighbours[static_cast<std::size_t>(queue[head])]) {
+      if (pulled[static_cast<std::size_t>(w)] == 0 && fixed[static_cast<std::size_t>(w)] == 0) {
+        pulled[static_cast<std::size_t>(w)] = 1;
+        queue.push_back(w);
+      }
+    }
+  }
+  return pulled;
 }
 
 std::vector<char> Simulation::State::free_mask() const
@@ -437,12 +470,16 @@ void Simulation::run_loading()
       }
     }
     // Predictor: the clip moves down; free vertices follow as far as they can
-    // without coming within h0/2 of the mold.
+    // without coming within h0/2 of the mold. Only those the clip still pulls:
+    // a free region enclosed by held vertices (the sheet over a dent on a
+    // rough mold) is not dragged down with it, or it would be pushed onto the
+    // dent floor before the dent could trap its air.
     s.cache.update(s.x, mask, s.half_thickness_mm + drop);
+    const std::vector<char> pulled = s.pulled_by_clip();
     for (int v = 0; v < s.vertex_count; ++v) {
       if (s.sheet.clamped[static_cast<std::size_t>(v)] != 0) {
         s.x(v, 2) -= drop;
-      } else if (mask[static_cast<std::size_t>(v)] != 0) {
+      } else if (mask[static_cast<std::size_t>(v)] != 0 && pulled[static_cast<std::size_t>(v)] != 0) {
         const Eigen::Vector3d p = s.x.row(v).transpose();
         double move = drop;
         if (s.cache.exact_at(v, p)) {

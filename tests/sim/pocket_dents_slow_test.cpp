@@ -178,10 +178,10 @@ double tree_volume_mm3(const AirPocketForest& forest, int root)
 // dent's centre. That is a cap of the same depth d cut from the smaller
 // sphere, V = pi d^2 (3 (R - h0/2) - d) / 3: the dent's cap volume
 // pi d^2 (3 R - d) / 3 minus pi d^2 h0 / 2 (485.4 - 14.1 = 471.2 mm^3 here).
-// Loading steps of 0.5 mm, not the default 2 mm: with 2 mm the loading
-// predictor moves the free sheet over the dent down onto its floor in the
-// step after the top face is reached, before any pumping, and no pocket
-// forms at all (docs/sim.md, "Air-pocket volumes").
+// Loading steps of 0.5 mm, not the default 2 mm: with 2 mm the sheet over the
+// dent sags up to 0.9 mm below the top face in the step it lands (the free
+// sheet moves with the clip until its rim sticks), so less air is trapped
+// (317 mm^3) although the vent is still right (next test).
 TEST(PocketDents, RoughMoldTrapsTheDentsAnalyticVolume)
 {
   const double height = 6.0, rim = 10.0, depth = 3.0;
@@ -253,6 +253,21 @@ TEST(PocketDents, ConeNeedsNoVent)
   const Mold mold = make_truncated_cone();
   const Formed f = form(mold);
   EXPECT_TRUE(f.vents.vents.empty());
+}
+
+// With the default loading step. The loading predictor used to drag the sheet
+// enclosed by the stuck rim down with the clip onto the dent floor, so the
+// dent attached at once and got no vent at all.
+TEST(PocketDents, RoughMoldDentGetsItsVentWithTheDefaultLoadingStep)
+{
+  const double height = 6.0;
+  const Mold mold = make_block_with_dents(40, 40, height, {Dent{0.0, 0.0, 10.0, 3.0}});
+  MaterialProfile rough = material();
+  rough.surface = MoldSurface::rough;
+  const Formed f = form(mold, 2.0, rough, SimulationSettings{});
+  ASSERT_EQ(f.vents.vents.size(), 1u);
+  EXPECT_LT((f.vents.vents[0].position_mm - Eigen::Vector3d(0.0, 0.0, height - 3.0)).norm(), 1.0)
+      << f.vents.vents[0].position_mm.transpose();
 }
 
 }  // namespace
