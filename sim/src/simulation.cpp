@@ -1,5 +1,7 @@
 #include "thermoform/sim/simulation.hpp"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
@@ -119,6 +121,9 @@ struct Simulation::State {
   StageStats loading;
   StageStats vacuum;
   double last_residual_n = 0.0;
+  int blowup_step = -1;  // the hold step rolled back because a region took off, -1: none
+  double blowup_move_mm = 0.0;
+  Eigen::Vector3d blowup_at_mm = Eigen::Vector3d::Zero();
 
   [[nodiscard]] double tolerance_n(double pressure) const;
   [[nodiscard]] std::vector<char> free_mask() const;
@@ -547,8 +552,28 @@ void Simulation::run_vacuum()
     }
     AttachHook hook(s.cache, s.half_thickness_mm, s.step, s.attached_step, newly);
     s.solver.settings().residual_tolerance_n = s.tolerance_n(s.pressure_pa);
+    const Positions3 before = s.x;
+    const std::vector<char> fixed_before = s.fixed;
+    const std::vector<int> attached_before = s.attached_step;
     const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, nullptr, &hook);
     s.record(s.vacuum, newton);
+    if (k >= ramp) {
+      // Creep at full pressure moves vertices by tenths of a millimetre per
+      // step. A region whose triangles inverted inside a pocket is pushed
+      // outward by the pressure instead, and the plastic update lets it grow
+      // faster every step without bound. Keep the step before it took off.
+      Eigen::Index worst = 0;
+      const double move = (s.x - before).rowwise().norm().maxCoeff(&worst);
+      if (move > s.settings.blowup_move_factor * s.material.thickness_mm) {
+        s.blowup_step = s.step;
+        s.blowup_move_mm = move;
+        s.blowup_at_mm = before.row(worst).transpose();
+        s.x = before;
+        s.fixed = fixed_before;
+        s.attached_step = attached_before;
+        break;
+      }
+    }
     s.plastic_update();
     notify(Stage::vacuum, newly);
     const bool all_attached = std::none_of(s.fixed.begin(), s.fixed.end(), [](char f) { return f == 0; });
@@ -606,6 +631,13 @@ SimulationResult Simulation::finish()
   if (!r.converged) {
     r.warnings.push_back("Newton did not reach the force tolerance in every step (max residual " +
                          std::to_string(std::max(s.loading.max_residual_n, s.vacuum.max_residual_n)) + " N)");
+  }
+  if (s.blowup_step >= 0) {
+    r.warnings.push_back(fmt::format(
+        "vacuum hold stopped at step {}: the free sheet near ({:.1f}, {:.1f}, {:.1f}) mm moved {:.1f} mm in "
+        "one "
+        "step at full pressure (a pocket region inverted and was blowing up); the result is the step before",
+        s.blowup_step, s.blowup_at_mm.x(), s.blowup_at_mm.y(), s.blowup_at_mm.z(), s.blowup_move_mm));
   }
   if (attached < free_vertices) {
     r.warnings.push_back(std::to_string(free_vertices - attached) + " of " + std::to_string(free_vertices) +

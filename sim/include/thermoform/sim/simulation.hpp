@@ -44,6 +44,10 @@ struct SimulationSettings {
   /// Hinge bending stiffness (N mm) that keeps hoop-compressed regions from
   /// wrinkling at the mesh scale; 0 is the paper's pure membrane.
   double bending_stiffness_n_mm = 0.0;
+  /// After the first step at full pressure, a free vertex moving more than this
+  /// many sheet thicknesses in one step means a region is blowing up: the hold
+  /// stops and keeps the step before (a warning says where).
+  double blowup_move_factor = 2.0;
 };
 
 /// Per-stage counters for the plan summary and the benchmark.
