@@ -555,6 +555,7 @@ void Simulation::run_vacuum()
     const Positions3 before = s.x;
     const std::vector<char> fixed_before = s.fixed;
     const std::vector<int> attached_before = s.attached_step;
+    const double residual_before = s.last_residual_n;
     const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, nullptr, &hook);
     s.record(s.vacuum, newton);
     if (k >= ramp) {
@@ -571,6 +572,7 @@ void Simulation::run_vacuum()
         s.x = before;
         s.fixed = fixed_before;
         s.attached_step = attached_before;
+        s.last_residual_n = residual_before;  // the result is the previous step's
         break;
       }
     }
