@@ -27,6 +27,21 @@ bool hinge_fixed(int h, const Hinges& hinges, const std::vector<char>& fixed)
   return true;
 }
 
+// Adds an element's N x N Hessian block into the matrix values at its slots
+// (row-major; -1 for a fixed dof's row or column).
+template <int N>
+void scatter(const Eigen::Matrix<double, N, N>& block, const int* slots, double* values)
+{
+  for (int r = 0; r < N; ++r) {
+    for (int c = 0; c < N; ++c) {
+      const int slot = slots[N * r + c];
+      if (slot >= 0) {
+        values[slot] += block(r, c);
+      }
+    }
+  }
+}
+
 int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
 {
   const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
@@ -285,31 +300,15 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
     if (triangle_skipped(t, triangles_, fixed)) {
       continue;
     }
-    const Matrix9d& h = triangle_hessian_[static_cast<std::size_t>(t)];
-    const int* slots = &triangle_slots_[static_cast<std::size_t>(t) * 81];
-    for (int r = 0; r < 9; ++r) {
-      for (int c = 0; c < 9; ++c) {
-        const int slot = slots[9 * r + c];
-        if (slot >= 0) {
-          values[slot] += h(r, c);
-        }
-      }
-    }
+    scatter(triangle_hessian_[static_cast<std::size_t>(t)],
+            &triangle_slots_[static_cast<std::size_t>(t) * 81], values);
   }
   for (int h = 0; h < hinge_count; ++h) {
     if (hinge_fixed(h, bending_->hinges(), fixed)) {
       continue;
     }
-    const Matrix12d& block = hinge_hessian_[static_cast<std::size_t>(h)];
-    const int* slots = &hinge_slots_[static_cast<std::size_t>(h) * 144];
-    for (int r = 0; r < 12; ++r) {
-      for (int c = 0; c < 12; ++c) {
-        const int slot = slots[12 * r + c];
-        if (slot >= 0) {
-          values[slot] += block(r, c);
-        }
-      }
-    }
+    scatter(hinge_hessian_[static_cast<std::size_t>(h)], &hinge_slots_[static_cast<std::size_t>(h) * 144],
+            values);
   }
   for (int v = 0; v < vertex_count_; ++v) {
     if (fixed[static_cast<std::size_t>(v)] != 0) {

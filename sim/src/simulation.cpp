@@ -552,13 +552,15 @@ void Simulation::run_vacuum()
     }
     AttachHook hook(s.cache, s.half_thickness_mm, s.step, s.attached_step, newly);
     s.solver.settings().residual_tolerance_n = s.tolerance_n(s.pressure_pa);
-    const Positions3 before = s.x;
-    const std::vector<char> fixed_before = s.fixed;
-    const std::vector<int> attached_before = s.attached_step;
+    // Snapshot for undoing a hold step in which a region takes off (below).
+    const bool guarded = k >= ramp;
+    const Positions3 before = guarded ? s.x : Positions3();
+    const std::vector<char> fixed_before = guarded ? s.fixed : std::vector<char>();
+    const std::vector<int> attached_before = guarded ? s.attached_step : std::vector<int>();
     const double residual_before = s.last_residual_n;
     const NewtonStats newton = s.solver.solve(s.x, s.fixed, triangle_terms, vertex_terms, nullptr, &hook);
     s.record(s.vacuum, newton);
-    if (k >= ramp) {
+    if (guarded) {
       // Creep at full pressure moves vertices by tenths of a millimetre per
       // step. A region whose triangles inverted inside a pocket is pushed
       // outward by the pressure instead, and the plastic update lets it grow

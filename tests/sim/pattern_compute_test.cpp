@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -31,6 +32,29 @@ fs::path scratch_dir()
   const fs::path dir = fs::path(THERMOFORM_BINARY_DIR) / "pattern_compute_test";
   fs::create_directories(dir);
   return dir;
+}
+
+// The sheet formed straight down: each vertex above its rest point at the
+// height `z_at(x, y)`, every vertex attached.
+FormedSheet formed_at_heights(SheetMesh sheet, const std::function<double(double, double)>& z_at)
+{
+  FormedSheet f;
+  f.sheet = std::move(sheet);
+  const auto n = f.sheet.rest_mm.rows();
+  f.positions_mm.resize(n, 3);
+  f.attached_step.assign(static_cast<std::size_t>(n), 1);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+    f.positions_mm.row(v) << x, y, z_at(x, y);
+  }
+  return f;
+}
+
+// Height of a truncated cone (base radius r0 on the bed, top radius r1) above (x, y).
+double cone_height(double x, double y, double r0, double r1, double height)
+{
+  const double r = std::hypot(x, y);
+  return r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
 }
 
 // A sheet laid over a 30 x 30 x 10 box: vertices over the top sit on it, the
@@ -135,17 +159,8 @@ TEST(PatternCompute, GridOnAConeLandsWhereTheTextureHasIt)
   const double r0 = 20.0, r1 = 8.0, height = 12.0;
   Mold mold = testing::truncated_cone_mold(r0, r1, height, 64);
   const BruteForceMold target(mold.vertices_mm, mold.faces);
-  FormedSheet f;
-  f.sheet = grid_sheet(60.0, 120);
-  const auto n = f.sheet.rest_mm.rows();
-  f.positions_mm.resize(n, 3);
-  f.attached_step.assign(n, 1);
-  for (Eigen::Index v = 0; v < n; ++v) {
-    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
-    const double r = std::hypot(x, y);
-    const double z = r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
-    f.positions_mm.row(v) << x, y, z;
-  }
+  FormedSheet f = formed_at_heights(grid_sheet(60.0, 120),
+                                    [&](double x, double y) { return cone_height(x, y, r0, r1, height); });
   f.area_ratio = Eigen::VectorXd::Ones(f.sheet.triangles.rows());
   PatternTexture grid;
   grid.texture = grid_texture(10, 0.1, 1000);
@@ -253,17 +268,9 @@ TEST(PatternCompute, FaceGridSearchAgreesWithAWholeMoldQueryPerPixel)
   const double r0 = 20.0, r1 = 8.0, height = 12.0;
   const Mold mold = testing::truncated_cone_mold(r0, r1, height, 48);
   const BruteForceMold target(mold.vertices_mm, mold.faces);
-  FormedSheet f;
-  f.sheet = grid_sheet(50.0, 50);
-  const auto n = f.sheet.rest_mm.rows();
-  f.positions_mm.resize(n, 3);
-  f.attached_step.assign(n, 1);
-  for (Eigen::Index v = 0; v < n; ++v) {
-    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
-    const double r = std::hypot(x, y);
-    const double z = r <= r1 ? height : (r >= r0 ? 0.0 : height * (r0 - r) / (r0 - r1));
-    f.positions_mm.row(v) << x, y, z + 0.2 + 1.1 * std::sin(0.7 * x) * std::cos(0.5 * y);
-  }
+  FormedSheet f = formed_at_heights(grid_sheet(50.0, 50), [&](double x, double y) {
+    return cone_height(x, y, r0, r1, height) + 0.2 + 1.1 * std::sin(0.7 * x) * std::cos(0.5 * y);
+  });
   f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
   PatternTexture grid;
   grid.texture = grid_texture(10, 0.1, 500);
@@ -283,16 +290,10 @@ TEST(PatternCompute, FineMoldFallsBackToTreeQueriesWithTheSameResult)
   const Mold mold = make_block_with_dents(40, 40, 10, {Dent{5.0, -3.0, 8.0, 2.0}}, machine, 0.2);
   ASSERT_GT(mold.faces.rows(), 50000);
   const MoldDistance target(mold);
-  FormedSheet f;
-  f.sheet = grid_sheet(50.0, 50);
-  const auto n = f.sheet.rest_mm.rows();
-  f.positions_mm.resize(n, 3);
-  f.attached_step.assign(n, 1);
-  for (Eigen::Index v = 0; v < n; ++v) {
-    const double x = f.sheet.rest_mm(v, 0), y = f.sheet.rest_mm(v, 1);
+  FormedSheet f = formed_at_heights(grid_sheet(50.0, 50), [](double x, double y) {
     const bool top = std::abs(x) <= 20.0 && std::abs(y) <= 20.0;
-    f.positions_mm.row(v) << x, y, top ? 10.3 + 0.8 * std::sin(0.9 * x) * std::cos(0.6 * y) : 0.5;
-  }
+    return top ? 10.3 + 0.8 * std::sin(0.9 * x) * std::cos(0.6 * y) : 0.5;
+  });
   f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.0);
   TextureRequest request;
   request.grid = true;
