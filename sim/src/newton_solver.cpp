@@ -359,6 +359,77 @@ void NewtonSolver::apply_fixed(const std::vector<char>& fixed, double shift)
   }
 }
 
+bool NewtonSolver::try_shift(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double shift,
+                             NewtonStats& stats)
+{
+  std::copy(assembled_.begin(), assembled_.end(), hessian_.valuePtr());
+  apply_fixed(fixed, shift);
+  ++stats.factorizations;
+  if (!ldlt_.factorize_positive(hessian_)) {
+    return false;
+  }
+  trial_step_ = ldlt_.solve(rhs);
+  if (!trial_step_.allFinite() || !(trial_step_.dot(rhs) > 0.0)) {
+    return false;
+  }
+  step_.swap(trial_step_);
+  return true;
+}
+
+int NewtonSolver::factorize_shifted(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double base,
+                                    double mean_diagonal, bool first_iteration, NewtonStats& stats)
+{
+  // The shifts the climb tries, in order: `base` (0: unshifted), then x10 per
+  // failure, starting at 1e-8 of the mean diagonal when base is 0. Accepted is
+  // the first that gives a positive definite factorisation and a descent
+  // step. Positive definiteness of H + mu I only grows with mu, so that index
+  // can be found by probing near the last one instead of climbing from the
+  // bottom every time; the accepted shift, and so the whole solve, is the
+  // same as the climb's.
+  double c = base;
+  for (double& candidate : shift_candidates_) {
+    candidate = c;
+    c = c > 0.0 ? c * 10.0 : 1e-8 * mean_diagonal;
+  }
+  const int last = static_cast<int>(shift_candidates_.size()) - 1;
+  const auto shift_at = [&](int j) { return shift_candidates_[static_cast<std::size_t>(j)]; };
+  // The unshifted (or base) matrix first: most iterations need nothing more.
+  if (try_shift(fixed, rhs, shift_at(0), stats)) {
+    if (first_iteration) {
+      climb_hint_ = 0;
+    }
+    return 0;
+  }
+  const int hint = first_iteration ? std::clamp(climb_hint_, 0, last) : 0;
+  int accepted = -1;
+  if (hint > 1 && try_shift(fixed, rhs, shift_at(hint), stats)) {
+    // Bisect between a failing `low` and a working `accepted`, probing just
+    // below the hint first: usually this step needs what the last one needed.
+    accepted = hint;
+    int low = 0;
+    int probe = hint - 1;
+    while (accepted - low > 1) {
+      if (try_shift(fixed, rhs, shift_at(probe), stats)) {
+        accepted = probe;
+      } else {
+        low = probe;
+      }
+      probe = (low + accepted) / 2;
+    }
+  } else {
+    for (int j = hint > 1 ? hint + 1 : 1; j <= last; ++j) {
+      if (try_shift(fixed, rhs, shift_at(j), stats)) {
+        accepted = j;
+        break;
+      }
+    }
+  }
+  if (first_iteration && accepted >= 0) {
+    climb_hint_ = accepted;
+  }
+  return accepted;
+}
+
 NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
                                 const std::vector<TriangleEnergy*>& triangle_terms,
                                 const std::vector<VertexEnergy*>& vertex_terms, StepLimiter* limiter,
@@ -405,28 +476,15 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
       mean_diagonal = 1.0;
     }
     assembled_.assign(hessian_.valuePtr(), hessian_.valuePtr() + hessian_.nonZeros());
-    shift = shift > 0.0 ? shift * 0.1 : 0.0;
-    if (shift < 1e-10 * mean_diagonal) {
-      shift = 0.0;
+    double base = shift > 0.0 ? shift * 0.1 : 0.0;
+    if (base < 1e-10 * mean_diagonal) {
+      base = 0.0;
     }
-    bool solved = false;
-    for (int attempt = 0; attempt < 25; ++attempt) {
-      std::copy(assembled_.begin(), assembled_.end(), hessian_.valuePtr());
-      apply_fixed(fixed, shift);
-      ldlt_.factorize(hessian_);
-      ++stats.factorizations;
-      if (ldlt_.info() == Eigen::Success && ldlt_.vectorD().minCoeff() > 0.0) {
-        step_ = ldlt_.solve(rhs);
-        if (step_.allFinite() && step_.dot(rhs) > 0.0) {
-          solved = true;
-          break;
-        }
-      }
-      shift = shift > 0.0 ? shift * 10.0 : 1e-8 * mean_diagonal;
-    }
-    if (!solved) {
+    const int shift_index = factorize_shifted(fixed, rhs, base, mean_diagonal, stats.iterations == 0, stats);
+    if (shift_index < 0) {
       break;
     }
+    shift = shift_candidates_[static_cast<std::size_t>(shift_index)];
     direction.setZero();
     for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
       const int row = dof_index_[static_cast<std::size_t>(dof)];

@@ -17,7 +17,8 @@ struct Inflation {
 };
 
 // A clamped circular membrane of radius `a`, elastic only, under pressure `p`.
-Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int threads)
+Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int threads,
+                  double bulge_mm = 0.2, int solves = 1)
 {
   SheetMesh sheet = make_sheet_mesh(2.0 * radius_mm + 4.0, 2.0 * radius_mm + 4.0, max_area_mm2);
   for (Eigen::Index v = 0; v < sheet.rest_mm.rows(); ++v) {
@@ -40,7 +41,7 @@ Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int
     const double r = sheet.rest_mm.row(v).norm();
     if (r < radius_mm) {
       // A small bulge gives the flat, unstressed membrane out-of-plane stiffness.
-      x(v, 2) = 0.2 * (1.0 - r * r / (radius_mm * radius_mm));
+      x(v, 2) = bulge_mm * (1.0 - r * r / (radius_mm * radius_mm));
     }
     if (r < sheet.rest_mm.row(centre).norm()) {
       centre = static_cast<int>(v);
@@ -52,7 +53,11 @@ Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int
   settings.threads = threads;
   NewtonSolver solver(sheet.triangles, static_cast<int>(x.rows()), settings);
   Inflation result;
-  result.stats = solver.solve(x, fixed, {&membrane, &pressure}, {});
+  const Positions3 start = x;
+  for (int s = 0; s < solves; ++s) {
+    x = start;
+    result.stats = solver.solve(x, fixed, {&membrane, &pressure}, {});
+  }
   result.centre_deflection_mm = x(centre, 2);
   return result;
 }
@@ -76,6 +81,20 @@ TEST(NewtonSolver, ThreadCountDoesNotChangeTheResult)
   EXPECT_EQ(one.centre_deflection_mm, two.centre_deflection_mm);
   EXPECT_EQ(one.stats.iterations, two.stats.iterations);
   EXPECT_EQ(one.stats.residual_n, two.stats.residual_n);
+}
+
+TEST(NewtonSolver, StartingTheShiftClimbWhereTheLastSolveEndedChangesNothingButTheCost)
+{
+  // From a flat sheet the Hessian has no out-of-plane stiffness: the first
+  // iteration climbs the diagonal shift. A second solve of the same problem
+  // on the same solver starts the climb at the shift the first one needed.
+  const Inflation fresh = inflate(10.0, 5000.0, 1.0, 2, 0.0, 1);
+  ASSERT_GT(fresh.stats.factorizations, fresh.stats.iterations + 2) << "the flat start must need a climb";
+  const Inflation again = inflate(10.0, 5000.0, 1.0, 2, 0.0, 2);
+  EXPECT_EQ(again.centre_deflection_mm, fresh.centre_deflection_mm);
+  EXPECT_EQ(again.stats.iterations, fresh.stats.iterations);
+  EXPECT_EQ(again.stats.residual_n, fresh.stats.residual_n);
+  EXPECT_LT(again.stats.factorizations, fresh.stats.factorizations);
 }
 
 }  // namespace

@@ -5,10 +5,12 @@
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
+#include <array>
 #include <vector>
 
 #include "thermoform/sim/bending_energy.hpp"
 #include "thermoform/sim/energy.hpp"
+#include "thermoform/sim/positive_ldlt.hpp"
 
 namespace thermoform::sim {
 
@@ -76,6 +78,13 @@ class NewtonSolver {
   void rebuild(const std::vector<char>& fixed);
   double max_residual(const std::vector<char>& fixed) const;
   void apply_fixed(const std::vector<char>& fixed, double shift);
+  /// Factorises the assembled Hessian plus the smallest diagonal shift of the
+  /// climb that works and leaves the step in step_. Returns its index into
+  /// shift_candidates_, or -1 when none does.
+  int factorize_shifted(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double base,
+                        double mean_diagonal, bool first_iteration, NewtonStats& stats);
+  bool try_shift(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double shift,
+                 NewtonStats& stats);
 
   const Triangles& triangles_;
   int vertex_count_;
@@ -100,8 +109,11 @@ class NewtonSolver {
   int analyses_ = 0;
   std::vector<double> assembled_;
   Eigen::VectorXd step_;
+  Eigen::VectorXd trial_step_;
+  std::array<double, 25> shift_candidates_{};
+  int climb_hint_ = 0;  // shift index the last solve's first iteration needed
   Positions3 previous_;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;
+  PositiveLdlt ldlt_;
 
   std::vector<double> triangle_value_;
   std::vector<Vector9d> triangle_gradient_;
