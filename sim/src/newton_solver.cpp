@@ -181,7 +181,7 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       slot_col_[static_cast<std::size_t>(k)] = col;
     }
   }
-  ldlt_.analyzePattern(hessian_);
+  ldlt_.analyze(hessian_, settings_.threads);
   ++analyses_;
 }
 

@@ -59,7 +59,7 @@ TEST(PositiveLdlt, EqualsEigensFactorsBitForBitOnAPositiveDefiniteMatrix)
   eigen.compute(a);
   ASSERT_EQ(eigen.info(), Eigen::Success);
   PositiveLdlt ours;
-  ours.analyzePattern(a);
+  ours.analyze(a, 1);
   ASSERT_TRUE(ours.factorize_positive(a));
   EXPECT_EQ(ours.info(), Eigen::Success);
   EXPECT_EQ(ours.pivots_computed(), a.rows());
@@ -80,7 +80,7 @@ TEST(PositiveLdlt, RefactorisingWithNewValuesReusesTheAnalysis)
 {
   Matrix a = grid_matrix(12, 1e-2, 3);
   PositiveLdlt ours;
-  ours.analyzePattern(a);
+  ours.analyze(a, 1);
   ASSERT_TRUE(ours.factorize_positive(a));
   for (Eigen::Index k = 0; k < a.nonZeros(); ++k) {
     a.valuePtr()[k] *= 1.0 + 1e-3 * static_cast<double>(k % 7);
@@ -97,7 +97,7 @@ TEST(PositiveLdlt, StopsAtTheFirstPivotThatIsNotPositive)
   Matrix a = grid_matrix(10, 1.0, 5);
   a *= -1.0;
   PositiveLdlt ours;
-  ours.analyzePattern(a);
+  ours.analyze(a, 1);
   EXPECT_FALSE(ours.factorize_positive(a));
   EXPECT_EQ(ours.info(), Eigen::NumericalIssue);
   EXPECT_EQ(ours.pivots_computed(), 1);
@@ -115,7 +115,7 @@ TEST(PositiveLdlt, RejectsAnIndefiniteMatrixThatEigensLdltFactorises)
   ASSERT_EQ(eigen.info(), Eigen::Success);
   ASSERT_LT(eigen.vectorD().minCoeff(), 0.0);
   PositiveLdlt ours;
-  ours.analyzePattern(a);
+  ours.analyze(a, 1);
   EXPECT_FALSE(ours.factorize_positive(a));
   EXPECT_LE(ours.pivots_computed(), a.rows());
 }
@@ -125,8 +125,49 @@ TEST(PositiveLdlt, ANanEntryFailsTheFactorisation)
   Matrix a = grid_matrix(6, 1.0, 2);
   a.coeffRef(0, 0) = std::numeric_limits<double>::quiet_NaN();
   PositiveLdlt ours;
-  ours.analyzePattern(a);
+  ours.analyze(a, 1);
   EXPECT_FALSE(ours.factorize_positive(a));
+}
+
+TEST(PositiveLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
+{
+  // 50 x 50 nodes, 7500 dofs: enough work for the elimination tree split.
+  const Matrix a = grid_matrix(50, 1e-3, 13);
+  PositiveLdlt serial;
+  serial.analyze(a, 1);
+  ASSERT_TRUE(serial.factorize_positive(a));
+  PositiveLdlt two;
+  two.analyze(a, 2);
+  ASSERT_TRUE(two.parallel()) << "the split must engage on this matrix";
+  for (int repeat = 0; repeat < 3; ++repeat) {
+    ASSERT_TRUE(two.factorize_positive(a));
+    ASSERT_EQ(two.pivots_computed(), a.rows());
+    for (Eigen::Index k = 0; k < a.rows(); ++k) {
+      ASSERT_EQ(two.vectorD()[k], serial.vectorD()[k]) << "pivot " << k;
+    }
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(a.rows(), 1.0, -3.0);
+    ASSERT_EQ(two.solve(b), serial.solve(b));
+  }
+  Eigen::SimplicialLDLT<Matrix> eigen(a);
+  EXPECT_EQ(two.solve(Eigen::VectorXd::Ones(a.rows())), eigen.solve(Eigen::VectorXd::Ones(a.rows())));
+}
+
+TEST(PositiveLdlt, TwoThreadsStopOnANegativePivotAndRecover)
+{
+  Matrix a = grid_matrix(50, 1e-3, 17);
+  PositiveLdlt two;
+  two.analyze(a, 2);
+  ASSERT_TRUE(two.parallel());
+  Matrix indefinite = a;
+  for (Eigen::Index k = 0; k < a.rows(); ++k) {
+    indefinite.coeffRef(k, k) -= 0.5;
+  }
+  EXPECT_FALSE(two.factorize_positive(indefinite));
+  EXPECT_LT(two.pivots_computed(), a.rows());
+  // The next factorisation of the same pattern is unaffected by the stop.
+  ASSERT_TRUE(two.factorize_positive(a));
+  Eigen::SimplicialLDLT<Matrix> eigen(a);
+  EXPECT_EQ(two.solve(Eigen::VectorXd::Ones(a.rows())), eigen.solve(Eigen::VectorXd::Ones(a.rows())));
 }
 
 }  // namespace

@@ -1,13 +1,22 @@
 #pragma once
 // Eigen's SimplicialLDLT with a numeric factorisation that gives up at the
-// first pivot that is not positive. The Newton solver only accepts positive
-// definite factorisations and retries with a larger diagonal shift otherwise,
-// so the rest of a failed factorisation is wasted work. Where it succeeds the
-// factors are Eigen's, bit for bit: same ordering, same arithmetic, same order
-// of operations (the loop is Eigen 3.4's factorize_preordered<true>).
+// first pivot that is not positive, and that uses two threads on large
+// matrices. The Newton solver only accepts positive definite factorisations
+// and retries with a larger diagonal shift otherwise, so the rest of a failed
+// factorisation is wasted work. Where it succeeds the factors are Eigen's,
+// bit for bit: same ordering, same arithmetic, same order of operations (the
+// row loop is Eigen 3.4's factorize_preordered<true>).
+//
+// Two threads: rows of L in disjoint subtrees of the elimination tree do not
+// read each other's columns, so two groups of subtrees are factorised at the
+// same time, each in increasing row order, then the rows above them (the top
+// separator). Every column then receives its entries in the serial order.
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
+#include <array>
+#include <atomic>
+#include <vector>
 
 namespace thermoform::sim {
 
@@ -15,16 +24,36 @@ class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
  public:
   using Matrix = Eigen::SparseMatrix<double>;
 
-  /// Numeric factorisation of `a` (its lower triangle) after analyzePattern().
-  /// True when every pivot of D is positive; false at the first one that is not
+  /// Symbolic analysis of `a`'s lower triangle (analyzePattern) and the split
+  /// of the elimination tree for `threads` (1 or 2) threads. Matrices with less
+  /// work than `parallel_min_work` (flops of the factorisation, about) stay serial.
+  void analyze(const Matrix& a, int threads, double parallel_min_work = 2e6);
+
+  /// Numeric factorisation of `a` (its lower triangle) after analyze().
+  /// True when every pivot of D is positive; false as soon as one is not
   /// (zero, negative or NaN), and then the factors must not be used.
   bool factorize_positive(const Matrix& a);
 
   /// Pivots computed by the last factorize_positive (all of them on success).
   [[nodiscard]] Eigen::Index pivots_computed() const { return pivots_computed_; }
+  /// Whether factorize_positive runs on two threads for this pattern.
+  [[nodiscard]] bool parallel() const { return !top_rows_.empty() || !group_rows_[1].empty(); }
 
  private:
+  struct Workspace {
+    std::vector<double> y;
+    std::vector<StorageIndex> pattern;
+    std::vector<StorageIndex> tags;
+  };
+  /// Factorises `rows` (increasing) of L; false at the first non-positive pivot
+  /// or once `stop` is set. Counts the pivots it computed in `computed`.
+  bool factorize_rows(const CholMatrixType& permuted, const std::vector<StorageIndex>* rows, Workspace& ws,
+                      const std::atomic<bool>* stop, Eigen::Index& computed);
+
   Eigen::Index pivots_computed_ = 0;
+  std::array<std::vector<StorageIndex>, 2> group_rows_;  // rows of the two subtree groups (empty: serial)
+  std::vector<StorageIndex> top_rows_;                   // rows above both groups
+  std::array<Workspace, 2> workspace_;
 };
 
 }  // namespace thermoform::sim
