@@ -1,5 +1,6 @@
-// The experimental hinge bending term on the paper's cone: with it, a change
-// of round-off size in the input no longer moves the formed sheet (docs/sim.md).
+// A change of round-off size in the input on the paper's cone: it moves the
+// formed sheet by a millimetre only when Newton steps stop at the iteration cap
+// unconverged, with or without the experimental hinge bending term (docs/sim.md).
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -18,7 +19,7 @@ struct ConeRun {
   SimulationResult result;
 };
 
-ConeRun form_cone(double bending_n_mm, double yield_scale)
+ConeRun form_cone(double bending_n_mm, double yield_scale, int max_newton_iterations)
 {
   const auto config = default_config_dir();
   MaterialProfile material = resolve_material("pe-1mm", config);
@@ -28,6 +29,7 @@ ConeRun form_cone(double bending_n_mm, double yield_scale)
   static const MoldDistance distance(mold);
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = bending_n_mm;
+  settings.max_newton_iterations = max_newton_iterations;
   Simulation simulation(make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm, 4.0), distance,
                         material, machine, settings);
   ConeRun run;
@@ -41,23 +43,34 @@ double max_displacement(const Positions3& a, const Positions3& b)
   return (a - b).rowwise().norm().maxCoeff();
 }
 
-TEST(Bending, MakesTheConeInsensitiveToARoundOffSizedChange)
+TEST(RoundOff, MovesTheFormedConeWhenStepsStopFarFromEquilibrium)
 {
   constexpr double perturbation = 1e-12;  // relative change of sigma0
-  const ConeRun membrane = form_cone(0.0, 1.0);
-  const ConeRun membrane_perturbed = form_cone(0.0, 1.0 + perturbation);
-  const ConeRun bent = form_cone(0.03, 1.0);
-  const ConeRun bent_perturbed = form_cone(0.03, 1.0 + perturbation);
+  const int cap = SimulationSettings{}.max_newton_iterations;
+  const ConeRun membrane = form_cone(0.0, 1.0, cap);
+  const ConeRun membrane_perturbed = form_cone(0.0, 1.0 + perturbation, cap);
+  const ConeRun capped = form_cone(0.0, 1.0, 50);
+  const ConeRun capped_perturbed = form_cone(0.0, 1.0 + perturbation, 50);
+  const ConeRun bent = form_cone(0.03, 1.0, cap);
+  const ConeRun bent_perturbed = form_cone(0.03, 1.0 + perturbation, cap);
   const double membrane_move = max_displacement(membrane.positions, membrane_perturbed.positions);
+  const double capped_move = max_displacement(capped.positions, capped_perturbed.positions);
   const double bent_move = max_displacement(bent.positions, bent_perturbed.positions);
   std::printf(
-      "sigma0 x (1 + 1e-12) moves the formed cone sheet by up to %.4f mm as a membrane, %.6f mm "
-      "with 0.03 N mm bending\n",
-      membrane_move, bent_move);
-  // Without this the perturbation would prove nothing: the membrane must feel it.
-  EXPECT_GT(membrane_move, 0.01) << "the perturbation no longer moves the pure membrane";
-  EXPECT_LT(bent_move, 1e-3);
+      "sigma0 x (1 + 1e-12) moves the formed cone sheet by up to %.6f mm (membrane, cap %d), %.4f mm "
+      "(membrane, cap 50), %.6f mm (0.03 N mm bending)\n",
+      membrane_move, cap, capped_move, bent_move);
+  const double capped_residual = capped.result.vacuum.max_residual_n;
+  const double membrane_residual = membrane.result.vacuum.max_residual_n;
+  std::printf("worst vacuum step residual: %.3g N (cap %d), %.3g N (cap 50)\n", membrane_residual, cap,
+              capped_residual);
+  // With the old cap of 50 a vacuum step stops far from equilibrium, and where
+  // it stops depends on round-off: this is what moved the formed wall by ~1 mm.
+  EXPECT_GT(capped_move, 0.01) << "the perturbation no longer matters even for a capped run";
+  EXPECT_LT(membrane_residual, 0.2 * capped_residual);
+  EXPECT_LT(membrane_move, 1e-3);
   EXPECT_TRUE(bent.result.converged);
+  EXPECT_LT(bent_move, 1e-3);
   EXPECT_GE(bent.result.attached_fraction, 0.99);
 }
 

@@ -242,8 +242,8 @@ void check_convergence(const ConeRun* coarse_run, const ConeRun* fine_run, doubl
       on_model.empty() ? 0.0 : on_model[static_cast<std::size_t>(0.99 * (on_model.size() - 1))];
   std::printf("on the model (z > 1 mm): %zu points, worst %.3f mm, 99th percentile %.3f mm\n",
               on_model.size(), model_worst, model_p99);
-  // The issue asks for < 0.5 mm everywhere. Measured 2.6k vs 10.4k: 1165 of 1179 attached
-  // points (98.8 %) within 0.5 mm, the rest on the bed next to the foot, up to 0.61 mm;
+  // The issue asks for < 0.5 mm everywhere. Measured 2.6k vs 10.4k: 1157 of 1179 attached
+  // points (98.1 %) within 0.5 mm, the rest on the bed next to the foot, up to 0.61 mm;
   // 10.4k vs 41.5k: see the 40k case (docs/sim.md). Asserted is what holds, so a
   // regression still fails.
   EXPECT_LE(above, static_cast<int>(max_fraction_above * compared))
@@ -290,7 +290,7 @@ TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndCloseToTenThousand)
   }
   {
     SCOPED_TRACE("mesh convergence");
-    // Measured: 72 of 4776 points (1.5 %) above 0.5 mm, worst 1.33 mm, on the bed skirt
+    // Measured: 64 of 4784 points (1.3 %) above 0.5 mm, worst 1.27 mm, on the bed skirt
     // and the lateral wall where the compressed membrane wrinkles (docs/sim.md).
     check_convergence(&coarse, &fine, 0.02, 1.5);
   }

@@ -40,7 +40,7 @@ struct SimulationSettings {
   double step_fraction =
       0.9;  ///< a free vertex moves at most this fraction of its distance to the mold per update
   double residual_relative = 1e-3;  ///< Newton tolerance relative to the step's force scale
-  int max_newton_iterations = 50;
+  int max_newton_iterations = 100;
   /// Hinge bending stiffness (N mm) that keeps hoop-compressed regions from
   /// wrinkling at the mesh scale; 0 is the paper's pure membrane.
   double bending_stiffness_n_mm = 0.0;
