@@ -1,8 +1,10 @@
 #include "thermoform/sim/newton_solver.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "thermoform/sim/parallel.hpp"
 
@@ -376,8 +378,10 @@ bool NewtonSolver::try_shift(const std::vector<char>& fixed, const Eigen::Vector
   return true;
 }
 
-int NewtonSolver::factorize_shifted(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double base,
-                                    double mean_diagonal, bool first_iteration, NewtonStats& stats)
+std::optional<double> NewtonSolver::factorize_shifted(const std::vector<char>& fixed,
+                                                      const Eigen::VectorXd& rhs, double base,
+                                                      double mean_diagonal, bool first_iteration,
+                                                      NewtonStats& stats)
 {
   // The shifts the climb tries, in order: `base` (0: unshifted), then x10 per
   // failure, starting at 1e-8 of the mean diagonal when base is 0. Accepted is
@@ -386,19 +390,20 @@ int NewtonSolver::factorize_shifted(const std::vector<char>& fixed, const Eigen:
   // can be found by probing near the last one instead of climbing from the
   // bottom every time; the accepted shift, and so the whole solve, is the
   // same as the climb's.
+  std::array<double, 25> candidates{};
   double c = base;
-  for (double& candidate : shift_candidates_) {
+  for (double& candidate : candidates) {
     candidate = c;
     c = c > 0.0 ? c * 10.0 : 1e-8 * mean_diagonal;
   }
-  const int last = static_cast<int>(shift_candidates_.size()) - 1;
-  const auto shift_at = [&](int j) { return shift_candidates_[static_cast<std::size_t>(j)]; };
+  const int last = static_cast<int>(candidates.size()) - 1;
+  const auto shift_at = [&](int j) { return candidates[static_cast<std::size_t>(j)]; };
   // The unshifted (or base) matrix first: most iterations need nothing more.
   if (try_shift(fixed, rhs, shift_at(0), stats)) {
     if (first_iteration) {
       climb_hint_ = 0;
     }
-    return 0;
+    return shift_at(0);
   }
   const int hint = first_iteration ? std::clamp(climb_hint_, 0, last) : 0;
   int accepted = -1;
@@ -424,10 +429,13 @@ int NewtonSolver::factorize_shifted(const std::vector<char>& fixed, const Eigen:
       }
     }
   }
-  if (first_iteration && accepted >= 0) {
+  if (accepted < 0) {
+    return std::nullopt;
+  }
+  if (first_iteration) {
     climb_hint_ = accepted;
   }
-  return accepted;
+  return shift_at(accepted);
 }
 
 NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
@@ -480,11 +488,12 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     if (base < 1e-10 * mean_diagonal) {
       base = 0.0;
     }
-    const int shift_index = factorize_shifted(fixed, rhs, base, mean_diagonal, stats.iterations == 0, stats);
-    if (shift_index < 0) {
+    const std::optional<double> accepted_shift =
+        factorize_shifted(fixed, rhs, base, mean_diagonal, stats.iterations == 0, stats);
+    if (!accepted_shift) {
       break;
     }
-    shift = shift_candidates_[static_cast<std::size_t>(shift_index)];
+    shift = *accepted_shift;
     direction.setZero();
     for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
       const int row = dof_index_[static_cast<std::size_t>(dof)];

@@ -10,6 +10,8 @@
 #include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/parallel.hpp"
 
+#include "closest_on_triangle.hpp"
+
 namespace thermoform::sim {
 
 float Pattern::pass_density(std::size_t pixel, int c, int pass) const
@@ -115,41 +117,6 @@ Eigen::Vector2d mold_uv(const Mold& mold, int face, const Eigen::Vector3d& point
 }
 
 namespace {
-
-/// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                    const Eigen::Vector3d& b, const Eigen::Vector3d& c)
-{
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0 && d2 <= 0.0) {
-    return a;
-  }
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0 && d4 <= d3) {
-    return b;
-  }
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-    return a + d1 / (d1 - d3) * ab;
-  }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0 && d5 <= d6) {
-    return c;
-  }
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-    return a + d2 / (d2 - d6) * ac;
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
-    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-  }
-  const double denominator = 1.0 / (va + vb + vc);
-  return a + ab * (vb * denominator) + ac * (vc * denominator);
-}
 
 /// The mold's faces binned in a uniform grid, so that a sheet triangle can
 /// list the few faces that can be within `reach` of any of its points.
@@ -418,7 +385,8 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
             Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
             auto consider = [&](int f) {
               const FaceGrid::Face& face = grid.face(f);
-              const Eigen::Vector3d point = closest_on_triangle(formed_mm, face.a, face.b, face.c);
+              const Eigen::Vector3d point =
+                  detail::closest_on_triangle(formed_mm, face.a, face.b, face.c).point;
               const double d = (point - formed_mm).squaredNorm();
               if (d < best || (d == best && f < best_face)) {
                 best = d;

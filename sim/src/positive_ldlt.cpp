@@ -159,9 +159,10 @@ bool PositiveLdlt::factorize_rows(const CholMatrixType& permuted, const std::vec
 bool PositiveLdlt::factorize_positive(const Matrix& a)
 {
   // The permutation of SimplicialCholeskyBase::factorize.
+  // Kept between factorisations: the pattern, hence its storage, only changes with analyze().
   const Eigen::Index size = a.cols();
-  CholMatrixType permuted(size, size);
-  permuted.selfadjointView<Eigen::Upper>() = a.selfadjointView<Eigen::Lower>().twistedBy(m_P);
+  permuted_.selfadjointView<Eigen::Upper>() = a.selfadjointView<Eigen::Lower>().twistedBy(m_P);
+  const CholMatrixType& permuted = permuted_;
   m_diag.resize(size);
   if (workspace_[0].y.size() != static_cast<std::size_t>(size)) {
     analyze(a, 1);  // analyzePattern() alone: factorise serially

@@ -638,9 +638,9 @@ SimulationResult Simulation::finish()
   }
   if (s.blowup_step >= 0) {
     r.warnings.push_back(fmt::format(
-        "vacuum hold stopped at step {}: the free sheet near ({:.1f}, {:.1f}, {:.1f}) mm moved {:.1f} mm in "
-        "one "
-        "step at full pressure (a pocket region inverted and was blowing up); the result is the step before",
+        "vacuum hold stopped at step {}: the free sheet near ({:.1f}, {:.1f}, {:.1f}) mm moved {:.1f} mm "
+        "in one step at full pressure (a pocket region inverted and was blowing up); the result is the "
+        "step before",
         s.blowup_step, s.blowup_at_mm.x(), s.blowup_at_mm.y(), s.blowup_at_mm.z(), s.blowup_move_mm));
   }
   if (attached < free_vertices) {

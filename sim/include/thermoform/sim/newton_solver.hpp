@@ -5,7 +5,7 @@
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
-#include <array>
+#include <optional>
 #include <vector>
 
 #include "thermoform/sim/bending_energy.hpp"
@@ -79,10 +79,11 @@ class NewtonSolver {
   double max_residual(const std::vector<char>& fixed) const;
   void apply_fixed(const std::vector<char>& fixed, double shift);
   /// Factorises the assembled Hessian plus the smallest diagonal shift of the
-  /// climb that works and leaves the step in step_. Returns its index into
-  /// shift_candidates_, or -1 when none does.
-  int factorize_shifted(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double base,
-                        double mean_diagonal, bool first_iteration, NewtonStats& stats);
+  /// climb that works and leaves the step in step_. Returns that shift, or
+  /// nothing when none does.
+  std::optional<double> factorize_shifted(const std::vector<char>& fixed, const Eigen::VectorXd& rhs,
+                                          double base, double mean_diagonal, bool first_iteration,
+                                          NewtonStats& stats);
   bool try_shift(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double shift,
                  NewtonStats& stats);
 
@@ -110,7 +111,6 @@ class NewtonSolver {
   std::vector<double> assembled_;
   Eigen::VectorXd step_;
   Eigen::VectorXd trial_step_;
-  std::array<double, 25> shift_candidates_{};
   int climb_hint_ = 0;  // shift index the last solve's first iteration needed
   Positions3 previous_;
   PositiveLdlt ldlt_;

@@ -51,6 +51,7 @@ class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
                       const std::atomic<bool>* stop, Eigen::Index& computed);
 
   Eigen::Index pivots_computed_ = 0;
+  CholMatrixType permuted_;                              // a's upper triangle in the fill-reducing order
   std::array<std::vector<StorageIndex>, 2> group_rows_;  // rows of the two subtree groups (empty: serial)
   std::vector<StorageIndex> top_rows_;                   // rows above both groups
   std::array<Workspace, 2> workspace_;
