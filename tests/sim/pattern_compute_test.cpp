@@ -211,17 +211,10 @@ void expect_same_as_whole_mold_queries(const Pattern& p, const FormedSheet& f, c
         continue;
       }
       const Eigen::Vector2d q(p.x_min_mm + (x + 0.5) * p.pixel_mm(), p.y_max_mm - (y + 0.5) * p.pixel_mm());
-      Eigen::Vector3d w;
-      const Eigen::Vector2d a = f.sheet.rest_mm.row(f.sheet.triangles(t, 0)).transpose();
-      const Eigen::Vector2d b = f.sheet.rest_mm.row(f.sheet.triangles(t, 1)).transpose();
-      const Eigen::Vector2d c = f.sheet.rest_mm.row(f.sheet.triangles(t, 2)).transpose();
-      auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
-        return u.x() * v.y() - u.y() * v.x();
-      };
-      const double area = cross(b - a, c - a);
-      w.x() = cross(c - b, q - b) / area;
-      w.y() = cross(a - c, q - c) / area;
-      w.z() = 1.0 - w.x() - w.y();
+      const Eigen::Vector3d w =
+          testing::barycentric(q, f.sheet.rest_mm.row(f.sheet.triangles(t, 0)).transpose(),
+                               f.sheet.rest_mm.row(f.sheet.triangles(t, 1)).transpose(),
+                               f.sheet.rest_mm.row(f.sheet.triangles(t, 2)).transpose());
       ASSERT_GT(w.minCoeff(), -1e-6) << "pixel " << x << ", " << y << " is not in its triangle " << t;
       Eigen::Vector3d formed = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) {

@@ -27,6 +27,7 @@
 #include "thermoform/sim/plan.hpp"
 
 #include "support/mold_test_meshes.hpp"
+#include "support/pattern_support.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -150,16 +151,9 @@ class RestTriangles {
   {
     for (int t : cells_[static_cast<std::size_t>(cell_y(q.y())) * nx_ + cell_x(q.x())]) {
       const auto& tri = sheet_.triangles[static_cast<std::size_t>(t)];
-      const Eigen::Vector2d a = sheet_.rest[static_cast<std::size_t>(tri[0])];
-      const Eigen::Vector2d b = sheet_.rest[static_cast<std::size_t>(tri[1])];
-      const Eigen::Vector2d c = sheet_.rest[static_cast<std::size_t>(tri[2])];
-      auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
-        return u.x() * v.y() - u.y() * v.x();
-      };
-      const double area = cross(b - a, c - a);
-      weights.x() = cross(c - b, q - b) / area;
-      weights.y() = cross(a - c, q - c) / area;
-      weights.z() = 1.0 - weights.x() - weights.y();
+      weights = testing::barycentric(q, sheet_.rest[static_cast<std::size_t>(tri[0])],
+                                     sheet_.rest[static_cast<std::size_t>(tri[1])],
+                                     sheet_.rest[static_cast<std::size_t>(tri[2])]);
       if (weights.minCoeff() >= -1e-9) {
         return t;
       }

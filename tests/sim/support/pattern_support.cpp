@@ -112,6 +112,20 @@ Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vecto
 
 }  // namespace
 
+Eigen::Vector3d barycentric(const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                            const Eigen::Vector2d& c)
+{
+  auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+    return u.x() * v.y() - u.y() * v.x();
+  };
+  const double area = cross(b - a, c - a);
+  Eigen::Vector3d w;
+  w.x() = cross(c - b, q - b) / area;
+  w.y() = cross(a - c, q - c) / area;
+  w.z() = 1.0 - w.x() - w.y();
+  return w;
+}
+
 BruteForceMold::BruteForceMold(Positions3 vertices_mm, Triangles faces, bool with_bed)
     : vertices_(std::move(vertices_mm)), faces_(std::move(faces)), with_bed_(with_bed)
 {

@@ -25,6 +25,10 @@ SheetMesh grid_sheet(double side_mm, int cells);
 FormedSheet scripted_forming(const SheetMesh& sheet, const std::function<double(double, double)>& depth_mm,
                              double depth_per_step_mm, StepObserver& observer);
 
+/// Barycentric weights of `q` in the 2D triangle abc (sum 1; all >= 0 inside).
+Eigen::Vector3d barycentric(const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                            const Eigen::Vector2d& c);
+
 /// Nearest point on a triangle mesh by testing every triangle, plus the bed
 /// plane z = 0 (mold_face -1) outside the mold. Inside/outside by the normal of
 /// the nearest face. Only for small test meshes.
