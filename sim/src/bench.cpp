@@ -74,7 +74,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     const SimulationResult result = simulation.run();
     row.total_seconds = std::chrono::duration<double>(Clock::now() - started).count();
     if (plan) {
-      const PatternTexture texture = choose_pattern_texture(cone, plan_options.texture);
+      const PatternTexture& texture = plan->texture(cone);  // resolved before the run
       for (double dpi : bench.pattern_dpi) {
         PatternOptions options = plan_options.pattern;
         options.dpi = dpi;
