@@ -42,6 +42,14 @@ void add_bench_command(CLI::App& app, int& exit_code)
   cmd->add_option("--step-fraction", options->settings.step_fraction,
                   "loading: max move as a fraction of the distance to the mold")
       ->capture_default_str();
+  cmd->add_option("--max-newton-iterations", options->settings.max_newton_iterations,
+                  "Newton iterations per quasi-static step before it stops unconverged")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_flag_function(
+      "--tension-field",
+      [options](std::int64_t) { options->settings.compression = CompressionModel::tension_field; },
+      "membrane without compressive stress (wrinkling below the mesh scale) instead of Eq. 2 in compression");
   cmd->add_flag("--no-plan-stages", options->no_plan_stages,
                 "time the simulation only (no air pockets, vents, vented model or pattern)");
   cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")

@@ -24,6 +24,7 @@ struct PlanOptions {
   std::string up = "z";
   double max_triangle_area_mm2 = 2.0;
   double bending_stiffness_n_mm = 0.0;
+  bool tension_field = false;
   std::string out;
   std::string config_dir;
   bool quiet = false;
@@ -59,6 +60,9 @@ int run(const PlanOptions& o)
     return 2;
   }
   request.settings.bending_stiffness_n_mm = o.bending_stiffness_n_mm;
+  if (o.tension_field) {
+    request.settings.compression = CompressionModel::tension_field;
+  }
   request.out_dir = o.out;
   request.config_dir = o.config_dir;
   request.pattern.vent_threshold_mm3 = o.vent_threshold_mm3;
@@ -113,6 +117,10 @@ void add_plan_command(CLI::App& app, int& exit_code)
   cmd->add_option("--bending-stiffness", options->bending_stiffness_n_mm,
                   "experimental: hinge bending stiffness in N mm (0: the paper's pure membrane; docs/sim.md)")
       ->capture_default_str();
+  cmd->add_flag(
+      "--tension-field", options->tension_field,
+      "experimental: the membrane carries no compressive stress, compressed directions wrinkle below "
+      "the mesh scale (docs/sim.md)");
   cmd->add_option("--max-triangle-area", options->max_triangle_area_mm2, "sheet mesh bound in mm^2")
       ->capture_default_str();
   cmd->add_option("--config-dir", options->config_dir, "profile directory (default: the installed config)");

@@ -78,16 +78,53 @@ void project_through_corner_weights(const Eigen::Matrix<double, 3, 2>& a, const 
 
 }  // namespace
 
-Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio)
+TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
+{
+  TensionField f;
+  // Principal Green strains g1 >= g2 of the symmetric 2x2 G.
+  const double mean = 0.5 * (green(0, 0) + green(1, 1));
+  const double half_gap = std::hypot(0.5 * (green(0, 0) - green(1, 1)), green(0, 1));
+  f.major_strain = mean + half_gap;
+  f.minor_strain = mean - half_gap;
+  if (f.major_strain <= 0.0) {
+    f.state = MembraneState::slack;
+    return f;
+  }
+  if (f.minor_strain + poisson_ratio * f.major_strain >= 0.0) {
+    f.state = MembraneState::taut;
+    return f;
+  }
+  f.state = MembraneState::wrinkled;
+  // Eigenvector of g1 from whichever row of G - g1 I is better conditioned.
+  const Eigen::Vector2d a(green(0, 1), f.major_strain - green(0, 0));
+  const Eigen::Vector2d b(f.major_strain - green(1, 1), green(0, 1));
+  f.major_direction = (a.squaredNorm() >= b.squaredNorm() ? a : b).normalized();
+  return f;
+}
+
+Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio,
+                                CompressionModel model)
 {
   const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
+  if (model == CompressionModel::tension_field) {
+    const TensionField f = tension_field(green, poisson_ratio);
+    if (f.state == MembraneState::slack) {
+      return Eigen::Matrix2d::Zero();
+    }
+    if (f.state == MembraneState::wrinkled) {
+      // Uniaxial tension along the major direction; the wrinkles take up the rest.
+      return stiffness * (1.0 - poisson_ratio * poisson_ratio) * f.major_strain * f.major_direction *
+             f.major_direction.transpose();
+    }
+  }
   return stiffness *
          ((1.0 - poisson_ratio) * green + poisson_ratio * green.trace() * Eigen::Matrix2d::Identity());
 }
 
 double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
                          double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
-                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian)
+                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian,
+                         CompressionModel model)
 {
   Matrix32d edges;
   edges.col(0) = corners.col(1) - corners.col(0);
@@ -96,11 +133,38 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   const double c = stiffness_n_per_mm2;
   const double nu = poisson_ratio;
   const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
-  const Eigen::Matrix2d stress = c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity());
-  const double value = rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
+  TensionField field;  // taut unless the tension-field model says otherwise
+  if (model == CompressionModel::tension_field) {
+    field = tension_field(green, nu);
+    if (field.state == MembraneState::slack) {
+      return 0.0;  // no stress, no stiffness: the sheet is loose
+    }
+  }
+  const bool wrinkled = field.state == MembraneState::wrinkled;
+  // Uniaxial stiffness Y = c (1 - nu^2) along the major direction when wrinkled.
+  const double uniaxial = c * (1.0 - nu * nu);
+  const Eigen::Vector2d& u1 = field.major_direction;
+  const Eigen::Vector2d u2(-u1.y(), u1.x());
+  const Eigen::Matrix2d stress =
+      wrinkled ? Eigen::Matrix2d(uniaxial * field.major_strain * u1 * u1.transpose())
+               : Eigen::Matrix2d(c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity()));
+  const double value = wrinkled ? rest_volume_mm3 * 0.5 * uniaxial * field.major_strain * field.major_strain
+                                : rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
   if (what == Derivatives::value) {
     return value;
   }
+  // dS for a strain change dG. Wrinkled: S = Y g1 u1 u1^T with dg1 = u1.dG.u1 and
+  // d(u1 u1^T) = (u1.dG.u2) / (g1 - g2) (u1 u2^T + u2 u1^T); g1 - g2 > (1 + nu) g1 > 0.
+  const double rotation_gain =
+      wrinkled ? field.major_strain / (field.major_strain - field.minor_strain) : 0.0;
+  const auto stress_change = [&](const Eigen::Matrix2d& d_green) -> Eigen::Matrix2d {
+    if (!wrinkled) {
+      return c * ((1.0 - nu) * d_green + nu * d_green.trace() * Eigen::Matrix2d::Identity());
+    }
+    const Eigen::Matrix2d cross = u1 * u2.transpose() + u2 * u1.transpose();
+    return uniaxial *
+           ((u1.dot(d_green * u1)) * u1 * u1.transpose() + rotation_gain * (u1.dot(d_green * u2)) * cross);
+  };
   const Eigen::Matrix<double, 3, 2> a = corner_weights(elastic_map);
   const Matrix32d piola = fe * stress;
   for (int m = 0; m < 3; ++m) {
@@ -116,8 +180,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
       Eigen::Matrix2d d_green = Eigen::Matrix2d::Zero();
       d_green.row(j) += 0.5 * fe.row(r);
       d_green.col(j) += 0.5 * fe.row(r).transpose();
-      const Eigen::Matrix2d d_stress =
-          c * ((1.0 - nu) * d_green + nu * d_green.trace() * Eigen::Matrix2d::Identity());
+      const Eigen::Matrix2d d_stress = stress_change(d_green);
       Matrix32d d_piola = fe * d_stress;
       d_piola.row(r) += stress.row(j);
       dpsi.col(3 * j + r) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(d_piola.data());
@@ -135,10 +198,13 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
       local.block<3, 3>(3 * m, 3 * n) = rest_volume_mm3 * block;
     }
   }
-  // The material part c((1-nu) dG:dG + nu tr(dG)^2) is PSD, the geometric part
+  // The material part dG : dS(dG) is PSD (taut: c((1-nu) dG:dG + nu tr(dG)^2);
+  // wrinkled: Y((u1.dG.u1)^2 + 2 g1/(g1-g2) (u1.dG.u2)^2)), the geometric part
   // dF S dF^T is PSD when S is: then the exact Hessian is already its own
-  // projection and the eigen-decomposition can be skipped.
-  const bool stress_psd = stress.trace() >= 0.0 && stress.determinant() >= 0.0;
+  // projection and the eigen-decomposition can be skipped. The tension field
+  // never has a compressive S, so it never projects.
+  const bool stress_psd =
+      model == CompressionModel::tension_field || (stress.trace() >= 0.0 && stress.determinant() >= 0.0);
   if (project_psd && !stress_psd) {
     project_through_corner_weights(a, dpsi, rest_volume_mm3, local);
   }
@@ -146,8 +212,10 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   return value;
 }
 
-MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material)
+MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material,
+                               CompressionModel model)
     : TriangleEnergy(sheet.triangles),
+      model_(model),
       thickness_mm_(material.thickness_mm),
       stiffness_n_per_mm2_(material.youngs_modulus_pa * 1e-6 /
                            (1.0 - material.poisson_ratio * material.poisson_ratio)),
@@ -189,8 +257,9 @@ void MembraneEnergy::element(int t, const Positions3& x, Derivatives what, bool 
   // The elastic energy per unit volume is measured on the rest volume A0 h0:
   // plastic flow conserves volume, so this is also the volume of the plastically
   // deformed intermediate shape.
-  value += membrane_triangle(corners, elastic_map_[t], rest_area_mm2_[t] * thickness_mm_,
-                             stiffness_n_per_mm2_, poisson_ratio_, what, project_psd, gradient, hessian);
+  value +=
+      membrane_triangle(corners, elastic_map_[t], rest_area_mm2_[t] * thickness_mm_, stiffness_n_per_mm2_,
+                        poisson_ratio_, what, project_psd, gradient, hessian, model_);
 }
 
 }  // namespace thermoform::sim

@@ -103,7 +103,9 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"material", {{"name", report.material.name}, {"hash", report.material.content_hash}}},
       {"machine", {{"name", report.machine.name}, {"hash", report.machine.content_hash}}},
       {"max_triangle_area_mm2", report.request.max_triangle_area_mm2},
-      {"bending_stiffness_n_mm", report.request.settings.bending_stiffness_n_mm}};
+      {"bending_stiffness_n_mm", report.request.settings.bending_stiffness_n_mm},
+      {"compression",
+       report.request.settings.compression == CompressionModel::tension_field ? "tension_field" : "elastic"}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};
   if (with_timings) {

@@ -1,6 +1,7 @@
 // A change of round-off size in the input on the paper's cone: it moves the
 // formed sheet by a millimetre only when Newton steps stop at the iteration cap
-// unconverged, with or without the experimental hinge bending term (docs/sim.md).
+// unconverged, with or without the experimental hinge bending term, and not at
+// all with the experimental tension field (docs/sim.md).
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -19,7 +20,8 @@ struct ConeRun {
   SimulationResult result;
 };
 
-ConeRun form_cone(double bending_n_mm, double yield_scale, int max_newton_iterations)
+ConeRun form_cone(double bending_n_mm, double yield_scale, int max_newton_iterations,
+                  CompressionModel compression = CompressionModel::elastic)
 {
   const auto config = default_config_dir();
   MaterialProfile material = resolve_material("pe-1mm", config);
@@ -30,6 +32,7 @@ ConeRun form_cone(double bending_n_mm, double yield_scale, int max_newton_iterat
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = bending_n_mm;
   settings.max_newton_iterations = max_newton_iterations;
+  settings.compression = compression;
   Simulation simulation(make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm, 4.0), distance,
                         material, machine, settings);
   ConeRun run;
@@ -72,6 +75,23 @@ TEST(RoundOff, MovesTheFormedConeWhenStepsStopFarFromEquilibrium)
   EXPECT_TRUE(bent.result.converged);
   EXPECT_LT(bent_move, 1e-3);
   EXPECT_GE(bent.result.attached_fraction, 0.99);
+}
+
+// Without compressive stress there are no wrinkles for round-off to decide:
+// the same change does not move the tension-field cone, even at the old cap.
+TEST(RoundOff, DoesNotMoveTheTensionFieldConeEvenAtTheOldCap)
+{
+  constexpr double perturbation = 1e-12;
+  const ConeRun field = form_cone(0.0, 1.0, 50, CompressionModel::tension_field);
+  const ConeRun field_perturbed = form_cone(0.0, 1.0 + perturbation, 50, CompressionModel::tension_field);
+  const double move = max_displacement(field.positions, field_perturbed.positions);
+  std::printf(
+      "sigma0 x (1 + 1e-12) moves the tension-field cone by up to %.3g mm (cap 50); %d + %d Newton "
+      "iterations\n",
+      move, field.result.loading.newton_iterations, field.result.vacuum.newton_iterations);
+  EXPECT_TRUE(field.result.converged);
+  EXPECT_LT(move, 1e-6);
+  EXPECT_GE(field.result.attached_fraction, 0.99);
 }
 
 }  // namespace

@@ -29,7 +29,8 @@ struct ConeRun {
   double cell_mm = 0.0;
 };
 
-ConeRun run_cone(int triangles, double bending_stiffness_n_mm = 0.0)
+ConeRun run_cone(int triangles, double bending_stiffness_n_mm = 0.0,
+                 CompressionModel compression = CompressionModel::elastic)
 {
   const std::filesystem::path config = std::filesystem::path(THERMOFORM_SOURCE_DIR) / "config";
   const MaterialProfile material = resolve_material("pe-1mm", config);
@@ -43,6 +44,7 @@ ConeRun run_cone(int triangles, double bending_stiffness_n_mm = 0.0)
   run.cell_mm = machine.working_area_x_mm / run.cells;
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = bending_stiffness_n_mm;
+  settings.compression = compression;
   Simulation simulation(std::move(sheet), distance, material, machine, settings);
   run.result = simulation.run();
   return run;
@@ -109,7 +111,8 @@ void check_coverage(const ConeRun* coarse_run, const ConeRun* fine_run)
   }
 }
 
-void check_symmetry(const ConeRun* coarse_run, const ConeRun* fine_run)
+// `free_too`: also the vertices that stay free (the loose sheet at the foot).
+void check_symmetry(const ConeRun* coarse_run, const ConeRun* fine_run, bool free_too = true)
 {
   for (const ConeRun* run : {coarse_run, fine_run}) {
     const FormedSheet& f = run->result.formed;
@@ -141,7 +144,7 @@ void check_symmetry(const ConeRun* coarse_run, const ConeRun* fine_run)
     }
     std::printf("cells %d: quarter-turn 3D %.3f radial %.3f radial attached %.3f half-turn 3D %.3f\n", n,
                 worst, worst_radial, worst_radial_attached, worst_half_turn);
-    EXPECT_LT(worst_radial, 0.2) << n << " cells";
+    EXPECT_LT(free_too ? worst_radial : worst_radial_attached, 0.2) << n << " cells";
   }
 }
 
@@ -305,6 +308,48 @@ TEST(PaperCone, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfAMill
   SCOPED_TRACE("mesh convergence with bending 0.01 N mm");
   // Measured: worst 0.361 mm, none of 4861 points above 0.5 mm.
   check_convergence(&coarse, &fine, 0.0, 0.5);
+}
+
+// The experimental tension field (off by default): no compressive stress, so
+// no mesh-scale wrinkles to crawl through. Every step converges at every size;
+// the attached sheet is as symmetric and as mesh-converged as the paper's
+// membrane (docs/sim.md), the loose sheet at the foot is not symmetric at 40k.
+TEST(PaperCone, WithTheTensionFieldEveryStepConvergesAtTwoAndAHalfTenAndFortyThousandTriangles)
+{
+  const ConeRun coarse = run_cone(2592, 0.0, CompressionModel::tension_field);
+  const ConeRun middle = run_cone(10368, 0.0, CompressionModel::tension_field);
+  const ConeRun fine = run_cone(41472, 0.0, CompressionModel::tension_field);
+  for (const ConeRun* run : {&coarse, &middle, &fine}) {
+    EXPECT_TRUE(run->result.converged)
+        << run->cells << " cells: max residual "
+        << std::max(run->result.loading.max_residual_n, run->result.vacuum.max_residual_n);
+  }
+  {
+    SCOPED_TRACE("coverage");
+    check_coverage(&coarse, &middle);
+    check_coverage(&fine, &fine);
+  }
+  {
+    SCOPED_TRACE("symmetry of the attached sheet");
+    check_symmetry(&coarse, &middle);
+    check_symmetry(&fine, &fine, false);
+  }
+  {
+    SCOPED_TRACE("thickness");
+    check_thickness(&coarse, &middle);
+  }
+  {
+    SCOPED_TRACE("mesh convergence 2.5k / 10k");
+    // Measured: 30 of 1221 points (2.5 %) above 0.5 mm, worst 0.59 mm.
+    check_convergence(&coarse, &middle, 0.03, 1.0);
+  }
+  {
+    SCOPED_TRACE("mesh convergence 10k / 40k");
+    // Measured: 76-80 of 4960 points (1.5-1.6 %) above 0.5 mm, worst 1.23-1.54 mm
+    // (a late-attaching point at the foot; round-off in the element Hessians
+    // moved it between the two measurements).
+    check_convergence(&middle, &fine, 0.02, 2.0);
+  }
 }
 
 }  // namespace

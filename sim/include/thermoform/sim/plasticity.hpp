@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 
 #include "thermoform/sim/energy.hpp"
+#include "thermoform/sim/membrane_energy.hpp"
 
 namespace thermoform::sim {
 
@@ -14,6 +15,9 @@ struct PlasticityParameters {
   double yield_stress_pa = 220.0;    ///< sigma0
   double hardening_pa = 1000.0;      ///< K
   double relative_tolerance = 1e-9;  ///< bisection stops at |sigma_v - sigma_y| <= tol * sigma_y
+  /// The stress the von Mises check sees: a wrinkled or slack triangle of the
+  /// tension field carries no compressive stress and does not yield in compression.
+  CompressionModel compression = CompressionModel::elastic;
 };
 
 /// Eq. 4: von Mises stress of a 2x2 membrane stress, sqrt(tr^2 - 3 det) (same unit as `stress`).

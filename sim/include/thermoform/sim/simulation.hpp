@@ -14,6 +14,7 @@
 
 #include "thermoform/sim/collision_target.hpp"
 #include "thermoform/sim/formed_sheet.hpp"
+#include "thermoform/sim/membrane_energy.hpp"
 #include "thermoform/sim/newton_solver.hpp"
 #include "thermoform/sim/profiles.hpp"
 #include "thermoform/sim/step_observer.hpp"
@@ -44,6 +45,9 @@ struct SimulationSettings {
   /// Hinge bending stiffness (N mm) that keeps hoop-compressed regions from
   /// wrinkling at the mesh scale; 0 is the paper's pure membrane.
   double bending_stiffness_n_mm = 0.0;
+  /// Eq. 2 in compression too (the paper), or the tension field: compressed
+  /// directions wrinkle below the mesh scale and carry no stress.
+  CompressionModel compression = CompressionModel::elastic;
   /// After the first step at full pressure, a free vertex moving more than this
   /// many sheet thicknesses in one step means a region is blowing up: the hold
   /// stops and keeps the step before (a warning says where).
