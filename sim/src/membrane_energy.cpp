@@ -1,6 +1,7 @@
 #include "thermoform/sim/membrane_energy.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -86,6 +87,14 @@ TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
   const double half_gap = std::hypot(0.5 * (green(0, 0) - green(1, 1)), green(0, 1));
   f.major_strain = mean + half_gap;
   f.minor_strain = mean - half_gap;
+  // The rest state is the relaxed energy's kink. There, and within round-off
+  // of it, take the taut side: an unstrained sheet (the flat sheet at first
+  // contact) then has Eq. 2's stiffness instead of none, and Newton no
+  // longer has to shift its way out of an all-slack Hessian.
+  constexpr double rest_strain = 1e-12;
+  if (std::max(std::abs(f.major_strain), std::abs(f.minor_strain)) <= rest_strain) {
+    return f;
+  }
   if (f.major_strain <= 0.0) {
     f.state = MembraneState::slack;
     return f;

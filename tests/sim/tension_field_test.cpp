@@ -78,6 +78,27 @@ TEST(TensionField, ClassifiesTautWrinkledAndSlackStrains)
               1e-12);
 }
 
+TEST(TensionField, AnUnstrainedSheetHasTheStiffnessOfEquationTwo)
+{
+  // At rest (and within round-off of it) the relaxed energy's kink is taken
+  // from the taut side: the flat sheet is not slack.
+  EXPECT_EQ(tension_field(Eigen::Matrix2d::Zero(), kNu).state, MembraneState::taut);
+  const Eigen::Matrix2d noise = (Eigen::Matrix2d() << -3e-16, 1e-16, 1e-16, -2e-16).finished();
+  EXPECT_EQ(tension_field(noise, kNu).state, MembraneState::taut);
+  EXPECT_EQ(tension_field(-1e-6 * Eigen::Matrix2d::Identity(), kNu).state, MembraneState::slack);
+  const Eigen::Matrix2d map = (Eigen::Matrix2d() << 1.1, 0.2, -0.1, 0.9).finished();
+  const Eigen::Matrix3d rest = corners_for(stretched(1.0, 1.0, 0.0), map);
+  Vector9d g = Vector9d::Zero();
+  Matrix9d relaxed = Matrix9d::Zero();
+  Matrix9d elastic = Matrix9d::Zero();
+  membrane_triangle(rest, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g, relaxed,
+                    CompressionModel::tension_field);
+  membrane_triangle(rest, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g, elastic,
+                    CompressionModel::elastic);
+  EXPECT_GT(relaxed.norm(), 0.0);
+  EXPECT_LT((relaxed - elastic).norm(), 1e-12 * elastic.norm());
+}
+
 TEST(TensionField, EqualsEquationTwoWhereTautAndIsBelowItElsewhere)
 {
   const Eigen::Matrix2d map = (Eigen::Matrix2d() << 1.1, 0.2, -0.1, 0.9).finished();

@@ -34,6 +34,7 @@ struct TensionField {
 
 /// Classifies the Green strain `green`: slack when g1 <= 0, wrinkled when the
 /// minor principal stress g2 + nu g1 of Eq. 2 would be compressive, else taut.
+/// The rest state (both strains within 1e-12 of zero) counts as taut.
 [[nodiscard]] TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio);
 
 /// Eq. 1-2 stress of an elastic deformation gradient `fe` (3x2): the 2x2 tensor
