@@ -77,6 +77,23 @@ void project_through_corner_weights(const Eigen::Matrix<double, 3, 2>& a, const 
   }
 }
 
+// Eq. 2's stress c((1-nu) G + nu tr(G) I) where taut; with the tension field
+// Y g1 u1 u1^T (Y = c (1 - nu^2)) where wrinkled and 0 where slack.
+Eigen::Matrix2d stress_in_state(const Eigen::Matrix2d& green, const TensionField& field, double c, double nu)
+{
+  switch (field.state) {
+    case MembraneState::slack:
+      return Eigen::Matrix2d::Zero();
+    case MembraneState::wrinkled:
+      // Uniaxial tension along the major direction; the wrinkles take up the rest.
+      return c * (1.0 - nu * nu) * field.major_strain * field.major_direction *
+             field.major_direction.transpose();
+    case MembraneState::taut:
+      break;
+  }
+  return c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity());
+}
+
 }  // namespace
 
 TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
@@ -115,19 +132,9 @@ Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double po
                                 CompressionModel model)
 {
   const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
-  if (model == CompressionModel::tension_field) {
-    const TensionField f = tension_field(green, poisson_ratio);
-    if (f.state == MembraneState::slack) {
-      return Eigen::Matrix2d::Zero();
-    }
-    if (f.state == MembraneState::wrinkled) {
-      // Uniaxial tension along the major direction; the wrinkles take up the rest.
-      return stiffness * (1.0 - poisson_ratio * poisson_ratio) * f.major_strain * f.major_direction *
-             f.major_direction.transpose();
-    }
-  }
-  return stiffness *
-         ((1.0 - poisson_ratio) * green + poisson_ratio * green.trace() * Eigen::Matrix2d::Identity());
+  const TensionField field =
+      model == CompressionModel::tension_field ? tension_field(green, poisson_ratio) : TensionField{};
+  return stress_in_state(green, field, stiffness, poisson_ratio);
 }
 
 double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
@@ -154,9 +161,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   const double uniaxial = c * (1.0 - nu * nu);
   const Eigen::Vector2d& u1 = field.major_direction;
   const Eigen::Vector2d u2(-u1.y(), u1.x());
-  const Eigen::Matrix2d stress =
-      wrinkled ? Eigen::Matrix2d(uniaxial * field.major_strain * u1 * u1.transpose())
-               : Eigen::Matrix2d(c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity()));
+  const Eigen::Matrix2d stress = stress_in_state(green, field, c, nu);
   const double value = wrinkled ? rest_volume_mm3 * 0.5 * uniaxial * field.major_strain * field.major_strain
                                 : rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
   if (what == Derivatives::value) {

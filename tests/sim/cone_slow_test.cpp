@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <numbers>
 #include <vector>
 
@@ -82,9 +83,9 @@ Eigen::Vector3d formed_at(const ConeRun& run, const Eigen::Vector2d& p, bool* at
   return Eigen::Vector3d::Zero();
 }
 
-void check_coverage(const ConeRun* coarse_run, const ConeRun* fine_run)
+void check_coverage(std::initializer_list<const ConeRun*> runs)
 {
-  for (const ConeRun* run : {coarse_run, fine_run}) {
+  for (const ConeRun* run : runs) {
     const FormedSheet& f = run->result.formed;
     // Every point of the top and of the lateral surface (1 mm above the base up) has an
     // attached sheet vertex within 1.5 cells.
@@ -112,9 +113,9 @@ void check_coverage(const ConeRun* coarse_run, const ConeRun* fine_run)
 }
 
 // `free_too`: also the vertices that stay free (the loose sheet at the foot).
-void check_symmetry(const ConeRun* coarse_run, const ConeRun* fine_run, bool free_too = true)
+void check_symmetry(std::initializer_list<const ConeRun*> runs, bool free_too = true)
 {
-  for (const ConeRun* run : {coarse_run, fine_run}) {
+  for (const ConeRun* run : runs) {
     const FormedSheet& f = run->result.formed;
     const int n = run->cells;
     EXPECT_EQ(n % 2, 0) << "the alternating-diagonal grid is 90-degree symmetric for even cell counts";
@@ -148,9 +149,9 @@ void check_symmetry(const ConeRun* coarse_run, const ConeRun* fine_run, bool fre
   }
 }
 
-void check_thickness(const ConeRun* coarse_run, const ConeRun* fine_run)
+void check_thickness(std::initializer_list<const ConeRun*> runs)
 {
-  for (const ConeRun* run : {coarse_run, fine_run}) {
+  for (const ConeRun* run : runs) {
     const FormedSheet& f = run->result.formed;
     double low_sum = 0.0;
     double high_sum = 0.0;
@@ -262,15 +263,15 @@ TEST(PaperCone, FormsTopAndLateralSurfaceSymmetricallyThinnestNearTheBaseAndConv
   const ConeRun fine = run_cone(10368);   // 72 x 72 cells
   {
     SCOPED_TRACE("coverage");
-    check_coverage(&coarse, &fine);
+    check_coverage({&coarse, &fine});
   }
   {
     SCOPED_TRACE("symmetry");
-    check_symmetry(&coarse, &fine);
+    check_symmetry({&coarse, &fine});
   }
   {
     SCOPED_TRACE("thickness");
-    check_thickness(&coarse, &fine);
+    check_thickness({&coarse, &fine});
   }
   {
     SCOPED_TRACE("mesh convergence");
@@ -285,11 +286,11 @@ TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndCloseToTenThousand)
   const ConeRun fine = run_cone(41472);    // 144 x 144 cells
   {
     SCOPED_TRACE("coverage");
-    check_coverage(&coarse, &fine);
+    check_coverage({&coarse, &fine});
   }
   {
     SCOPED_TRACE("symmetry");
-    check_symmetry(&coarse, &fine);
+    check_symmetry({&coarse, &fine});
   }
   {
     SCOPED_TRACE("mesh convergence");
@@ -326,17 +327,16 @@ TEST(PaperCone, WithTheTensionFieldEveryStepConvergesAtTwoAndAHalfTenAndFortyTho
   }
   {
     SCOPED_TRACE("coverage");
-    check_coverage(&coarse, &middle);
-    check_coverage(&fine, &fine);
+    check_coverage({&coarse, &middle, &fine});
   }
   {
     SCOPED_TRACE("symmetry of the attached sheet");
-    check_symmetry(&coarse, &middle);
-    check_symmetry(&fine, &fine, false);
+    check_symmetry({&coarse, &middle});
+    check_symmetry({&fine}, false);
   }
   {
     SCOPED_TRACE("thickness");
-    check_thickness(&coarse, &middle);
+    check_thickness({&coarse, &middle});
   }
   {
     SCOPED_TRACE("mesh convergence 2.5k / 10k");
