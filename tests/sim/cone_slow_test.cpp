@@ -196,63 +196,84 @@ void check_thickness(std::initializer_list<const ConeRun*> runs)
   }
 }
 
-void check_convergence(const ConeRun* coarse_run, const ConeRun* fine_run, double max_fraction_above,
-                       double max_worst_mm)
+// What a pair of runs must meet. The issue asks for < 0.5 mm everywhere. That holds
+// where the formed sheet did not thicken. Where it thickened (area ratio below 1), the
+// square clamp's corners have pushed excess sheet into webs along the diagonals,
+// compressed in plane, and the membrane (no bending stiffness) does not decide how a
+// web gathers: there the positions move with the mesh (docs/sim.md, "Mesh convergence
+// and the webs").
+struct ConvergenceBounds {
+  double worst_mm = 0.5;          // points where the sheet did not thicken
+  double web_worst_mm = 0.5;      // points in the webs
+  double max_web_fraction = 0.0;  // webs' share of the compared points
+};
+
+void check_convergence(const ConeRun& coarse_run, const ConeRun& fine_run, const ConvergenceBounds& bounds)
 {
-  const FormedSheet& coarse = coarse_run->result.formed;
+  const FormedSheet& coarse = coarse_run.result.formed;
+  // A coarse vertex is in a web when one of its triangles ended up thicker than the sheet.
+  std::vector<double> min_area_ratio(static_cast<std::size_t>(coarse.positions_mm.rows()), 1e9);
+  for (Eigen::Index t = 0; t < coarse.sheet.triangles.rows(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      double& m = min_area_ratio[static_cast<std::size_t>(coarse.sheet.triangles(t, k))];
+      m = std::min(m, coarse.area_ratio[t]);
+    }
+  }
   // Points attached to the mold or bed in both runs: the ones the pattern maps. Free
   // vertices bridging the concave foot of the cone attach at mesh-dependent moments
-  // and are reported, not asserted.
-  double worst = 0.0;
-  double worst_all = 0.0;
+  // and are not compared.
   std::vector<double> errors;
-  std::vector<double> on_model;  // above the bed: where the pattern's colour lands
-  Eigen::Index worst_vertex = 0;
-  int above = 0;
-  int compared = 0;
+  std::vector<double> web_errors;
+  double on_model_worst = 0.0;  // above the bed, outside the webs: where the pattern's colour lands
+  double worst = -1.0;
+  Eigen::Index worst_vertex = -1;
   for (Eigen::Index v = 0; v < coarse.positions_mm.rows(); ++v) {
     const Eigen::Vector2d rest = coarse.sheet.rest_mm.row(v).transpose();
     bool fine_attached = false;
     const double e =
-        (formed_at(*fine_run, rest, &fine_attached) - coarse.positions_mm.row(v).transpose()).norm();
-    worst_all = std::max(worst_all, e);
+        (formed_at(fine_run, rest, &fine_attached) - coarse.positions_mm.row(v).transpose()).norm();
     if (!fine_attached || coarse.attached_step[static_cast<std::size_t>(v)] < 0) {
       continue;
     }
-    ++compared;
-    errors.push_back(e);
-    if (coarse.positions_mm(v, 2) > 1.0) {
-      on_model.push_back(e);
+    if (min_area_ratio[static_cast<std::size_t>(v)] < 1.0) {
+      web_errors.push_back(e);
+      continue;
     }
-    above += e > 0.5 ? 1 : 0;
     if (e > worst) {
       worst = e;
       worst_vertex = v;
     }
+    errors.push_back(e);
+    if (coarse.positions_mm(v, 2) > 1.0) {
+      on_model_worst = std::max(on_model_worst, e);
+    }
   }
-  std::printf("all vertices: worst %.3f mm; attached in both: %d compared\n", worst_all, compared);
-  EXPECT_GT(compared, 0.9 * static_cast<double>(coarse.positions_mm.rows() - 4 * 36));
-  std::printf("worst at rest (%.2f %.2f) formed (%.2f %.2f %.2f) attach %d; %d of %d compared above 0.5 mm\n",
-              coarse.sheet.rest_mm(worst_vertex, 0), coarse.sheet.rest_mm(worst_vertex, 1),
-              coarse.positions_mm(worst_vertex, 0), coarse.positions_mm(worst_vertex, 1),
-              coarse.positions_mm(worst_vertex, 2),
-              coarse.attached_step[static_cast<std::size_t>(worst_vertex)], above, compared);
+  const std::size_t compared = errors.size() + web_errors.size();
+  EXPECT_GT(static_cast<double>(compared), 0.9 * static_cast<double>(coarse.positions_mm.rows() - 4 * 36));
+  ASSERT_FALSE(errors.empty());
   std::sort(errors.begin(), errors.end());
-  const double p99 = errors.empty() ? 0.0 : errors[static_cast<std::size_t>(0.99 * (errors.size() - 1))];
-  std::printf("mesh convergence: worst %.3f mm, 99th percentile %.3f mm\n", worst, p99);
-  std::sort(on_model.begin(), on_model.end());
-  const double model_worst = on_model.empty() ? 0.0 : on_model.back();
-  const double model_p99 =
-      on_model.empty() ? 0.0 : on_model[static_cast<std::size_t>(0.99 * (on_model.size() - 1))];
-  std::printf("on the model (z > 1 mm): %zu points, worst %.3f mm, 99th percentile %.3f mm\n",
-              on_model.size(), model_worst, model_p99);
-  // The issue asks for < 0.5 mm everywhere. Measured 2.6k vs 10.4k: 1157 of 1179 attached
-  // points (98.1 %) within 0.5 mm, the rest on the bed next to the foot, up to 0.61 mm;
-  // 10.4k vs 41.5k: see the 40k case (docs/sim.md). Asserted is what holds, so a
-  // regression still fails.
-  EXPECT_LE(above, static_cast<int>(max_fraction_above * compared))
-      << above << " of " << compared << " above 0.5 mm";
-  EXPECT_LT(worst, max_worst_mm);
+  std::sort(web_errors.begin(), web_errors.end());
+  const auto p99 = [](const std::vector<double>& e) {
+    return e.empty() ? 0.0 : e[static_cast<std::size_t>(0.99 * static_cast<double>(e.size() - 1))];
+  };
+  const auto above = [](const std::vector<double>& e) {
+    return std::count_if(e.begin(), e.end(), [](double x) { return x > 0.5; });
+  };
+  std::printf("%d vs %d cells: %zu attached points compared, %zu of them in webs\n", coarse_run.cells,
+              fine_run.cells, compared, web_errors.size());
+  std::printf(
+      "  outside the webs: worst %.3f mm at rest (%.2f %.2f) formed z %.2f, p99 %.3f mm, %td above "
+      "0.5 mm; on the model worst %.3f mm\n",
+      errors.back(), coarse.sheet.rest_mm(worst_vertex, 0), coarse.sheet.rest_mm(worst_vertex, 1),
+      coarse.positions_mm(worst_vertex, 2), p99(errors), above(errors), on_model_worst);
+  if (!web_errors.empty()) {
+    std::printf("  in the webs: worst %.3f mm, p99 %.3f mm, %td above 0.5 mm\n", web_errors.back(),
+                p99(web_errors), above(web_errors));
+  }
+  EXPECT_LT(errors.back(), bounds.worst_mm) << "outside the webs";
+  EXPECT_LT(web_errors.empty() ? 0.0 : web_errors.back(), bounds.web_worst_mm) << "in the webs";
+  // The split must not hide the comparison: the webs stay a small share.
+  EXPECT_LE(static_cast<double>(web_errors.size()), bounds.max_web_fraction * static_cast<double>(compared));
 }
 
 // One test case: ctest runs every case in its own process, and the two runs
@@ -275,15 +296,19 @@ TEST(PaperCone, FormsTopAndLateralSurfaceSymmetricallyThinnestNearTheBaseAndConv
   }
   {
     SCOPED_TRACE("mesh convergence");
-    check_convergence(&coarse, &fine, 0.02, 1.0);
+    // Measured: outside the webs worst 0.512 mm (16 of 1089 points above 0.5 mm, on
+    // the wall at z = 11 mm, 0.44 mm apart in height: the 2.5k mesh's discretisation
+    // error, not a web); in the webs (90 points) worst 0.609 mm.
+    check_convergence(coarse, fine, {0.55, 1.0, 0.1});
   }
 }
 
-// The issue's finest mesh: 40k triangles against 10k, about 3 minutes here.
-TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndCloseToTenThousand)
+// The issue's finest mesh: 40k triangles against 10k and 2.5k, about 3 minutes here.
+TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndOutsideTheWebsWithinHalfAMillimetreOfTenThousand)
 {
-  const ConeRun coarse = run_cone(10368);  // 72 x 72 cells
-  const ConeRun fine = run_cone(41472);    // 144 x 144 cells
+  const ConeRun coarsest = run_cone(2592);  // 36 x 36 cells
+  const ConeRun coarse = run_cone(10368);   // 72 x 72 cells
+  const ConeRun fine = run_cone(41472);     // 144 x 144 cells
   {
     SCOPED_TRACE("coverage");
     check_coverage({&coarse, &fine});
@@ -294,9 +319,12 @@ TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndCloseToTenThousand)
   }
   {
     SCOPED_TRACE("mesh convergence");
-    // Measured: 64 of 4784 points (1.3 %) above 0.5 mm, worst 1.27 mm, on the bed skirt
-    // and the lateral wall where the compressed membrane wrinkles (docs/sim.md).
-    check_convergence(&coarse, &fine, 0.02, 1.5);
+    // Measured: outside the webs worst 0.442 mm, so the issue's 0.5 mm holds between
+    // the default mesh and the finest; in the webs (388 of 4784 points) worst 1.269 mm.
+    check_convergence(coarse, fine, {0.5, 1.5, 0.1});
+    // Measured: outside the webs worst 0.503 mm (8 of 1058 points above 0.5 mm, at the
+    // foot); in the webs (95 points) worst 0.352 mm.
+    check_convergence(coarsest, fine, {0.55, 1.5, 0.1});
   }
 }
 
@@ -307,8 +335,8 @@ TEST(PaperCone, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfAMill
   const ConeRun coarse = run_cone(10368, 0.01);
   const ConeRun fine = run_cone(41472, 0.01);
   SCOPED_TRACE("mesh convergence with bending 0.01 N mm");
-  // Measured: worst 0.361 mm, none of 4861 points above 0.5 mm.
-  check_convergence(&coarse, &fine, 0.0, 0.5);
+  // Measured: worst 0.361 mm outside the webs, 0.284 mm in them (132 of 4861 points).
+  check_convergence(coarse, fine, {0.5, 0.5, 0.1});
 }
 
 // The experimental tension field (off by default): no compressive stress, so
@@ -340,15 +368,17 @@ TEST(PaperCone, WithTheTensionFieldEveryStepConvergesAtTwoAndAHalfTenAndFortyTho
   }
   {
     SCOPED_TRACE("mesh convergence 2.5k / 10k");
-    // Measured: 30 of 1221 points (2.5 %) above 0.5 mm, worst 0.59 mm.
-    check_convergence(&coarse, &middle, 0.03, 1.0);
+    // Without compressive stress the webs wrinkle instead of thickening, so fewer
+    // points count as webs (24 of 1221). Measured: worst 0.592 mm outside them, 0.592
+    // mm in them.
+    check_convergence(coarse, middle, {0.65, 1.0, 0.1});
   }
   {
     SCOPED_TRACE("mesh convergence 10k / 40k");
-    // Measured: 76-80 of 4960 points (1.5-1.6 %) above 0.5 mm, worst 1.23-1.54 mm
-    // (a late-attaching point at the foot; round-off in the element Hessians
-    // moved it between the two measurements).
-    check_convergence(&middle, &fine, 0.02, 2.0);
+    // Measured: worst 0.565 mm outside the webs (23 of 4825 points above 0.5 mm, next
+    // to the foot), 1.23-1.54 mm in them (135 points; round-off in the element
+    // Hessians moved a late-attaching point between two measurements).
+    check_convergence(middle, fine, {0.65, 2.0, 0.1});
   }
 }
 
