@@ -162,8 +162,8 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   const Eigen::Vector2d& u1 = field.major_direction;
   const Eigen::Vector2d u2(-u1.y(), u1.x());
   const Eigen::Matrix2d stress = stress_in_state(green, field, c, nu);
-  const double value = wrinkled ? rest_volume_mm3 * 0.5 * uniaxial * field.major_strain * field.major_strain
-                                : rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
+  // Wrinkled too: S : G = Y g1 (u1.G.u1) = Y g1^2, the uniaxial energy.
+  const double value = rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
   if (what == Derivatives::value) {
     return value;
   }
@@ -173,7 +173,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
       wrinkled ? field.major_strain / (field.major_strain - field.minor_strain) : 0.0;
   const auto stress_change = [&](const Eigen::Matrix2d& d_green) -> Eigen::Matrix2d {
     if (!wrinkled) {
-      return c * ((1.0 - nu) * d_green + nu * d_green.trace() * Eigen::Matrix2d::Identity());
+      return stress_in_state(d_green, TensionField{}, c, nu);  // Eq. 2 is linear in G
     }
     const Eigen::Matrix2d cross = u1 * u2.transpose() + u2 * u1.transpose();
     return uniaxial *

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <initializer_list>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -222,11 +223,10 @@ void check_convergence(const ConeRun& coarse_run, const ConeRun& fine_run, const
   // Points attached to the mold or bed in both runs: the ones the pattern maps. Free
   // vertices bridging the concave foot of the cone attach at mesh-dependent moments
   // and are not compared.
-  std::vector<double> errors;
-  std::vector<double> web_errors;
+  using Errors = std::vector<std::pair<double, Eigen::Index>>;  // (mm, coarse vertex), sorted below
+  Errors errors;                                                // outside the webs
+  Errors web_errors;
   double on_model_worst = 0.0;  // above the bed, outside the webs: where the pattern's colour lands
-  double worst = -1.0;
-  Eigen::Index worst_vertex = -1;
   for (Eigen::Index v = 0; v < coarse.positions_mm.rows(); ++v) {
     const Eigen::Vector2d rest = coarse.sheet.rest_mm.row(v).transpose();
     bool fine_attached = false;
@@ -236,14 +236,10 @@ void check_convergence(const ConeRun& coarse_run, const ConeRun& fine_run, const
       continue;
     }
     if (min_area_ratio[static_cast<std::size_t>(v)] < 1.0) {
-      web_errors.push_back(e);
+      web_errors.emplace_back(e, v);
       continue;
     }
-    if (e > worst) {
-      worst = e;
-      worst_vertex = v;
-    }
-    errors.push_back(e);
+    errors.emplace_back(e, v);
     if (coarse.positions_mm(v, 2) > 1.0) {
       on_model_worst = std::max(on_model_worst, e);
     }
@@ -253,25 +249,27 @@ void check_convergence(const ConeRun& coarse_run, const ConeRun& fine_run, const
   ASSERT_FALSE(errors.empty());
   std::sort(errors.begin(), errors.end());
   std::sort(web_errors.begin(), web_errors.end());
-  const auto p99 = [](const std::vector<double>& e) {
-    return e.empty() ? 0.0 : e[static_cast<std::size_t>(0.99 * static_cast<double>(e.size() - 1))];
+  const auto p99 = [](const Errors& e) {
+    return e.empty() ? 0.0 : e[static_cast<std::size_t>(0.99 * static_cast<double>(e.size() - 1))].first;
   };
-  const auto above = [](const std::vector<double>& e) {
-    return std::count_if(e.begin(), e.end(), [](double x) { return x > 0.5; });
+  const auto above = [](const Errors& e) {
+    return std::count_if(e.begin(), e.end(), [](const auto& x) { return x.first > 0.5; });
   };
+  const auto [worst, worst_vertex] = errors.back();
+  const double web_worst = web_errors.empty() ? 0.0 : web_errors.back().first;
   std::printf("%d vs %d cells: %zu attached points compared, %zu of them in webs\n", coarse_run.cells,
               fine_run.cells, compared, web_errors.size());
   std::printf(
       "  outside the webs: worst %.3f mm at rest (%.2f %.2f) formed z %.2f, p99 %.3f mm, %td above "
       "0.5 mm; on the model worst %.3f mm\n",
-      errors.back(), coarse.sheet.rest_mm(worst_vertex, 0), coarse.sheet.rest_mm(worst_vertex, 1),
+      worst, coarse.sheet.rest_mm(worst_vertex, 0), coarse.sheet.rest_mm(worst_vertex, 1),
       coarse.positions_mm(worst_vertex, 2), p99(errors), above(errors), on_model_worst);
   if (!web_errors.empty()) {
-    std::printf("  in the webs: worst %.3f mm, p99 %.3f mm, %td above 0.5 mm\n", web_errors.back(),
-                p99(web_errors), above(web_errors));
+    std::printf("  in the webs: worst %.3f mm, p99 %.3f mm, %td above 0.5 mm\n", web_worst, p99(web_errors),
+                above(web_errors));
   }
-  EXPECT_LT(errors.back(), bounds.worst_mm) << "outside the webs";
-  EXPECT_LT(web_errors.empty() ? 0.0 : web_errors.back(), bounds.web_worst_mm) << "in the webs";
+  EXPECT_LT(worst, bounds.worst_mm) << "outside the webs";
+  EXPECT_LT(web_worst, bounds.web_worst_mm) << "in the webs";
   // The split must not hide the comparison: the webs stay a small share.
   EXPECT_LE(static_cast<double>(web_errors.size()), bounds.max_web_fraction * static_cast<double>(compared));
 }
