@@ -17,6 +17,7 @@ include(GNUInstallDirs)
 include(ThermoformWarnings)
 include(ThermoformDependencies)
 
+add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(protocol)
 add_subdirectory(drivers)

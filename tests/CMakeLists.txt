@@ -23,6 +23,7 @@ endfunction()
 
 include(component_tests.cmake)
 
+add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(protocol)
 add_subdirectory(drivers)

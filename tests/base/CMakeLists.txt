@@ -1,0 +1,1 @@
+thermoform_component_tests(base LIBS thermoform::base)
