@@ -1,6 +1,8 @@
-# thermoform::sim: the offline simulation. Depends on no other component.
-# Sources are globbed so that adding a file never touches this list.
-file(GLOB THERMOFORM_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# thermoform::sim: the offline simulation. Depends on no other component but base.
+# include/thermoform/sim/ is the API (plan, plan options, profiles, errors, calibration, bench);
+# src/<concern>/ holds everything else, one folder per concern (docs/architecture.md). Sources are
+# globbed so that adding a file never touches this list.
+file(GLOB_RECURSE THERMOFORM_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(thermoform_sim ${THERMOFORM_SIM_SOURCES})
 add_library(thermoform::sim ALIAS thermoform_sim)
 target_include_directories(thermoform_sim PUBLIC
@@ -8,9 +10,15 @@ target_include_directories(thermoform_sim PUBLIC
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(thermoform_sim PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_sim
-  PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL nlohmann_json::nlohmann_json fmt::fmt
+  PUBLIC thermoform::base Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json
+  PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL fmt::fmt
           PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO)
+
+# sim's own tests reach past the API into the concern folders; nothing else may.
+add_library(thermoform_sim_internals INTERFACE)
+add_library(thermoform::sim_internals ALIAS thermoform_sim_internals)
+target_include_directories(thermoform_sim_internals INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(thermoform_sim_internals INTERFACE thermoform::sim fmt::fmt)
 
 file(GLOB THERMOFORM_SIM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(thermoform-sim ${THERMOFORM_SIM_APP_SOURCES})

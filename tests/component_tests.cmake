@@ -1,11 +1,11 @@
-# Test files of a component folder, sorted by label through their name:
+# Test files of a component folder and its concern subfolders, sorted by label through their name:
 #   *_test.cpp -> unit, *_hil_test.cpp -> hil, *_slow_test.cpp -> slow
 # one binary per label, so a slow or hil case never runs under the unit label.
 function(thermoform_component_tests component)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
-  file(GLOB all_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-  file(GLOB hil_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_hil_test.cpp)
-  file(GLOB slow_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_slow_test.cpp)
+  file(GLOB_RECURSE all_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+  file(GLOB_RECURSE hil_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_hil_test.cpp)
+  file(GLOB_RECURSE slow_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_slow_test.cpp)
   file(GLOB support CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
   set(unit_tests ${all_tests})
   if(hil_tests OR slow_tests)

@@ -6,6 +6,7 @@
 
 #include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/plan.hpp"
+#include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
 namespace thermoform::daemon_core {
@@ -21,53 +22,19 @@ MaterialInfo SimPlanner::material(const std::string& name)
 
 namespace {
 
+/// The job's plan: its own fields, then its "plan" object read through the plan-option table, the
+/// same one `thermoform-sim plan` takes its command line from.
 sim::PlanRequest plan_request(const JobRecord& job, const std::filesystem::path& out_dir,
                               const std::filesystem::path& profiles_dir)
 {
   sim::PlanRequest request;
   request.model_path = job.spec.model;
-  request.material = job.spec.material;
-  request.machine = job.spec.machine;
   request.out_dir = out_dir;
   request.config_dir = profiles_dir;
-  for (const auto& [key, value] : job.spec.plan.items()) {
-    auto number = [&, &key = key, &value = value]() {
-      if (!value.is_number()) {
-        throw sim::InputError(fmt::format("job.plan.{}: expected a number", key));
-      }
-      return value.get<double>();
-    };
-    auto text = [&, &key = key, &value = value]() {
-      if (!value.is_string()) {
-        throw sim::InputError(fmt::format("job.plan.{}: expected a string", key));
-      }
-      return value.get<std::string>();
-    };
-    if (key == "units") {
-      request.load.units = text();
-    } else if (key == "fit_mm") {
-      request.load.fit_mm = number();
-    } else if (key == "up") {
-      const auto up = text();
-      if (up != "z" && up != "y") {
-        throw sim::InputError("job.plan.up: expected \"z\" or \"y\"");
-      }
-      request.load.up = up[0];
-    } else if (key == "max_triangle_area_mm2") {
-      request.max_triangle_area_mm2 = number();
-    } else if (key == "loading_step_mm") {
-      request.settings.loading_step_mm = number();
-    } else if (key == "pressure_ramp_steps") {
-      request.settings.pressure_ramp_steps = static_cast<int>(number());
-    } else if (key == "max_hold_steps") {
-      request.settings.max_hold_steps = static_cast<int>(number());
-    } else {
-      throw sim::InputError(fmt::format(
-          "job.plan.{}: unknown option (units, fit_mm, up, max_triangle_area_mm2, loading_step_mm, "
-          "pressure_ramp_steps, max_hold_steps)",
-          key));
-    }
-  }
+  request.options.material = job.spec.material;
+  request.options.machine = job.spec.machine;
+  request.options.texture = job.spec.texture;
+  sim::apply_plan_json(request.options, job.spec.plan, "job.plan");
   return request;
 }
 

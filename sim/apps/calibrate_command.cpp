@@ -14,8 +14,6 @@
 
 #include "thermoform/sim/calibration.hpp"
 #include "thermoform/sim/errors.hpp"
-#include "thermoform/sim/mold_loader.hpp"
-#include "thermoform/sim/mold_shapes.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
 #include "commands.hpp"
@@ -116,7 +114,7 @@ json material_json(const sim::MaterialProfile& m)
           {"thickness_mm", m.thickness_mm},
           {"repulsion_n_per_m3", m.repulsion_n_per_m3},
           {"friction", m.friction},
-          {"surface", m.surface == sim::MoldSurface::rough ? "rough" : "smooth"},
+          {"surface", base::name_of(m.surface)},
           {"heat_seconds", m.heat_seconds},
           {"transfer_limit_seconds", m.transfer_limit_seconds},
           {"vacuum_hold_seconds", m.vacuum_hold_seconds}};
@@ -335,9 +333,8 @@ void add_calibration_mold_command(CLI::App& app, int& exit_code)
         throw InputError("calibration-mold: need height > 0, 0 < top radius <= bottom radius, segments >= 8");
       }
       const sim::MachineProfile machine = sim::resolve_machine("paper-former", sim::default_config_dir());
-      const sim::Mold cone = sim::make_truncated_cone(options->height_mm, options->top_radius_mm,
-                                                      options->bottom_radius_mm, options->segments, machine);
-      sim::write_stl(cone, options->out, false);
+      sim::write_calibration_mold(options->out, machine, options->height_mm, options->top_radius_mm,
+                                  options->bottom_radius_mm, options->segments);
       fmt::print("wrote {} (truncated cone {:g} mm high, radii {:g} / {:g} mm)\n", options->out.string(),
                  options->height_mm, options->top_radius_mm, options->bottom_radius_mm);
       exit_code = 0;

@@ -1,1 +1,1 @@
-thermoform_component_tests(sim LIBS thermoform::sim)
+thermoform_component_tests(sim LIBS thermoform::sim_internals)

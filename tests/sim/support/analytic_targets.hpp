@@ -2,7 +2,7 @@
 // Collision targets with closed-form distances, for tests that must not
 // depend on the mold loader.
 
-#include "thermoform/sim/collision_target.hpp"
+#include "distance/collision_target.hpp"
 
 namespace thermoform::sim::testing {
 

@@ -6,10 +6,11 @@
 #include <functional>
 #include <vector>
 
-#include "thermoform/sim/collision_target.hpp"
-#include "thermoform/sim/formed_sheet.hpp"
 #include "thermoform/sim/geometry.hpp"
-#include "thermoform/sim/step_observer.hpp"
+
+#include "distance/collision_target.hpp"
+#include "forming/formed_sheet.hpp"
+#include "forming/step_observer.hpp"
 
 namespace thermoform::sim::testing {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "thermoform/sim/simulation.hpp"
+#include "thermoform/sim/simulation_settings.hpp"
 
 namespace thermoform::sim {
 

@@ -171,6 +171,11 @@ void write_error_map_png(const CalibrationResult& result, const std::filesystem:
 /// A one-line summary: best sigma0, K, RMS error and the neighbours' errors.
 [[nodiscard]] std::string calibration_summary_line(const CalibrationResult& result);
 
+/// Writes the printable truncated cone of Sec. 7.1 as a binary STL in mm, placed for `machine`
+/// (atomically). Throws InputError naming `path` when it cannot be written.
+void write_calibration_mold(const std::filesystem::path& path, const MachineProfile& machine,
+                            double height_mm, double top_radius_mm, double bottom_radius_mm, int segments);
+
 }  // namespace thermoform::sim
 
 namespace thermoform::sim {

@@ -1,36 +1,27 @@
 #pragma once
-// The planning pipeline behind `thermoform-sim plan` (and the daemon's worker):
-// load the inputs, mesh the sheet, simulate loading and vacuum, write the
-// outputs. Each stage is its own function so later stages (air pockets as a
-// step observer, then vents and the pattern) can be added between them.
+// The plan behind `thermoform-sim plan` and the daemon's worker: load the model and the profiles,
+// mesh the sheet, simulate loading and vacuum, then the stages after forming (air pockets, vents,
+// the vented model, the pattern and the pictures), and write every output atomically.
 
 #include <atomic>
 #include <filesystem>
-#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "thermoform/sim/geometry.hpp"
-#include "thermoform/sim/mold_loader.hpp"
-#include "thermoform/sim/pattern_plan.hpp"
+#include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profiles.hpp"
-#include "thermoform/sim/simulation.hpp"
-#include "thermoform/sim/step_observer.hpp"
+#include "thermoform/sim/simulation_settings.hpp"
 
 namespace thermoform::sim {
 
 struct PlanRequest {
   std::filesystem::path model_path;
-  std::string material = "pe-1mm";       ///< profile name in <config>/materials or a path
-  std::string machine = "paper-former";  ///< profile name in <config>/machines or a path
-  MoldLoadOptions load;                  ///< --units, --fit-mm, --up
-  double max_triangle_area_mm2 = 2.0;    ///< --max-triangle-area
-  std::filesystem::path out_dir;         ///< where summary.json and sheet_formed.ply go
-  std::filesystem::path config_dir;      ///< empty: default_config_dir()
-  SimulationSettings settings;
-  std::vector<StepObserver*> observers;  ///< extra per-step hooks (not owned)
-  bool pattern_stages = true;            ///< air pockets, vents, vented model, pattern (pattern_plan.hpp)
-  PatternPlanOptions pattern;            ///< their options
+  std::filesystem::path out_dir;     ///< where summary.json and the other outputs go
+  std::filesystem::path config_dir;  ///< empty: default_config_dir()
+  PlanOptions options;
+  bool post_forming = true;  ///< false: only the simulation (summary.json and sheet_formed.ply)
 };
 
 /// Wall time of one pipeline stage.
@@ -39,49 +30,53 @@ struct StageTime {
   double seconds = 0.0;
 };
 
+/// What the stages after forming did, for summary.json and the benchmark.
+struct PostFormingSummary {
+  int pockets_raw = 0;
+  int pockets_kept = 0;
+  int pockets_plate_vented = 0;
+  int vent_count = 0;
+  int pattern_width_px = 0;
+  int pattern_height_px = 0;
+  double pattern_dpi = 0.0;
+  int pattern_passes = 0;
+  double vented_model_volume_mm3 = 0.0;
+  double model_volume_mm3 = 0.0;
+  double pockets_seconds = 0.0;  ///< tracking during the vacuum stage, plus merging
+  double vents_seconds = 0.0;
+  double vented_model_seconds = 0.0;
+  double pattern_seconds = 0.0;
+  double outputs_seconds = 0.0;  ///< PNG, TIFF, PDF and pictures
+  std::vector<std::string> files;
+  std::vector<std::string> warnings;
+};
+
 struct PlanReport {
   PlanRequest request;
   Mold mold;
   MaterialProfile material;
   MachineProfile machine;
+  SimulationSettings settings;  ///< what request.options asked of the simulation
   int sheet_vertices = 0;
   int sheet_triangles = 0;
   int clamped_vertices = 0;
   double sheet_min_angle_deg = 0.0;
   double sheet_max_area_mm2 = 0.0;
-  SimulationResult result;
-  std::vector<StageTime> stage_times;  ///< load, mesh, (simulation stages are in result), write
-  std::vector<std::string> warnings;   ///< Mold::notes, then the simulation's warnings
+  FormingStats result;
+  std::vector<StageTime> stage_times;  ///< load, mesh, write (the simulation stages are in result)
+  std::vector<std::string> warnings;   ///< Mold::notes, then the simulation's, then the later stages'
   std::filesystem::path summary_path;
   std::filesystem::path sheet_path;
-  std::shared_ptr<PatternPlan> pattern_plan;  ///< the post-forming stages, when request.pattern_stages
-  PatternPlanResult pattern;                  ///< what they did and wrote
+  std::optional<PostFormingSummary> post_forming;  ///< set when request.post_forming
 };
 
-/// Stage 1: profiles and the mold. Throws InputError naming the file and problem.
-void load_plan_inputs(PlanReport& report);
-/// Stage 2: the working area's sheet mesh. Throws InputError for a bad area bound.
-[[nodiscard]] SheetMesh mesh_plan_sheet(PlanReport& report);
-/// Stage 3: loading and vacuum against the mold plus bed; request.observers see every step.
-void simulate_plan(PlanReport& report, SheetMesh sheet, const ProgressCallback& progress,
-                   const std::atomic<bool>* cancel);
-/// Stage 4: DIR/summary.json and DIR/sheet_formed.ply, written into a fresh
-/// DIR/.tmp-* directory and renamed into place so DIR never holds half a
-/// result. Throws InputError when DIR cannot be created or written.
-void write_plan_outputs(PlanReport& report);
-
-/// The whole pipeline. Thread-safe for distinct requests; throws InputError on
-/// bad input (nothing is written then) and Cancelled when *cancel turns true.
+/// The whole plan. Thread-safe for distinct requests; throws InputError on bad input (nothing is
+/// written then) and Cancelled when *cancel turns true. Options are checked before any long work.
 [[nodiscard]] PlanReport run_plan(const PlanRequest& request, const ProgressCallback& progress = {},
                                   const std::atomic<bool>* cancel = nullptr);
 
 /// summary.json's text. Without `with_timings` every "seconds" field is left
 /// out, so two runs of the same input give identical text.
 [[nodiscard]] std::string summary_json(const PlanReport& report, bool with_timings = true);
-
-/// Writes `formed` as an ASCII PLY: per vertex the formed position (x, y, z),
-/// the rest position (rest_x, rest_y), attached (0/1) and attach_step (-1:
-/// never); per face area_ratio and thickness_mm. Throws InputError naming `path`.
-void write_formed_sheet_ply(const FormedSheet& formed, const std::filesystem::path& path);
 
 }  // namespace thermoform::sim

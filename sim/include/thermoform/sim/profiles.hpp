@@ -1,11 +1,18 @@
 #pragma once
 // Machine and material profiles (config/machines/*.json, config/materials/*.json).
 
+#include <array>
 #include <string>
+
+#include "thermoform/base/enum_names.hpp"
 
 namespace thermoform::sim {
 
 enum class MoldSurface { smooth, rough };
+constexpr std::array<base::EnumName<MoldSurface>, 2> enum_names(MoldSurface)
+{
+  return {{{MoldSurface::smooth, "smooth"}, {MoldSurface::rough, "rough"}}};
+}
 
 /// The sheet material and the heat recipe its parameters were calibrated for (SI units).
 struct MaterialProfile {

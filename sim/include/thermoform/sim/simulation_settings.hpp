@@ -1,0 +1,87 @@
+#pragma once
+// The simulation's knobs and the statistics a plan reports, as plain values: what the plan, the
+// benchmark and the calibration pass in and get back, without the solver's headers.
+
+#include <array>
+#include <functional>
+#include <stdexcept>
+#include <string_view>
+
+#include "thermoform/base/enum_names.hpp"
+
+namespace thermoform::sim {
+
+/// How the membrane answers compression.
+enum class CompressionModel {
+  /// Eq. 2 as printed, in compression too: a compressed region can only give
+  /// way by buckling, which a membrane without bending does at the mesh scale.
+  elastic,
+  /// Tension-field theory (Pipkin's relaxed energy, the membrane limit of a
+  /// thin sheet): no compressive stress. A principal direction that would be
+  /// compressed wrinkles at a scale below the mesh instead; both: the sheet is
+  /// slack. Equals Eq. 2 wherever both principal stresses are tensile.
+  tension_field,
+};
+constexpr std::array<base::EnumName<CompressionModel>, 2> enum_names(CompressionModel)
+{
+  return {{{CompressionModel::elastic, "elastic"}, {CompressionModel::tension_field, "tension_field"}}};
+}
+
+/// Thrown by Simulation::run() when the cancel flag was raised.
+class Cancelled : public std::runtime_error {
+ public:
+  Cancelled() : std::runtime_error("simulation cancelled") {}
+};
+
+/// Called with the overall fraction done in [0, 1] and the stage name.
+using ProgressCallback = std::function<void(double fraction, std::string_view stage)>;
+
+struct SimulationSettings {
+  int threads = 2;
+  double loading_step_mm = 2.0;       ///< clip descent per loading step once the sheet can touch the mold
+  double initial_pressure_pa = 20.0;  ///< first vacuum step; ramped geometrically to the machine maximum
+  int pressure_ramp_steps = 16;
+  int max_hold_steps = 30;              ///< steps at maximum pressure while vertices still attach
+  int idle_hold_steps = 3;              ///< stop holding after this many steps without a new attachment
+  double friction_smoothing_mm = 1e-3;  ///< IPC's eps_v as a displacement per step
+  double step_fraction =
+      0.9;  ///< a free vertex moves at most this fraction of its distance to the mold per update
+  double residual_relative = 1e-3;  ///< Newton tolerance relative to the step's force scale
+  int max_newton_iterations = 100;
+  /// Hinge bending stiffness (N mm) that keeps hoop-compressed regions from
+  /// wrinkling at the mesh scale; 0 is the paper's pure membrane.
+  double bending_stiffness_n_mm = 0.0;
+  /// Eq. 2 in compression too (the paper), or the tension field: compressed
+  /// directions wrinkle below the mesh scale and carry no stress.
+  CompressionModel compression = CompressionModel::elastic;
+  /// After the first step at full pressure, a free vertex moving more than this
+  /// many sheet thicknesses in one step means a region is blowing up: the hold
+  /// stops and keeps the step before (a warning says where).
+  double blowup_move_factor = 2.0;
+};
+
+/// Per-stage counters for the plan summary and the benchmark.
+struct StageStats {
+  int steps = 0;
+  int newton_iterations = 0;
+  int factorizations = 0;
+  double seconds = 0.0;
+  double max_residual_n = 0.0;  ///< largest final residual of any step
+  bool converged = true;        ///< every step's Newton solve converged
+  long long distance_queries = 0;
+};
+
+/// What a forming reports besides the formed sheet.
+struct FormingStats {
+  StageStats loading;
+  StageStats vacuum;
+  bool converged = false;
+  double final_residual_n = 0.0;
+  double final_pressure_pa = 0.0;
+  double attached_fraction = 0.0;  ///< attached / non-clamped vertices
+  double max_area_ratio = 0.0;
+  double min_thickness_mm = 0.0;
+  int area_preserving_fallbacks = 0;  ///< plastic updates that needed the non-area-preserving flow
+};
+
+}  // namespace thermoform::sim

@@ -1,0 +1,279 @@
+#include "energies/membrane_energy.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "thermoform/sim/errors.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+// d vec(F_e) / d x_m = a(m, j) I3 for column j of F_e: the rest map is linear.
+Eigen::Matrix<double, 3, 2> corner_weights(const Eigen::Matrix2d& elastic_map)
+{
+  Eigen::Matrix<double, 3, 2> a;
+  a.row(0) = -(elastic_map.row(0) + elastic_map.row(1));
+  a.row(1) = elastic_map.row(0);
+  a.row(2) = elastic_map.row(1);
+  return a;
+}
+
+// The 9x9 Hessian is V (A x I3) dpsi (A x I3)^T with A = corner_weights (3x2).
+// With the thin QR A = Q R it equals (Q x I3) M (Q x I3)^T, M = V (R x I3)
+// dpsi (R x I3)^T (6x6), and Q x I3 has orthonormal columns: the nonzero
+// eigenpairs of the Hessian are those of M, the other three (rigid
+// translations) are zero. So the PSD projection of the Hessian is (Q x I3)
+// proj(M) (Q x I3)^T, the same matrix as projecting the 9x9 directly, for a
+// 6x6 eigen-decomposition (about a third of the cost). Leaves `local`
+// unchanged when M is already PSD.
+void project_through_corner_weights(const Eigen::Matrix<double, 3, 2>& a, const Matrix6d& dpsi,
+                                    double rest_volume_mm3, Matrix9d& local)
+{
+  // Gram-Schmidt: the columns of A are independent (the elastic map is invertible).
+  const double r00 = a.col(0).norm();
+  const Eigen::Vector3d q0 = a.col(0) / r00;
+  const double r01 = q0.dot(a.col(1));
+  const Eigen::Vector3d w = a.col(1) - r01 * q0;
+  const double r11 = w.norm();
+  Eigen::Matrix<double, 3, 2> q;
+  q.col(0) = q0;
+  q.col(1) = w / r11;
+  Eigen::Matrix2d r;
+  r << r00, r01, 0.0, r11;
+  Matrix6d m;
+  for (int i = 0; i < 2; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int j = 0; j < 2; ++j) {
+        for (int l = 0; l < 2; ++l) {
+          block += r(i, j) * r(k, l) * dpsi.block<3, 3>(3 * j, 3 * l);
+        }
+      }
+      m.block<3, 3>(3 * i, 3 * k) = rest_volume_mm3 * block;
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(m);
+  Eigen::Matrix<double, 6, 1> values = eigen.eigenvalues();
+  if (values.minCoeff() >= 0.0) {
+    return;
+  }
+  values = values.cwiseMax(0.0);
+  const Matrix6d projected = eigen.eigenvectors() * values.asDiagonal() * eigen.eigenvectors().transpose();
+  for (int mm = 0; mm < 3; ++mm) {
+    for (int n = 0; n < 3; ++n) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int i = 0; i < 2; ++i) {
+        for (int k = 0; k < 2; ++k) {
+          block += q(mm, i) * q(n, k) * projected.block<3, 3>(3 * i, 3 * k);
+        }
+      }
+      local.block<3, 3>(3 * mm, 3 * n) = block;
+    }
+  }
+}
+
+// Eq. 2's stress c((1-nu) G + nu tr(G) I) where taut; with the tension field
+// Y g1 u1 u1^T (Y = c (1 - nu^2)) where wrinkled and 0 where slack.
+Eigen::Matrix2d stress_in_state(const Eigen::Matrix2d& green, const TensionField& field, double c, double nu)
+{
+  switch (field.state) {
+    case MembraneState::slack:
+      return Eigen::Matrix2d::Zero();
+    case MembraneState::wrinkled:
+      // Uniaxial tension along the major direction; the wrinkles take up the rest.
+      return c * (1.0 - nu * nu) * field.major_strain * field.major_direction *
+             field.major_direction.transpose();
+    case MembraneState::taut:
+      break;
+  }
+  return c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity());
+}
+
+}  // namespace
+
+TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
+{
+  TensionField f;
+  // Principal Green strains g1 >= g2 of the symmetric 2x2 G.
+  const double mean = 0.5 * (green(0, 0) + green(1, 1));
+  const double half_gap = std::hypot(0.5 * (green(0, 0) - green(1, 1)), green(0, 1));
+  f.major_strain = mean + half_gap;
+  f.minor_strain = mean - half_gap;
+  // The rest state is the relaxed energy's kink. There, and within round-off
+  // of it, take the taut side: an unstrained sheet (the flat sheet at first
+  // contact) then has Eq. 2's stiffness instead of none, and Newton no
+  // longer has to shift its way out of an all-slack Hessian.
+  constexpr double rest_strain = 1e-12;
+  if (std::max(std::abs(f.major_strain), std::abs(f.minor_strain)) <= rest_strain) {
+    return f;
+  }
+  if (f.major_strain <= 0.0) {
+    f.state = MembraneState::slack;
+    return f;
+  }
+  if (f.minor_strain + poisson_ratio * f.major_strain >= 0.0) {
+    f.state = MembraneState::taut;
+    return f;
+  }
+  f.state = MembraneState::wrinkled;
+  // Eigenvector of g1 from whichever row of G - g1 I is better conditioned.
+  const Eigen::Vector2d a(green(0, 1), f.major_strain - green(0, 0));
+  const Eigen::Vector2d b(f.major_strain - green(1, 1), green(0, 1));
+  f.major_direction = (a.squaredNorm() >= b.squaredNorm() ? a : b).normalized();
+  return f;
+}
+
+Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio,
+                                CompressionModel model)
+{
+  const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
+  const TensionField field =
+      model == CompressionModel::tension_field ? tension_field(green, poisson_ratio) : TensionField{};
+  return stress_in_state(green, field, stiffness, poisson_ratio);
+}
+
+double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
+                         double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
+                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian,
+                         CompressionModel model)
+{
+  Matrix32d edges;
+  edges.col(0) = corners.col(1) - corners.col(0);
+  edges.col(1) = corners.col(2) - corners.col(0);
+  const Matrix32d fe = edges * elastic_map;
+  const double c = stiffness_n_per_mm2;
+  const double nu = poisson_ratio;
+  const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
+  TensionField field;  // taut unless the tension-field model says otherwise
+  if (model == CompressionModel::tension_field) {
+    field = tension_field(green, nu);
+    if (field.state == MembraneState::slack) {
+      return 0.0;  // no stress, no stiffness: the sheet is loose
+    }
+  }
+  const bool wrinkled = field.state == MembraneState::wrinkled;
+  // Uniaxial stiffness Y = c (1 - nu^2) along the major direction when wrinkled.
+  const double uniaxial = c * (1.0 - nu * nu);
+  const Eigen::Vector2d& u1 = field.major_direction;
+  const Eigen::Vector2d u2(-u1.y(), u1.x());
+  const Eigen::Matrix2d stress = stress_in_state(green, field, c, nu);
+  // Wrinkled too: S : G = Y g1 (u1.G.u1) = Y g1^2, the uniaxial energy.
+  const double value = rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
+  if (what == Derivatives::value) {
+    return value;
+  }
+  // dS for a strain change dG. Wrinkled: S = Y g1 u1 u1^T with dg1 = u1.dG.u1 and
+  // d(u1 u1^T) = (u1.dG.u2) / (g1 - g2) (u1 u2^T + u2 u1^T); g1 - g2 > (1 + nu) g1 > 0.
+  const double rotation_gain =
+      wrinkled ? field.major_strain / (field.major_strain - field.minor_strain) : 0.0;
+  const auto stress_change = [&](const Eigen::Matrix2d& d_green) -> Eigen::Matrix2d {
+    if (!wrinkled) {
+      return stress_in_state(d_green, TensionField{}, c, nu);  // Eq. 2 is linear in G
+    }
+    const Eigen::Matrix2d cross = u1 * u2.transpose() + u2 * u1.transpose();
+    return uniaxial *
+           ((u1.dot(d_green * u1)) * u1 * u1.transpose() + rotation_gain * (u1.dot(d_green * u2)) * cross);
+  };
+  const Eigen::Matrix<double, 3, 2> a = corner_weights(elastic_map);
+  const Matrix32d piola = fe * stress;
+  for (int m = 0; m < 3; ++m) {
+    gradient.segment<3>(3 * m) += rest_volume_mm3 * (a(m, 0) * piola.col(0) + a(m, 1) * piola.col(1));
+  }
+  if (what == Derivatives::gradient) {
+    return value;
+  }
+  // d^2 psi / dF^2 column by column: dP = dF S + F dS(dG(dF)).
+  Matrix6d dpsi;
+  for (int j = 0; j < 2; ++j) {
+    for (int r = 0; r < 3; ++r) {
+      Eigen::Matrix2d d_green = Eigen::Matrix2d::Zero();
+      d_green.row(j) += 0.5 * fe.row(r);
+      d_green.col(j) += 0.5 * fe.row(r).transpose();
+      const Eigen::Matrix2d d_stress = stress_change(d_green);
+      Matrix32d d_piola = fe * d_stress;
+      d_piola.row(r) += stress.row(j);
+      dpsi.col(3 * j + r) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(d_piola.data());
+    }
+  }
+  Matrix9d local;
+  for (int m = 0; m < 3; ++m) {
+    for (int n = 0; n < 3; ++n) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int j = 0; j < 2; ++j) {
+        for (int l = 0; l < 2; ++l) {
+          block += a(m, j) * a(n, l) * dpsi.block<3, 3>(3 * j, 3 * l);
+        }
+      }
+      local.block<3, 3>(3 * m, 3 * n) = rest_volume_mm3 * block;
+    }
+  }
+  // The material part dG : dS(dG) is PSD (taut: c((1-nu) dG:dG + nu tr(dG)^2);
+  // wrinkled: Y((u1.dG.u1)^2 + 2 g1/(g1-g2) (u1.dG.u2)^2)), the geometric part
+  // dF S dF^T is PSD when S is: then the exact Hessian is already its own
+  // projection and the eigen-decomposition can be skipped. The tension field
+  // never has a compressive S, so it never projects.
+  const bool stress_psd =
+      model == CompressionModel::tension_field || (stress.trace() >= 0.0 && stress.determinant() >= 0.0);
+  if (project_psd && !stress_psd) {
+    project_through_corner_weights(a, dpsi, rest_volume_mm3, local);
+  }
+  hessian += local;
+  return value;
+}
+
+MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material,
+                               CompressionModel model)
+    : TriangleEnergy(sheet.triangles),
+      model_(model),
+      thickness_mm_(material.thickness_mm),
+      stiffness_n_per_mm2_(material.youngs_modulus_pa * 1e-6 /
+                           (1.0 - material.poisson_ratio * material.poisson_ratio)),
+      poisson_ratio_(material.poisson_ratio)
+{
+  const auto count = static_cast<std::size_t>(sheet.triangles.rows());
+  rest_inverse_.resize(count);
+  rest_area_mm2_.resize(count);
+  for (std::size_t t = 0; t < count; ++t) {
+    const auto tri = sheet.triangles.row(static_cast<Eigen::Index>(t));
+    Eigen::Matrix2d dm;
+    dm.col(0) = (sheet.rest_mm.row(tri(1)) - sheet.rest_mm.row(tri(0))).transpose();
+    dm.col(1) = (sheet.rest_mm.row(tri(2)) - sheet.rest_mm.row(tri(0))).transpose();
+    const double det = dm.determinant();
+    if (!(det > 0.0)) {
+      throw InputError("sheet mesh: triangle " + std::to_string(t) + " is degenerate or clockwise");
+    }
+    rest_inverse_[t] = dm.inverse();
+    rest_area_mm2_[t] = 0.5 * det;
+  }
+  elastic_map_ = rest_inverse_;
+}
+
+void MembraneEnergy::set_plastic(const std::vector<Eigen::Matrix2d>& plastic)
+{
+  for (std::size_t t = 0; t < elastic_map_.size(); ++t) {
+    elastic_map_[t] = rest_inverse_[t] * plastic[t].inverse();
+  }
+}
+
+void MembraneEnergy::element(int t, const Positions3& x, Derivatives what, bool project_psd, double& value,
+                             Vector9d& gradient, Matrix9d& hessian) const
+{
+  const auto tri = triangles().row(t);
+  Eigen::Matrix3d corners;
+  for (int c = 0; c < 3; ++c) {
+    corners.col(c) = x.row(tri(c)).transpose();
+  }
+  // The elastic energy per unit volume is measured on the rest volume A0 h0:
+  // plastic flow conserves volume, so this is also the volume of the plastically
+  // deformed intermediate shape.
+  value +=
+      membrane_triangle(corners, elastic_map_[t], rest_area_mm2_[t] * thickness_mm_, stiffness_n_per_mm2_,
+                        poisson_ratio_, what, project_psd, gradient, hessian, model_);
+}
+
+}  // namespace thermoform::sim

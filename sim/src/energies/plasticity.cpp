@@ -1,0 +1,98 @@
+#include "energies/plasticity.hpp"
+
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "energies/membrane_energy.hpp"
+
+namespace thermoform::sim {
+
+double von_mises(const Eigen::Matrix2d& stress)
+{
+  const double tr = stress.trace();
+  return std::sqrt(std::max(0.0, tr * tr - 3.0 * stress.determinant()));
+}
+
+double yield_stress_pa(const Eigen::Matrix2d& plastic, const PlasticityParameters& parameters)
+{
+  return parameters.yield_stress_pa +
+         parameters.hardening_pa * (plastic.transpose() * plastic - Eigen::Matrix2d::Identity()).norm();
+}
+
+namespace {
+
+struct Candidate {
+  Eigen::Matrix2d plastic;
+  double excess_pa = 0.0;  // sigma_v - sigma_y
+  double von_mises_pa = 0.0;
+  double yield_pa = 0.0;
+};
+
+}  // namespace
+
+PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plastic,
+                           const PlasticityParameters& parameters)
+{
+  PlasticStep step;
+  const Matrix32d fe = deformation * plastic.inverse();
+  step.von_mises_pa = von_mises(
+      membrane_stress(fe, parameters.stiffness_pa, parameters.poisson_ratio, parameters.compression));
+  step.yield_stress_pa = yield_stress_pa(plastic, parameters);
+  if (step.von_mises_pa <= step.yield_stress_pa) {
+    return step;
+  }
+  step.yielded = true;
+  // F_e = U S V^T: V and S^2 from the eigen-decomposition of F_e^T F_e.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eigen(fe.transpose() * fe);
+  const Eigen::Matrix2d v = eigen.eigenvectors();
+  const Eigen::Vector2d stretch = eigen.eigenvalues().cwiseMax(1e-300).cwiseSqrt();
+  const double area_factor = 1.0 / std::sqrt(stretch.x() * stretch.y());
+  const Eigen::Matrix2d old_plastic = plastic;
+
+  const auto evaluate = [&](double gamma, bool area_preserving) {
+    const double scale = area_preserving ? area_factor : 1.0;
+    const Eigen::Vector2d power(std::pow(scale * stretch.x(), gamma), std::pow(scale * stretch.y(), gamma));
+    Candidate c;
+    c.plastic = v * power.asDiagonal() * v.transpose() * old_plastic;
+    const Matrix32d elastic = deformation * c.plastic.inverse();
+    c.von_mises_pa = von_mises(
+        membrane_stress(elastic, parameters.stiffness_pa, parameters.poisson_ratio, parameters.compression));
+    c.yield_pa = yield_stress_pa(c.plastic, parameters);
+    c.excess_pa = c.von_mises_pa - c.yield_pa;
+    return c;
+  };
+
+  Candidate high = evaluate(1.0, true);
+  if (high.excess_pa > 0.0) {
+    step.area_preserving = false;
+    high = evaluate(1.0, false);
+  }
+  double lo = 0.0;
+  double hi = 1.0;
+  Candidate best = high;
+  for (int i = 0; i < 200 && std::abs(best.excess_pa) > parameters.relative_tolerance * best.yield_pa; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    best = evaluate(mid, step.area_preserving);
+    if (best.excess_pa > 0.0) {
+      lo = mid;
+    } else {
+      hi = mid;
+    }
+    step.gamma = mid;
+    if (hi - lo < 1e-16) {
+      break;
+    }
+  }
+  if (std::abs(best.excess_pa) > parameters.relative_tolerance * best.yield_pa) {
+    step.gamma = hi;
+    best = evaluate(hi, step.area_preserving);
+  }
+  plastic = best.plastic;
+  step.von_mises_pa = best.von_mises_pa;
+  step.yield_stress_pa = best.yield_pa;
+  return step;
+}
+
+}  // namespace thermoform::sim

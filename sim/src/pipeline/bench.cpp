@@ -1,0 +1,151 @@
+#include "thermoform/sim/bench.hpp"
+
+#include <fmt/format.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <system_error>
+
+#include "thermoform/sim/profile_loader.hpp"
+
+#include "mesh/mold_shapes.hpp"
+#include "pattern/pattern.hpp"
+#include "pipeline/plan_pipeline.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+long peak_rss_mb()
+{
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024;  // Linux reports kilobytes
+}
+
+}  // namespace
+
+double bench_triangle_area_mm2(int triangles, double working_area_mm)
+{
+  // The mesher uses n x n cells of two triangles each.
+  const int cells = std::max(1, static_cast<int>(std::lround(std::sqrt(triangles / 2.0))));
+  const double side = working_area_mm / cells;
+  return 0.5 * side * side * (1.0 + 1e-9);
+}
+
+std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
+                                const std::filesystem::path& config_dir,
+                                const std::function<void(const BenchRow&)>& on_row,
+                                const SimulationSettings& settings, const BenchOptions& bench)
+{
+  const MaterialProfile material = resolve_material("pe-1mm", config_dir);
+  const MachineProfile machine = resolve_machine("paper-former", config_dir);
+  std::vector<BenchRow> rows;
+  for (int target : triangle_targets) {
+    BenchRow row;
+    const auto started = Clock::now();
+    auto setup = make_forming_setup(make_truncated_cone(30.0, 10.0, 20.0, 128, machine), machine,
+                                    bench_triangle_area_mm2(target, machine.working_area_x_mm));
+    row.triangles = static_cast<int>(setup->sheet.triangles.rows());
+    std::optional<PostFormingOptions> post;
+    if (bench.plan_stages) {
+      post.emplace();
+      post->texture.grid = true;
+      post->pattern.dpi = bench.pattern_dpi.empty() ? 300.0 : bench.pattern_dpi.front();
+      post->pattern.threads = settings.threads;
+      post->title = "bench cone";
+    }
+    PlanPipeline pipeline(setup, material, settings, post);
+    row.setup_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    const SimulationResult result = pipeline.simulate();
+    row.total_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    if (PostFormingStages* stages_plan = pipeline.post_forming()) {
+      const PatternTexture& texture = stages_plan->texture(setup->mold);  // resolved before the run
+      for (double dpi : bench.pattern_dpi) {
+        PatternOptions options = stages_plan->options().pattern;
+        options.dpi = dpi;
+        const auto pattern_started = Clock::now();
+        const Pattern pattern =
+            compute_pattern(result.formed, setup->mold, *setup->distance, texture, options);
+        row.pattern_seconds.push_back(std::chrono::duration<double>(Clock::now() - pattern_started).count());
+        row.pattern_dpi.push_back(dpi);
+        row.pattern_width_px.push_back(pattern.width_px);
+        row.pattern_passes.push_back(pattern.passes);
+      }
+      // The stages write their files as in `plan`; the bench keeps only the times.
+      const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                        fmt::format("thermoform-bench-{}-{}", ::getpid(), row.triangles);
+      std::filesystem::create_directories(dir);
+      const PostFormingResult stages = pipeline.write_post_forming(dir, result);
+      std::error_code ignored;
+      std::filesystem::remove_all(dir, ignored);
+      row.pockets_seconds = stages.pockets_seconds;
+      const double simulated = result.loading.seconds + result.vacuum.seconds;
+      row.pockets_share = simulated > 0.0 ? stages.pockets_seconds / simulated : 0.0;
+      row.vents_seconds = stages.vents_seconds;
+      row.vented_model_seconds = stages.vented_model_seconds;
+      row.outputs_seconds = stages.outputs_seconds;
+      row.max_area_ratio = result.max_area_ratio;
+      row.pockets_raw = stages.pockets_raw;
+      row.pockets_kept = stages.pockets_kept;
+      row.vents = stages.vent_count;
+    }
+    row.loading_seconds = result.loading.seconds;
+    row.vacuum_seconds = result.vacuum.seconds;
+    row.loading_iterations = result.loading.newton_iterations;
+    row.vacuum_iterations = result.vacuum.newton_iterations;
+    row.factorizations = result.loading.factorizations + result.vacuum.factorizations;
+    row.attached_fraction = result.attached_fraction;
+    row.converged = result.converged;
+    row.peak_rss_mb = peak_rss_mb();
+    rows.push_back(row);
+    if (on_row) {
+      on_row(row);
+    }
+  }
+  return rows;
+}
+
+std::string bench_table_header(const BenchOptions& bench)
+{
+  std::string names =
+      "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
+      "attached | converged | peak RSS MB |";
+  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
+  if (bench.plan_stages) {
+    names +=
+        " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |";
+    rule += "---:|---:|---:|---:|---:|---:|---:|";
+    for (double dpi : bench.pattern_dpi) {
+      names += fmt::format(" pattern {:g} dpi s (px, passes) |", dpi);
+      rule += "---:|";
+    }
+  }
+  return names + "\n" + rule + "\n";
+}
+
+std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
+{
+  std::string line = fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.4f} | {} | {} |",
+                                 r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds,
+                                 r.total_seconds, r.loading_iterations, r.vacuum_iterations, r.factorizations,
+                                 r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
+  if (bench.plan_stages) {
+    line += fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} |",
+                        r.pockets_seconds, 100.0 * r.pockets_share, r.pockets_raw, r.pockets_kept, r.vents,
+                        r.vents_seconds, r.vented_model_seconds, r.outputs_seconds, r.max_area_ratio);
+    for (std::size_t k = 0; k < r.pattern_seconds.size(); ++k) {
+      line +=
+          fmt::format(" {:.3f} ({}, {}) |", r.pattern_seconds[k], r.pattern_width_px[k], r.pattern_passes[k]);
+    }
+  }
+  return line + "\n";
+}
+
+}  // namespace thermoform::sim

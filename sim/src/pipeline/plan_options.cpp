@@ -1,0 +1,244 @@
+#include "thermoform/sim/plan_options.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "thermoform/sim/errors.hpp"
+
+#include "pattern/texture.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+constexpr double kUnbounded = 1e300;
+constexpr std::array<std::string_view, 4> kUnits{"mm", "cm", "m", "in"};
+constexpr std::array<std::string_view, 2> kUpAxes{"z", "y"};
+
+PlanOptionSpec make_row(std::string_view cli, std::string_view key, PlanOptionType type,
+                        std::string_view help)
+{
+  PlanOptionSpec row;
+  row.cli = cli;
+  row.json_key = key;
+  row.type = type;
+  row.help = help;
+  return row;
+}
+
+PlanOptionSpec number_row(std::string_view cli, std::string_view key, std::string_view help,
+                          double PlanOptions::*field, double min, double max, bool min_exclusive = false)
+{
+  PlanOptionSpec row = make_row(cli, key, PlanOptionType::number, help);
+  row.number = field;
+  row.min = min;
+  row.max = max;
+  row.min_exclusive = min_exclusive;
+  return row;
+}
+
+PlanOptionSpec integer_row(std::string_view cli, std::string_view key, std::string_view help,
+                           int PlanOptions::*field, double min, double max)
+{
+  PlanOptionSpec row = make_row(cli, key, PlanOptionType::integer, help);
+  row.integer = field;
+  row.min = min;
+  row.max = max;
+  return row;
+}
+
+PlanOptionSpec text_row(std::string_view cli, std::string_view key, std::string_view help,
+                        std::string PlanOptions::*field, std::span<const std::string_view> choices = {})
+{
+  PlanOptionSpec row = make_row(cli, key, PlanOptionType::text, help);
+  row.text = field;
+  row.choices = choices;
+  return row;
+}
+
+PlanOptionSpec flag_row(std::string_view cli, std::string_view key, std::string_view help,
+                        bool PlanOptions::*field, bool flag_sets)
+{
+  PlanOptionSpec row = make_row(cli, key, PlanOptionType::flag, help);
+  row.flag = field;
+  row.flag_sets = flag_sets;
+  return row;
+}
+
+const std::vector<PlanOptionSpec>& table()
+{
+  static const std::vector<PlanOptionSpec> rows = [] {
+    std::vector<PlanOptionSpec> r;
+    // material, machine and texture are fields of the job itself, so they have no plan key.
+    r.push_back(text_row("--material", "", "material profile name or path", &PlanOptions::material));
+    r.push_back(text_row("--machine", "", "machine profile name or path", &PlanOptions::machine));
+    r.push_back(text_row("--units", "units", "unit of the model's coordinates: mm, cm, m, in",
+                         &PlanOptions::units, kUnits));
+    PlanOptionSpec fit = make_row("--fit-mm", "fit_mm", PlanOptionType::number,
+                                  "scale so the larger horizontal extent is this many mm");
+    fit.optional_number = &PlanOptions::fit_mm;
+    fit.min = 0.0;
+    fit.min_exclusive = true;
+    r.push_back(fit);
+    r.push_back(text_row("--up", "up", "the model's up axis: z or y", &PlanOptions::up, kUpAxes));
+    r.push_back(number_row("--max-triangle-area", "max_triangle_area_mm2", "sheet mesh bound in mm^2",
+                           &PlanOptions::max_triangle_area_mm2, 0.0, kUnbounded, true));
+    r.push_back(number_row(
+        "--bending-stiffness", "bending_stiffness_n_mm",
+        "experimental: hinge bending stiffness in N mm (0: the paper's pure membrane; docs/sim.md)",
+        &PlanOptions::bending_stiffness_n_mm, 0.0, kUnbounded));
+    r.push_back(flag_row(
+        "--tension-field", "tension_field",
+        "experimental: the membrane carries no compressive stress, compressed directions wrinkle below "
+        "the mesh scale (docs/sim.md)",
+        &PlanOptions::tension_field, true));
+    r.push_back(number_row("--loading-step", "loading_step_mm", "clip descent per loading step (mm)",
+                           &PlanOptions::loading_step_mm, 0.0, kUnbounded, true));
+    r.push_back(integer_row("--pressure-ramp-steps", "pressure_ramp_steps",
+                            "vacuum steps from the first pressure to the machine's maximum",
+                            &PlanOptions::pressure_ramp_steps, 1, 1000));
+    r.push_back(integer_row("--max-hold-steps", "max_hold_steps",
+                            "steps at full vacuum while vertices still attach", &PlanOptions::max_hold_steps,
+                            0, 1000));
+    r.push_back(number_row("--vent-threshold-mm3", "vent_threshold_mm3",
+                           "air pockets below this volume merge into their parents or are dropped",
+                           &PlanOptions::vent_threshold_mm3, 0.0, kUnbounded));
+    r.push_back(flag_row("--no-vents", "vents", "do not cut vents (no DIR/vented_model.stl)",
+                         &PlanOptions::vents, false));
+    r.push_back(text_row("--texture", "", "PNG or JPEG texture, overrides the model's material",
+                         &PlanOptions::texture));
+    r.push_back(text_row("--color", "color", "solid color #rrggbb or r,g,b (0..255) instead of a texture",
+                         &PlanOptions::color));
+    r.push_back(flag_row("--grid-texture", "grid_texture", "a calibration grid instead of a texture",
+                         &PlanOptions::grid_texture, true));
+    r.push_back(number_row("--dpi", "dpi", "pattern resolution", &PlanOptions::dpi, 10.0, 2400.0));
+    r.push_back(flag_row("--no-color-compensation", "color_compensation",
+                         "do not scale pigment density by the sheet's stretch",
+                         &PlanOptions::color_compensation, false));
+    return r;
+  }();
+  return rows;
+}
+
+std::string option_name(const PlanOptionSpec& row, PlanOptionNaming naming, std::string_view where)
+{
+  if (naming == PlanOptionNaming::command_line || row.json_key.empty()) {
+    return std::string(row.cli);
+  }
+  return fmt::format("{}.{}", where, row.json_key);
+}
+
+void check_range(const PlanOptionSpec& row, double value, const std::string& name)
+{
+  const bool low_ok = row.min_exclusive ? value > row.min : value >= row.min;
+  if (std::isfinite(value) && low_ok && value <= row.max) {
+    return;
+  }
+  if (row.max < kUnbounded) {
+    throw InputError(fmt::format("{}: must be in {}{:g}, {:g}], got {:g}", name,
+                                 row.min_exclusive ? "(" : "[", row.min, row.max, value));
+  }
+  throw InputError(
+      fmt::format("{}: must be {} {:g}, got {:g}", name, row.min_exclusive ? ">" : ">=", row.min, value));
+}
+
+void validate(const PlanOptions& options, PlanOptionNaming naming, std::string_view where)
+{
+  for (const PlanOptionSpec& row : table()) {
+    const std::string name = option_name(row, naming, where);
+    if (row.number != nullptr) {
+      check_range(row, options.*row.number, name);
+    } else if (row.optional_number != nullptr) {
+      if (const auto& value = options.*row.optional_number) {
+        check_range(row, *value, name);
+      }
+    } else if (row.integer != nullptr) {
+      check_range(row, options.*row.integer, name);
+    } else if (row.text != nullptr && !row.choices.empty()) {
+      const std::string& value = options.*row.text;
+      if (std::find(row.choices.begin(), row.choices.end(), value) == row.choices.end()) {
+        throw InputError(
+            fmt::format("{}: must be one of {}, got '{}'", name, fmt::join(row.choices, ", "), value));
+      }
+    }
+  }
+  if (!options.color.empty()) {
+    (void)parse_color(options.color,
+                      naming == PlanOptionNaming::command_line ? "--color" : fmt::format("{}.color", where));
+  }
+}
+
+}  // namespace
+
+std::span<const PlanOptionSpec> plan_option_table()
+{
+  return table();
+}
+
+void validate_plan_options(const PlanOptions& options, PlanOptionNaming naming)
+{
+  validate(options, naming, "job.plan");
+}
+
+void apply_plan_json(PlanOptions& options, const nlohmann::json& plan, std::string_view where)
+{
+  if (!plan.is_object()) {
+    throw InputError(fmt::format("{}: expected an object, got {}", where, plan.type_name()));
+  }
+  for (const auto& [key, value] : plan.items()) {
+    const auto& rows = table();
+    const auto row = std::find_if(rows.begin(), rows.end(), [&key = key](const PlanOptionSpec& r) {
+      return !r.json_key.empty() && r.json_key == key;
+    });
+    if (row == rows.end()) {
+      std::vector<std::string_view> keys;
+      for (const PlanOptionSpec& r : rows) {
+        if (!r.json_key.empty()) {
+          keys.push_back(r.json_key);
+        }
+      }
+      throw InputError(fmt::format("{}.{}: unknown option ({})", where, key, fmt::join(keys, ", ")));
+    }
+    const std::string name = fmt::format("{}.{}", where, key);
+    switch (row->type) {
+      case PlanOptionType::number:
+        if (!value.is_number()) {
+          throw InputError(fmt::format("{}: expected a number, got {}", name, value.type_name()));
+        }
+        if (row->optional_number != nullptr) {
+          options.*row->optional_number = value.get<double>();
+        } else {
+          options.*row->number = value.get<double>();
+        }
+        break;
+      case PlanOptionType::integer:
+        if (!value.is_number_integer()) {
+          throw InputError(fmt::format("{}: expected an integer, got {}", name, value.dump()));
+        }
+        check_range(*row, value.get<double>(), name);
+        options.*row->integer = value.get<int>();
+        break;
+      case PlanOptionType::text:
+        if (!value.is_string()) {
+          throw InputError(fmt::format("{}: expected a string, got {}", name, value.type_name()));
+        }
+        options.*row->text = value.get<std::string>();
+        break;
+      case PlanOptionType::flag:
+        if (!value.is_boolean()) {
+          throw InputError(fmt::format("{}: expected true or false, got {}", name, value.type_name()));
+        }
+        options.*row->flag = value.get<bool>();
+        break;
+    }
+  }
+  validate(options, PlanOptionNaming::job, where);
+}
+
+}  // namespace thermoform::sim

@@ -1,0 +1,163 @@
+#include "pipeline/post_forming.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "thermoform/sim/errors.hpp"
+
+#include "distance/mold_distance.hpp"
+#include "mesh/mold_loader.hpp"
+#include "pattern/pattern_output.hpp"
+#include "pattern/previews.hpp"
+#include "pockets/vented_model.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+class Stopwatch {
+ public:
+  double lap()
+  {
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - start_).count();
+    start_ = now;
+    return s;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace
+
+PostFormingStages::PostFormingStages(SheetMesh sheet, PostFormingOptions options)
+    : sheet_(std::move(sheet)), options_(std::move(options)), tracker_(sheet_)
+{
+}
+
+const PatternTexture& PostFormingStages::texture(const Mold& mold)
+{
+  if (!texture_) {
+    texture_ = std::make_unique<PatternTexture>(choose_pattern_texture(mold, options_.texture));
+  }
+  return *texture_;
+}
+
+PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, const Mold& mold,
+                                           const CollisionTarget& target, const FormedSheet& formed,
+                                           const MachineProfile& machine, const MaterialProfile& material)
+{
+  PostFormingResult r;
+  const PatternTexture& tex = texture(mold);
+  r.warnings.insert(r.warnings.end(), tex.notes.begin(), tex.notes.end());
+  Stopwatch watch;
+
+  r.forest = tracker_.forest(formed.positions_mm);
+  mark_plate_vented(r.forest, sheet_.triangles, formed.positions_mm, machine.plate_hole_pitch_mm,
+                    machine.working_area_x_mm, machine.working_area_y_mm, target);
+  measure_pocket_gaps(r.forest, target);
+  merge_small_pockets(r.forest, options_.vent_threshold_mm3, sliver_gap_mm(material.thickness_mm));
+  r.pockets_seconds = tracker_.seconds() + watch.lap();
+  r.pockets_raw = r.forest.raw_count();
+  r.pockets_kept = r.forest.kept_count();
+  const auto pockets_json = dir / "air_pockets.json";
+  write_air_pockets_json(pockets_json.string(), r.forest, options_.vent_threshold_mm3);
+  r.files.push_back(pockets_json.string());
+
+  r.vent_plan = place_vents(r.forest, formed.positions_mm, target, machine, mold.placement, options_.vent);
+  r.pockets_plate_vented = r.vent_plan.plate_vented_pockets;
+  if (!options_.vents) {
+    if (!r.vent_plan.vents.empty()) {
+      r.warnings.push_back(
+          fmt::format("--no-vents: {} air pocket(s) would need a vent; none cut", r.vent_plan.vents.size()));
+    }
+    r.vent_plan.vents.clear();
+  }
+  r.vent_count = static_cast<int>(r.vent_plan.vents.size());
+  r.warnings.insert(r.warnings.end(), r.vent_plan.warnings.begin(), r.vent_plan.warnings.end());
+  const auto vents_json = dir / "vents.json";
+  write_vents_json(vents_json.string(), r.vent_plan, machine);
+  r.files.push_back(vents_json.string());
+  r.vents_seconds = watch.lap();
+
+  if (options_.vents) {
+    const auto stl = dir / "vented_model.stl";
+    try {
+      const VentedModel vented = cut_vent_channels(mold, r.vent_plan.vents, machine);
+      r.model_volume_mm3 = vented.model_volume_mm3;
+      r.vented_model_volume_mm3 = vented.vented_volume_mm3;
+      write_stl(vented.mold, stl, true);
+      r.files.push_back(stl.string());
+    } catch (const InputError& e) {
+      // The pattern is still right for such a model; only the boolean needs a clean solid.
+      if (r.vent_plan.vents.empty()) {
+        write_stl(mold, stl, true);
+        r.files.push_back(stl.string());
+        r.warnings.push_back(
+            fmt::format("no vents needed; vented_model.stl is the model as loaded ({})", e.what()));
+      } else {
+        r.warnings.push_back(
+            fmt::format("vented_model.stl not written: {}; drill the {} vent(s) of vents.json by hand",
+                        e.what(), r.vent_plan.vents.size()));
+      }
+    }
+    r.vented_model_seconds = watch.lap();
+  }
+
+  const Pattern pattern = compute_pattern(formed, mold, target, tex, options_.pattern);
+  r.pattern_seconds = watch.lap();
+  r.pattern_width_px = pattern.width_px;
+  r.pattern_height_px = pattern.height_px;
+  r.pattern_dpi = pattern.dpi;
+  r.pattern_passes = pattern.passes;
+  r.warnings.insert(r.warnings.end(), pattern.warnings.begin(), pattern.warnings.end());
+  if (pattern.passes > 1) {
+    r.warnings.push_back(fmt::format("the stretched regions need {} print passes (pattern_pass_1..{}.tiff)",
+                                     pattern.passes, pattern.passes));
+  }
+  const auto png = dir / "pattern.png";
+  write_pattern_png(png.string(), pattern);
+  r.files.push_back(png.string());
+  for (const std::string& tiff : write_pattern_tiffs(dir.string(), pattern)) {
+    r.files.push_back(tiff);
+  }
+  const auto pdf = dir / "pattern.pdf";
+  write_pattern_pdf(pdf.string(), pattern, options_.title.empty() ? mold.source_path : options_.title);
+  r.files.push_back(pdf.string());
+  const auto stretch = dir / "stretch_map.png";
+  write_stretch_map_png(stretch.string(), pattern);
+  r.files.push_back(stretch.string());
+  const auto preview = dir / "vents_preview.png";
+  write_vents_preview_png(preview.string(), mold, sheet_, r.forest, r.vent_plan);
+  r.files.push_back(preview.string());
+  r.outputs_seconds = watch.lap();
+  return r;
+}
+
+nlohmann::json post_forming_summary_json(const PostFormingSummary& r, bool with_timings)
+{
+  nlohmann::json j = {
+      {"air_pockets",
+       {{"raw", r.pockets_raw}, {"after_merging", r.pockets_kept}, {"plate_vented", r.pockets_plate_vented}}},
+      {"vents",
+       {{"count", r.vent_count},
+        {"model_volume_mm3", r.model_volume_mm3},
+        {"vented_model_volume_mm3", r.vented_model_volume_mm3}}},
+      {"pattern",
+       {{"width_px", r.pattern_width_px},
+        {"height_px", r.pattern_height_px},
+        {"dpi", r.pattern_dpi},
+        {"passes", r.pattern_passes}}}};
+  if (with_timings) {
+    j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},
+                          {"vents", r.vents_seconds},
+                          {"vented_model", r.vented_model_seconds},
+                          {"pattern", r.pattern_seconds},
+                          {"pattern_outputs", r.outputs_seconds}};
+  }
+  return j;
+}
+
+}  // namespace thermoform::sim

@@ -1,0 +1,537 @@
+#include "solver/newton_solver.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "parallel/parallel_for.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+bool triangle_skipped(int t, const Triangles& triangles, const std::vector<char>& fixed)
+{
+  return fixed[static_cast<std::size_t>(triangles(t, 0))] != 0 &&
+         fixed[static_cast<std::size_t>(triangles(t, 1))] != 0 &&
+         fixed[static_cast<std::size_t>(triangles(t, 2))] != 0;
+}
+
+bool hinge_fixed(int h, const Hinges& hinges, const std::vector<char>& fixed)
+{
+  for (int k = 0; k < 4; ++k) {
+    if (fixed[static_cast<std::size_t>(hinges(h, k))] == 0) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Adds an element's N x N Hessian block into the matrix values at its slots
+// (row-major; -1 for a fixed dof's row or column).
+template <int N>
+void scatter(const Eigen::Matrix<double, N, N>& block, const int* slots, double* values)
+{
+  for (int r = 0; r < N; ++r) {
+    for (int c = 0; c < N; ++c) {
+      const int slot = slots[N * r + c];
+      if (slot >= 0) {
+        values[slot] += block(r, c);
+      }
+    }
+  }
+}
+
+int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
+{
+  const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
+  const int* end = m.innerIndexPtr() + m.outerIndexPtr()[col + 1];
+  const int* it = std::lower_bound(begin, end, row);
+  return static_cast<int>(it - m.innerIndexPtr());
+}
+
+}  // namespace
+
+NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonSettings settings)
+    : triangles_(triangles), vertex_count_(vertex_count), settings_(settings)
+{
+  const auto tcount = static_cast<std::size_t>(triangles.rows());
+  triangle_slots_.resize(tcount * 81);
+  vertex_slots_.resize(static_cast<std::size_t>(vertex_count) * 9);
+  triangle_value_.resize(tcount);
+  triangle_gradient_.resize(tcount);
+  triangle_hessian_.resize(tcount);
+  vertex_value_.resize(static_cast<std::size_t>(vertex_count));
+  vertex_gradient_.resize(static_cast<std::size_t>(vertex_count));
+  vertex_hessian_.resize(static_cast<std::size_t>(vertex_count));
+  gradient_.resize(3 * vertex_count);
+}
+
+void NewtonSolver::set_bending(const BendingEnergy* bending)
+{
+  bending_ = bending;
+  pattern_fixed_.clear();  // the pattern changes: rebuild at the next solve
+  const auto count = static_cast<std::size_t>(bending != nullptr ? bending->hinges().rows() : 0);
+  hinge_slots_.assign(count * 144, -1);
+  hinge_value_.assign(count, 0.0);
+  hinge_gradient_.resize(count);
+  hinge_hessian_.resize(count);
+}
+
+void NewtonSolver::rebuild(const std::vector<char>& fixed)
+{
+  // The system holds only the vertices free at the start of a solve: attached
+  // vertices would otherwise keep their (zero) couplings in the symbolic
+  // factorisation and cost fill-in for nothing.
+  pattern_fixed_ = fixed;
+  dof_index_.assign(static_cast<std::size_t>(3 * vertex_count_), -1);
+  int dofs = 0;
+  for (int v = 0; v < vertex_count_; ++v) {
+    if (fixed[static_cast<std::size_t>(v)] == 0) {
+      for (int i = 0; i < 3; ++i) {
+        dof_index_[static_cast<std::size_t>(3 * v + i)] = dofs++;
+      }
+    }
+  }
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(static_cast<std::size_t>(triangles_.rows()) * 81 + static_cast<std::size_t>(dofs) * 3);
+  for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
+    for (int r = 0; r < 9; ++r) {
+      const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
+      for (int c = 0; c < 9 && row >= 0; ++c) {
+        const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
+        if (col >= 0) {
+          triplets.emplace_back(row, col, 1.0);
+        }
+      }
+    }
+  }
+  const auto hinge_dof = [&](Eigen::Index h, int r) {
+    return dof_index_[static_cast<std::size_t>(3 * bending_->hinges()(h, r / 3) + r % 3)];
+  };
+  const Eigen::Index hinge_count = bending_ != nullptr ? bending_->hinges().rows() : 0;
+  for (Eigen::Index h = 0; h < hinge_count; ++h) {
+    for (int r = 0; r < 12; ++r) {
+      const int row = hinge_dof(h, r);
+      for (int c = 0; c < 12 && row >= 0; ++c) {
+        const int col = hinge_dof(h, c);
+        if (col >= 0) {
+          triplets.emplace_back(row, col, 1.0);
+        }
+      }
+    }
+  }
+  for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+    const int row = dof_index_[static_cast<std::size_t>(dof)];
+    if (row >= 0) {
+      for (int j = 0; j < 3; ++j) {
+        triplets.emplace_back(row, dof_index_[static_cast<std::size_t>(3 * (dof / 3) + j)], 1.0);
+      }
+    }
+  }
+  hessian_.resize(dofs, dofs);
+  hessian_.setFromTriplets(triplets.begin(), triplets.end());
+  hessian_.makeCompressed();
+  for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
+    for (int r = 0; r < 9; ++r) {
+      for (int c = 0; c < 9; ++c) {
+        const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
+        const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
+        triangle_slots_[static_cast<std::size_t>(t) * 81 + static_cast<std::size_t>(9 * r + c)] =
+            row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
+      }
+    }
+  }
+  for (Eigen::Index h = 0; h < hinge_count; ++h) {
+    for (int r = 0; r < 12; ++r) {
+      for (int c = 0; c < 12; ++c) {
+        const int row = hinge_dof(h, r);
+        const int col = hinge_dof(h, c);
+        hinge_slots_[static_cast<std::size_t>(h) * 144 + static_cast<std::size_t>(12 * r + c)] =
+            row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
+      }
+    }
+  }
+  diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
+  for (int v = 0; v < vertex_count_; ++v) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
+        const int col = dof_index_[static_cast<std::size_t>(3 * v + j)];
+        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] =
+            row >= 0 ? slot_of(hessian_, row, col) : -1;
+      }
+      const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
+      if (row >= 0) {
+        diagonal_slots_[static_cast<std::size_t>(row)] = slot_of(hessian_, row, row);
+      }
+    }
+  }
+  slot_row_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+  slot_col_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+  row_vertex_.assign(static_cast<std::size_t>(dofs), 0);
+  for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+    if (dof_index_[static_cast<std::size_t>(dof)] >= 0) {
+      row_vertex_[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(dof)])] = dof / 3;
+    }
+  }
+  for (int col = 0; col < dofs; ++col) {
+    for (int k = hessian_.outerIndexPtr()[col]; k < hessian_.outerIndexPtr()[col + 1]; ++k) {
+      slot_row_[static_cast<std::size_t>(k)] = hessian_.innerIndexPtr()[k];
+      slot_col_[static_cast<std::size_t>(k)] = col;
+    }
+  }
+  ldlt_.analyze(hessian_, settings_.threads);
+  ++analyses_;
+}
+
+double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixed, Derivatives what)
+{
+  for (TriangleEnergy* term : *triangle_terms_) {
+    term->prepare(x);
+  }
+  for (VertexEnergy* term : *vertex_terms_) {
+    term->prepare(x);
+  }
+  const int tcount = static_cast<int>(triangles_.rows());
+  parallel_for(tcount, settings_.threads, [&](int begin, int end, int /*piece*/) {
+    for (int t = begin; t < end; ++t) {
+      double value = 0.0;
+      triangle_value_[static_cast<std::size_t>(t)] = 0.0;
+      if (fixed[static_cast<std::size_t>(triangles_(t, 0))] != 0 &&
+          fixed[static_cast<std::size_t>(triangles_(t, 1))] != 0 &&
+          fixed[static_cast<std::size_t>(triangles_(t, 2))] != 0) {
+        continue;  // a constant of this solve
+      }
+      Vector9d& g = triangle_gradient_[static_cast<std::size_t>(t)];
+      Matrix9d& h = triangle_hessian_[static_cast<std::size_t>(t)];
+      if (what != Derivatives::value) {
+        g.setZero();
+      }
+      if (what == Derivatives::hessian) {
+        h.setZero();
+      }
+      for (const TriangleEnergy* term : *triangle_terms_) {
+        term->element(t, x, what, true, value, g, h);
+      }
+      triangle_value_[static_cast<std::size_t>(t)] = value;
+    }
+  });
+  parallel_for(vertex_count_, settings_.threads, [&](int begin, int end, int /*piece*/) {
+    for (int v = begin; v < end; ++v) {
+      double value = 0.0;
+      Eigen::Vector3d& g = vertex_gradient_[static_cast<std::size_t>(v)];
+      Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
+      g.setZero();
+      h.setZero();
+      vertex_value_[static_cast<std::size_t>(v)] = 0.0;
+      if (fixed[static_cast<std::size_t>(v)] != 0) {
+        continue;
+      }
+      for (const VertexEnergy* term : *vertex_terms_) {
+        term->vertex(v, x, what, value, g, h);
+      }
+      vertex_value_[static_cast<std::size_t>(v)] = value;
+    }
+  });
+  const int hinge_count = bending_ != nullptr ? static_cast<int>(bending_->hinges().rows()) : 0;
+  if (hinge_count > 0) {
+    const Hinges& hinges = bending_->hinges();
+    parallel_for(hinge_count, settings_.threads, [&](int begin, int end, int /*piece*/) {
+      for (int h = begin; h < end; ++h) {
+        double value = 0.0;
+        hinge_value_[static_cast<std::size_t>(h)] = 0.0;
+        if (hinge_fixed(h, hinges, fixed)) {
+          continue;
+        }
+        Vector12d& g = hinge_gradient_[static_cast<std::size_t>(h)];
+        Matrix12d& hh = hinge_hessian_[static_cast<std::size_t>(h)];
+        g.setZero();
+        if (what == Derivatives::hessian) {
+          hh.setZero();
+        }
+        bending_->element(h, x, what, value, g, hh);
+        hinge_value_[static_cast<std::size_t>(h)] = value;
+      }
+    });
+  }
+  // Fixed-order reductions keep the result independent of the thread count.
+  double total = 0.0;
+  for (double v : hinge_value_) {
+    total += v;
+  }
+  for (double v : triangle_value_) {
+    total += v;
+  }
+  for (double v : vertex_value_) {
+    total += v;
+  }
+  if (what == Derivatives::value) {
+    return total;
+  }
+  gradient_.setZero();
+  for (int t = 0; t < tcount; ++t) {
+    if (triangle_skipped(t, triangles_, fixed)) {
+      continue;
+    }
+    for (int c = 0; c < 3; ++c) {
+      gradient_.segment<3>(3 * triangles_(t, c)) +=
+          triangle_gradient_[static_cast<std::size_t>(t)].segment<3>(3 * c);
+    }
+  }
+  for (int v = 0; v < vertex_count_; ++v) {
+    gradient_.segment<3>(3 * v) += vertex_gradient_[static_cast<std::size_t>(v)];
+  }
+  for (int h = 0; h < hinge_count; ++h) {
+    if (hinge_fixed(h, bending_->hinges(), fixed)) {
+      continue;
+    }
+    for (int c = 0; c < 4; ++c) {
+      gradient_.segment<3>(3 * bending_->hinges()(h, c)) +=
+          hinge_gradient_[static_cast<std::size_t>(h)].segment<3>(3 * c);
+    }
+  }
+  if (what == Derivatives::gradient) {
+    return total;
+  }
+  double* values = hessian_.valuePtr();
+  std::fill(values, values + hessian_.nonZeros(), 0.0);
+  for (int t = 0; t < tcount; ++t) {
+    if (triangle_skipped(t, triangles_, fixed)) {
+      continue;
+    }
+    scatter(triangle_hessian_[static_cast<std::size_t>(t)],
+            &triangle_slots_[static_cast<std::size_t>(t) * 81], values);
+  }
+  for (int h = 0; h < hinge_count; ++h) {
+    if (hinge_fixed(h, bending_->hinges(), fixed)) {
+      continue;
+    }
+    scatter(hinge_hessian_[static_cast<std::size_t>(h)], &hinge_slots_[static_cast<std::size_t>(h) * 144],
+            values);
+  }
+  for (int v = 0; v < vertex_count_; ++v) {
+    if (fixed[static_cast<std::size_t>(v)] != 0) {
+      continue;
+    }
+    const Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
+    const int* slots = &vertex_slots_[static_cast<std::size_t>(9 * v)];
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        if (slots[3 * i + j] >= 0) {
+          values[slots[3 * i + j]] += h(i, j);
+        }
+      }
+    }
+  }
+  return total;
+}
+
+double NewtonSolver::max_residual(const std::vector<char>& fixed) const
+{
+  double worst = 0.0;
+  for (int v = 0; v < vertex_count_; ++v) {
+    if (fixed[static_cast<std::size_t>(v)] == 0) {
+      worst = std::max(worst, gradient_.segment<3>(3 * v).norm());
+    }
+  }
+  return worst;
+}
+
+void NewtonSolver::apply_fixed(const std::vector<char>& fixed, double shift)
+{
+  // Vertices fixed during this solve keep their rows: identity, no coupling.
+  double* values = hessian_.valuePtr();
+  for (std::size_t k = 0; k < slot_row_.size(); ++k) {
+    const int r = slot_row_[k];
+    const int c = slot_col_[k];
+    if (fixed[static_cast<std::size_t>(row_vertex_[static_cast<std::size_t>(r)])] != 0 ||
+        fixed[static_cast<std::size_t>(row_vertex_[static_cast<std::size_t>(c)])] != 0) {
+      values[k] = r == c ? 1.0 : 0.0;
+    }
+  }
+  if (shift > 0.0) {
+    for (std::size_t row = 0; row < diagonal_slots_.size(); ++row) {
+      if (fixed[static_cast<std::size_t>(row_vertex_[row])] == 0) {
+        values[diagonal_slots_[row]] += shift;
+      }
+    }
+  }
+}
+
+bool NewtonSolver::try_shift(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double shift,
+                             NewtonStats& stats)
+{
+  std::copy(assembled_.begin(), assembled_.end(), hessian_.valuePtr());
+  apply_fixed(fixed, shift);
+  ++stats.factorizations;
+  if (!ldlt_.factorize_positive(hessian_)) {
+    return false;
+  }
+  trial_step_ = ldlt_.solve(rhs);
+  if (!trial_step_.allFinite() || !(trial_step_.dot(rhs) > 0.0)) {
+    return false;
+  }
+  step_.swap(trial_step_);
+  return true;
+}
+
+std::optional<double> NewtonSolver::factorize_shifted(const std::vector<char>& fixed,
+                                                      const Eigen::VectorXd& rhs, double base,
+                                                      double mean_diagonal, bool first_iteration,
+                                                      NewtonStats& stats)
+{
+  // The shifts the climb tries, in order: `base` (0: unshifted), then x10 per
+  // failure, starting at 1e-8 of the mean diagonal when base is 0. Accepted is
+  // the first that gives a positive definite factorisation and a descent
+  // step. Positive definiteness of H + mu I only grows with mu, so that index
+  // can be found by probing near the last one instead of climbing from the
+  // bottom every time; the accepted shift, and so the whole solve, is the
+  // same as the climb's.
+  std::array<double, 25> candidates{};
+  double c = base;
+  for (double& candidate : candidates) {
+    candidate = c;
+    c = c > 0.0 ? c * 10.0 : 1e-8 * mean_diagonal;
+  }
+  const int last = static_cast<int>(candidates.size()) - 1;
+  const auto shift_at = [&](int j) { return candidates[static_cast<std::size_t>(j)]; };
+  // The unshifted (or base) matrix first: most iterations need nothing more.
+  if (try_shift(fixed, rhs, shift_at(0), stats)) {
+    if (first_iteration) {
+      climb_hint_ = 0;
+    }
+    return shift_at(0);
+  }
+  const int hint = first_iteration ? std::clamp(climb_hint_, 0, last) : 0;
+  int accepted = -1;
+  if (hint > 1 && try_shift(fixed, rhs, shift_at(hint), stats)) {
+    // Bisect between a failing `low` and a working `accepted`, probing just
+    // below the hint first: usually this step needs what the last one needed.
+    accepted = hint;
+    int low = 0;
+    int probe = hint - 1;
+    while (accepted - low > 1) {
+      if (try_shift(fixed, rhs, shift_at(probe), stats)) {
+        accepted = probe;
+      } else {
+        low = probe;
+      }
+      probe = (low + accepted) / 2;
+    }
+  } else {
+    for (int j = hint > 1 ? hint + 1 : 1; j <= last; ++j) {
+      if (try_shift(fixed, rhs, shift_at(j), stats)) {
+        accepted = j;
+        break;
+      }
+    }
+  }
+  if (accepted < 0) {
+    return std::nullopt;
+  }
+  if (first_iteration) {
+    climb_hint_ = accepted;
+  }
+  return shift_at(accepted);
+}
+
+NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
+                                const std::vector<TriangleEnergy*>& triangle_terms,
+                                const std::vector<VertexEnergy*>& vertex_terms, StepLimiter* limiter,
+                                IterateHook* hook)
+{
+  triangle_terms_ = &triangle_terms;
+  vertex_terms_ = &vertex_terms;
+  NewtonStats stats;
+  const int analyses_before = analyses_;
+  if (pattern_fixed_ != fixed) {
+    rebuild(fixed);
+  }
+  const int dofs = static_cast<int>(hessian_.rows());
+  Eigen::VectorXd rhs(dofs);
+  Positions3 direction = Positions3::Zero(vertex_count_, 3);
+  Positions3 trial(vertex_count_, 3);
+  double shift = 0.0;
+  for (;;) {
+    const double energy = evaluate(x, fixed, Derivatives::hessian);
+    stats.energy = energy;
+    stats.residual_n = max_residual(fixed);
+    if (stats.residual_n <= settings_.residual_tolerance_n) {
+      stats.converged = true;
+      break;
+    }
+    if (stats.iterations >= settings_.max_iterations) {
+      break;
+    }
+    for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+      const int row = dof_index_[static_cast<std::size_t>(dof)];
+      if (row >= 0) {
+        rhs[row] = fixed[static_cast<std::size_t>(dof / 3)] != 0 ? 0.0 : -gradient_[dof];
+      }
+    }
+    // Regularise (H + mu I) only when the factorisation is not positive
+    // definite: the exact pressure Hessian is indefinite, a flat unstressed
+    // membrane has no out-of-plane stiffness.
+    double mean_diagonal = 0.0;
+    for (int row = 0; row < dofs; ++row) {
+      mean_diagonal += std::abs(hessian_.valuePtr()[diagonal_slots_[static_cast<std::size_t>(row)]]);
+    }
+    mean_diagonal = dofs > 0 ? mean_diagonal / dofs : 1.0;
+    if (!(mean_diagonal > 0.0)) {
+      mean_diagonal = 1.0;
+    }
+    assembled_.assign(hessian_.valuePtr(), hessian_.valuePtr() + hessian_.nonZeros());
+    double base = shift > 0.0 ? shift * 0.1 : 0.0;
+    if (base < 1e-10 * mean_diagonal) {
+      base = 0.0;
+    }
+    const std::optional<double> accepted_shift =
+        factorize_shifted(fixed, rhs, base, mean_diagonal, stats.iterations == 0, stats);
+    if (!accepted_shift) {
+      break;
+    }
+    shift = *accepted_shift;
+    direction.setZero();
+    for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+      const int row = dof_index_[static_cast<std::size_t>(dof)];
+      if (row >= 0) {
+        direction(dof / 3, dof % 3) = step_[row];
+      }
+    }
+    double alpha = 1.0;
+    if (limiter != nullptr) {
+      alpha = std::min(1.0, limiter->max_step(x, direction, fixed));
+    }
+    const double slope = -step_.dot(rhs);  // g . d < 0
+    bool accepted = false;
+    for (int ls = 0; ls < settings_.max_line_search; ++ls) {
+      trial = x + alpha * direction;
+      const double trial_energy = evaluate(trial, fixed, Derivatives::value);
+      // The small absolute slack absorbs round-off in the energy sum near convergence.
+      const double slack = 1e-14 * (std::abs(energy) + 1.0);
+      if (trial_energy <= energy + settings_.armijo * alpha * slope + slack) {
+        accepted = true;
+        break;
+      }
+      alpha *= 0.5;
+    }
+    ++stats.iterations;
+    if (!accepted) {
+      break;
+    }
+    previous_ = x;
+    x = trial;
+    if (hook != nullptr) {
+      hook->after_iterate(previous_, x, fixed);
+    }
+  }
+  stats.analyses = analyses_ - analyses_before;
+  triangle_terms_ = nullptr;
+  vertex_terms_ = nullptr;
+  return stats;
+}
+
+}  // namespace thermoform::sim

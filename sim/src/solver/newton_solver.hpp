@@ -1,0 +1,127 @@
+#pragma once
+// Newton's method on the sum of the energy terms: per-element PSD Hessians,
+// a sparse LDL^T with the symbolic analysis done once, a backtracking line
+// search on the total energy, convergence on the force residual.
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <optional>
+#include <vector>
+
+#include "energies/bending_energy.hpp"
+#include "energies/energy.hpp"
+#include "solver/positive_ldlt.hpp"
+
+namespace thermoform::sim {
+
+struct NewtonSettings {
+  int max_iterations = 50;
+  double residual_tolerance_n = 1e-8;  ///< converged when every free vertex's net force is below this (N)
+  double armijo = 1e-4;
+  int max_line_search = 30;
+  int threads = 2;
+};
+
+struct NewtonStats {
+  bool converged = false;
+  int iterations = 0;       ///< Newton updates taken
+  int factorizations = 0;   ///< numeric LDL^T factorisations, including regularised retries
+  double residual_n = 0.0;  ///< max net force on a free vertex at exit (N)
+  double energy = 0.0;      ///< energy of the elements with a free corner at exit (N mm)
+  int analyses = 0;         ///< symbolic analyses in this solve (0 or 1: when the free set changed)
+};
+
+/// Bounds the step length along a search direction (e.g. so that no vertex can
+/// tunnel through the mold).
+class StepLimiter {
+ public:
+  virtual ~StepLimiter() = default;
+  /// Largest alpha in (0, 1] allowed for the step x + alpha * direction.
+  virtual double max_step(const Positions3& x, const Positions3& direction,
+                          const std::vector<char>& fixed) = 0;
+};
+
+/// Sees every accepted Newton iterate and may fix vertices (e.g. attach them
+/// to the mold). Returns true when it changed `x` or `fixed`.
+class IterateHook {
+ public:
+  virtual ~IterateHook() = default;
+  virtual bool after_iterate(const Positions3& previous, Positions3& x, std::vector<char>& fixed) = 0;
+};
+
+/// One solver per sheet mesh. The system holds the vertices free at the start
+/// of a solve; its sparsity pattern and symbolic factorisation are computed
+/// when that set changes (once per quasi-static step at most) and reused by
+/// every factorisation until then.
+class NewtonSolver {
+ public:
+  NewtonSolver(const Triangles& triangles, int vertex_count, NewtonSettings settings);
+
+  /// Minimises the sum of `triangle_terms` and `vertex_terms` over the vertices
+  /// with fixed[v] == 0, starting from and updating `x` (mm). Stops when the
+  /// force residual is below the tolerance or after max_iterations.
+  NewtonStats solve(Positions3& x, std::vector<char>& fixed,
+                    const std::vector<TriangleEnergy*>& triangle_terms,
+                    const std::vector<VertexEnergy*>& vertex_terms, StepLimiter* limiter = nullptr,
+                    IterateHook* hook = nullptr);
+
+  /// Adds a hinge bending term to every following solve (null: none). The
+  /// sparsity pattern then also couples the two vertices opposite each edge.
+  void set_bending(const BendingEnergy* bending);
+
+  [[nodiscard]] const NewtonSettings& settings() const { return settings_; }
+  /// Settings may change between solves (e.g. the tolerance per step).
+  NewtonSettings& settings() { return settings_; }
+
+ private:
+  double evaluate(const Positions3& x, const std::vector<char>& fixed, Derivatives what);
+  void rebuild(const std::vector<char>& fixed);
+  double max_residual(const std::vector<char>& fixed) const;
+  void apply_fixed(const std::vector<char>& fixed, double shift);
+  /// Factorises the assembled Hessian plus the smallest diagonal shift of the
+  /// climb that works and leaves the step in step_. Returns that shift, or
+  /// nothing when none does.
+  std::optional<double> factorize_shifted(const std::vector<char>& fixed, const Eigen::VectorXd& rhs,
+                                          double base, double mean_diagonal, bool first_iteration,
+                                          NewtonStats& stats);
+  bool try_shift(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double shift,
+                 NewtonStats& stats);
+
+  const Triangles& triangles_;
+  int vertex_count_;
+  NewtonSettings settings_;
+  const std::vector<TriangleEnergy*>* triangle_terms_ = nullptr;
+  const std::vector<VertexEnergy*>* vertex_terms_ = nullptr;
+
+  Eigen::SparseMatrix<double> hessian_;
+  std::vector<int> triangle_slots_;  // per triangle 81 value indices, row-major over the 9x9
+  std::vector<int> vertex_slots_;    // per vertex 9 value indices
+  const BendingEnergy* bending_ = nullptr;
+  std::vector<int> hinge_slots_;  // per hinge 144 value indices, row-major over the 12x12
+  std::vector<double> hinge_value_;
+  std::vector<Vector12d> hinge_gradient_;
+  std::vector<Matrix12d> hinge_hessian_;
+  std::vector<int> diagonal_slots_;  // per dof
+  std::vector<int> slot_row_;        // per nonzero, its row
+  std::vector<int> slot_col_;
+  std::vector<int> row_vertex_;      // per system row, its vertex
+  std::vector<int> dof_index_;       // per vertex dof, its system row or -1 (fixed)
+  std::vector<char> pattern_fixed_;  // the fixed set the pattern was built for
+  int analyses_ = 0;
+  std::vector<double> assembled_;
+  Eigen::VectorXd step_;
+  Eigen::VectorXd trial_step_;
+  int climb_hint_ = 0;  // shift index the last solve's first iteration needed
+  Positions3 previous_;
+  PositiveLdlt ldlt_;
+
+  std::vector<double> triangle_value_;
+  std::vector<Vector9d> triangle_gradient_;
+  std::vector<Matrix9d> triangle_hessian_;
+  std::vector<double> vertex_value_;
+  std::vector<Eigen::Vector3d> vertex_gradient_;
+  std::vector<Eigen::Matrix3d> vertex_hessian_;
+  Eigen::VectorXd gradient_;
+};
+
+}  // namespace thermoform::sim

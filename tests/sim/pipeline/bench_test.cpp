@@ -1,0 +1,66 @@
+// The bench table: the plan-stage columns follow the simulation's, one cell per header column.
+#include "thermoform/sim/bench.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace thermoform::sim {
+namespace {
+
+int cells(const std::string& line)
+{
+  return static_cast<int>(std::count(line.begin(), line.end(), '|')) - 1;
+}
+
+std::string line(const std::string& text, int index)
+{
+  std::size_t begin = 0;
+  for (int i = 0; i < index; ++i) {
+    begin = text.find('\n', begin) + 1;
+  }
+  return text.substr(begin, text.find('\n', begin) - begin);
+}
+
+BenchRow sample_row()
+{
+  BenchRow r;
+  r.triangles = 2450;
+  r.pockets_seconds = 0.006;
+  r.pockets_share = 0.0037;
+  r.pockets_raw = 33;
+  r.pockets_kept = 21;
+  r.max_area_ratio = 1.86;
+  r.pattern_dpi = {300, 600};
+  r.pattern_seconds = {0.166, 0.681};
+  r.pattern_width_px = {1299, 2598};
+  r.pattern_passes = {2, 2};
+  return r;
+}
+
+TEST(BenchTable, PlanStageColumnsMatchTheirCells)
+{
+  const BenchOptions bench;
+  const std::string header = bench_table_header(bench);
+  const std::string row = bench_table_row(sample_row(), bench);
+  EXPECT_EQ(cells(line(header, 0)), 19);
+  EXPECT_EQ(cells(line(header, 1)), 19);
+  EXPECT_EQ(cells(row), 19);
+  EXPECT_NE(header.find("pattern 600 dpi s (px, passes)"), std::string::npos);
+  EXPECT_NE(row.find("0.006 (0.37 %)"), std::string::npos) << row;
+  EXPECT_NE(row.find("0.681 (2598, 2)"), std::string::npos) << row;
+}
+
+TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
+{
+  BenchOptions bench;
+  bench.plan_stages = false;
+  const std::string header = bench_table_header(bench);
+  EXPECT_EQ(cells(line(header, 0)), 10);
+  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 10);
+  EXPECT_EQ(header.find("pattern"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace thermoform::sim
