@@ -22,6 +22,7 @@
 #include "thermoform/daemon_core/rpc_client.hpp"
 
 namespace td = thermoform::daemon_core;
+namespace tb = thermoform::base;
 namespace drv = thermoform::drivers;
 using Clock = std::chrono::steady_clock;
 
@@ -50,7 +51,7 @@ int bench_status(int clients, int calls, double interval_ms)
 {
   const auto dir = std::filesystem::temp_directory_path() / ("tf_bench_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  td::ScaledSteadyClock clock(1.0);
+  tb::SteadyClock clock;
   td::DriversMachinePort port(drv::open_default_mock_machine(clock));
   NoPlanner planner;
   td::DaemonConfig config;
@@ -108,12 +109,12 @@ int bench_status(int clients, int calls, double interval_ms)
 
 int bench_estop(int runs, double scan_period_ms)
 {
-  td::ScaledSteadyClock clock(1.0);
+  tb::SteadyClock clock;
   td::DriversMachinePort port(drv::open_default_mock_machine(clock));
   std::mutex mutex;
   std::atomic<std::int64_t> heater_off_ns{0};
   td::FormingEvents events;
-  events.output_changed = [&](const std::string& output, bool on, td::Clock::time_point) {
+  events.output_changed = [&](const std::string& output, bool on, tb::TimePoint) {
     if (output == "heater" && !on) {
       heater_off_ns = Clock::now().time_since_epoch().count();
     }

@@ -21,6 +21,7 @@
 #include "thermoform/drivers/device_config.hpp"
 
 namespace td = thermoform::daemon_core;
+namespace tb = thermoform::base;
 namespace drv = thermoform::drivers;
 
 namespace {
@@ -60,7 +61,8 @@ int main(int argc, char** argv)
 
   td::DaemonConfig config;
   std::unique_ptr<td::DriversMachinePort> port;
-  std::unique_ptr<td::ScaledSteadyClock> clock;
+  tb::SteadyClock steady;
+  std::unique_ptr<tb::ScaledClock> clock;
   try {
     config = td::load_config(config_path);
     if (time_scale != 0.0) {
@@ -75,7 +77,7 @@ int main(int argc, char** argv)
       throw std::runtime_error(config_path + ": profiles_dir: " +
                                (config.profiles_dir / "materials").string() + " is not a directory");
     }
-    clock = std::make_unique<td::ScaledSteadyClock>(config.time_scale);
+    clock = std::make_unique<tb::ScaledClock>(steady, config.time_scale);
     port = std::make_unique<td::DriversMachinePort>(drv::open_machine(devices, *clock));
     if (config.time_scale != 1.0 && !port->is_simulated()) {
       throw std::runtime_error(config_path + ": time_scale " + std::to_string(config.time_scale) +

@@ -25,7 +25,7 @@ std::int64_t unix_ms_now()
 }
 }  // namespace
 
-Daemon::Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const Clock& clock,
+Daemon::Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const base::Clock& clock,
                PlanningBackend& planner)
     : io_(io),
       config_(std::move(config)),
@@ -52,7 +52,7 @@ Daemon::~Daemon()
 FormingEvents Daemon::forming_events()
 {
   FormingEvents e;
-  e.output_changed = [this](const std::string& output, bool on, Clock::time_point at) {
+  e.output_changed = [this](const std::string& output, bool on, base::TimePoint at) {
     spdlog::info("{} {}{}", output, on ? "on" : "off",
                  controller_.job_id().empty() ? "" : fmt::format(" (job {})", controller_.job_id()));
     if (store_) {
@@ -72,7 +72,7 @@ FormingEvents Daemon::forming_events()
     notify_machine();
   };
   e.prompt = [this](const std::string& job, const std::string& step, const std::string& text,
-                    std::optional<Clock::time_point> deadline) {
+                    std::optional<base::TimePoint> deadline) {
     prompt_ = Json{{"id", job}, {"step", step}, {"text", text}, {"deadline_seconds", nullptr}};
     if (deadline) {
       const double seconds = std::chrono::duration<double>(*deadline - clock_.now()).count();

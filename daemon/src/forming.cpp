@@ -7,17 +7,6 @@
 
 namespace thermoform::daemon_core {
 
-namespace {
-double seconds_between(Clock::time_point from, Clock::time_point to)
-{
-  return std::chrono::duration<double>(to - from).count();
-}
-Clock::duration seconds(double s)
-{
-  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
-}
-}  // namespace
-
 const char* to_string(FormingStep step) noexcept
 {
   switch (step) {
@@ -37,7 +26,7 @@ const char* to_string(FormingStep step) noexcept
   return "unknown";
 }
 
-std::optional<std::string> SafetySupervisor::check(bool heater_on, Clock::time_point now)
+std::optional<std::string> SafetySupervisor::check(bool heater_on, base::TimePoint now)
 {
   if (!heater_on) {
     heater_on_since_.reset();
@@ -46,14 +35,14 @@ std::optional<std::string> SafetySupervisor::check(bool heater_on, Clock::time_p
   if (!heater_on_since_) {
     heater_on_since_ = now;
   }
-  const double on_seconds = seconds_between(*heater_on_since_, now);
+  const double on_seconds = base::to_seconds(now - *heater_on_since_);
   if (on_seconds > cap_seconds()) {
     return fmt::format("safety supervisor: heater on for {:.3f} s, cap {:.3f} s", on_seconds, cap_seconds());
   }
   return std::nullopt;
 }
 
-FormingController::FormingController(MachinePort& port, const Clock& clock, ClipLimits clip,
+FormingController::FormingController(MachinePort& port, const base::Clock& clock, ClipLimits clip,
                                      FormingEvents events, double prompt_timeout_seconds)
     : port_(port),
       clock_(clock),
@@ -240,7 +229,7 @@ std::optional<std::string> FormingController::start(const std::string& job_id, c
   job_id_ = job_id;
   recipe_ = recipe;
   enter(FormingStep::await_sheet);
-  step_deadline_ = step_started_ + seconds(prompt_timeout_seconds_);
+  step_deadline_ = step_started_ + base::from_seconds(prompt_timeout_seconds_);
   if (events_.prompt) {
     events_.prompt(job_id_, "sheet_loaded", "clamp the printed sheet in the clip, then confirm sheet_loaded",
                    step_deadline_);
@@ -271,7 +260,7 @@ std::optional<std::string> FormingController::confirm(const std::string& job_id,
       return fault_reason_;
     }
     enter(FormingStep::heating);
-    step_deadline_ = step_started_ + seconds(recipe_.heat_seconds);
+    step_deadline_ = step_started_ + base::from_seconds(recipe_.heat_seconds);
     return std::nullopt;
   }
   if (step_ == FormingStep::await_removal && step == "removed") {
@@ -309,10 +298,10 @@ std::optional<double> FormingController::remaining_seconds() const
   if (!step_deadline_ || step_ == FormingStep::await_sheet) {
     return std::nullopt;
   }
-  return std::max(0.0, seconds_between(clock_.now(), *step_deadline_));
+  return std::max(0.0, base::to_seconds(*step_deadline_ - clock_.now()));
 }
 
-std::optional<Clock::time_point> FormingController::next_deadline() const
+std::optional<base::TimePoint> FormingController::next_deadline() const
 {
   return step_deadline_;
 }
@@ -376,14 +365,14 @@ void FormingController::advance()
         }
         enter(FormingStep::transfer);
         transfer_raised_ = false;
-        step_deadline_ = step_started_ + seconds(recipe_.transfer_limit_seconds);
+        step_deadline_ = step_started_ + base::from_seconds(recipe_.transfer_limit_seconds);
         if (events_.prompt) {
           events_.prompt(job_id_, "transfer", "raise the clip, load the model container and lower the clip",
                          step_deadline_);
         }
         return;
       }
-      if (!inputs_.heater_on && seconds_between(step_started_, now) > 0.5) {
+      if (!inputs_.heater_on && base::to_seconds(now - step_started_) > 0.5) {
         fault("heater readback off while heating: the device cut it");
       }
       return;
@@ -401,7 +390,7 @@ void FormingController::advance()
           return;
         }
         enter(FormingStep::vacuum);
-        step_deadline_ = step_started_ + seconds(recipe_.vacuum_hold_seconds);
+        step_deadline_ = step_started_ + base::from_seconds(recipe_.vacuum_hold_seconds);
       }
       return;
     case FormingStep::vacuum:

@@ -28,12 +28,13 @@
 #include <thread>
 #include <vector>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/modbus_map.hpp"
 #include "thermoform/drivers/simulated_former.hpp"
 #include "thermoform/drivers/version.hpp"
 
 namespace td = thermoform::drivers;
+namespace tb = thermoform::base;
 namespace mm = thermoform::drivers::modbus_map;
 
 namespace {
@@ -72,7 +73,7 @@ struct LinkFaults {
 
 class Recorder {
  public:
-  Recorder(const std::string& path, const td::Clock& real, const td::ScaledClock& sim, double scale)
+  Recorder(const std::string& path, const tb::Clock& real, const tb::ScaledClock& sim, double scale)
       : real_(real), sim_(sim), scale_(scale), start_(real.now())
   {
     if (!path.empty()) {
@@ -91,18 +92,18 @@ class Recorder {
       return;
     }
     auto sim_since_start = e.at - start_;
-    auto real_at = start_ + std::chrono::duration_cast<td::Duration>(sim_since_start / scale_);
-    line(real_at, td::to_seconds(sim_since_start), e.kind, e.name, e.value, e.detail);
+    auto real_at = start_ + std::chrono::duration_cast<tb::Duration>(sim_since_start / scale_);
+    line(real_at, tb::to_seconds(sim_since_start), e.kind, e.name, e.value, e.detail);
   }
   void connection(const std::string& what, const std::string& detail)
   {
     if (enabled()) {
-      line(real_.now(), td::to_seconds(sim_.now() - start_), "connection", what, 0, detail);
+      line(real_.now(), tb::to_seconds(sim_.now() - start_), "connection", what, 0, detail);
     }
   }
 
  private:
-  void line(td::TimePoint real_at, double sim_s, const std::string& kind, const std::string& name,
+  void line(tb::TimePoint real_at, double sim_s, const std::string& kind, const std::string& name,
             double value, const std::string& detail)
   {
     double t_ms = std::chrono::duration<double, std::milli>(real_at.time_since_epoch()).count();
@@ -112,10 +113,10 @@ class Recorder {
          << '\n'
          << std::flush;
   }
-  const td::Clock& real_;
-  const td::ScaledClock& sim_;
+  const tb::Clock& real_;
+  const tb::ScaledClock& sim_;
   double scale_;
-  td::TimePoint start_;
+  tb::TimePoint start_;
   std::ofstream out_;
 };
 
@@ -235,8 +236,8 @@ std::string handle_command(const std::string& line, td::SimulatedFormer& former,
 
 int run(const Options& opt)
 {
-  td::SteadyClock real;
-  td::ScaledClock sim(real, opt.time_scale);
+  tb::SteadyClock real;
+  tb::ScaledClock sim(real, opt.time_scale);
   td::OperatorBehaviour behaviour = opt.behaviour;
   behaviour.mode = opt.operator_mode == "auto" ? td::OperatorBehaviour::Mode::automatic
                                                : td::OperatorBehaviour::Mode::prompted;

@@ -16,10 +16,12 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/device_config.hpp"
 #include "thermoform/drivers/machine_io.hpp"
 
 namespace td = thermoform::drivers;
+namespace tb = thermoform::base;
 
 namespace {
 
@@ -121,7 +123,7 @@ int main(int argc, char** argv)
           "sheet_temp_c": {{"device": "io", "input_register": 3, "scale": 0.1, "signed": true, "absent_value": 32768}}}}}})",
                   host, port),
       "<bench config>");
-  td::SteadyClock clock;
+  tb::SteadyClock clock;
   auto io = td::open_machine(config, clock);
 
   // A scan reads coils, discrete inputs and input registers (3 requests); the full cycle also refreshes

@@ -5,7 +5,7 @@
 namespace thermoform::drivers::detail {
 
 BoundMachine::BoundMachine(const DeviceConfig& config, std::map<std::string, std::unique_ptr<Device>> devices,
-                           const Clock& clock)
+                           const base::Clock& clock)
     : config_(config), devices_(std::move(devices)), clock_(clock)
 {
   for (const auto& b : config_.signals) {
@@ -74,7 +74,7 @@ Result<InputSnapshot> BoundMachine::scan()
     snap.watchdog_tripped = safety->watchdog_tripped;
     snap.pulse_limit_reached = safety->pulse_limit_reached;
   } else {
-    snap.heater_pulse_seconds = heater_commanded_ ? to_seconds(snap.at - pulse_start_) : 0.0;
+    snap.heater_pulse_seconds = heater_commanded_ ? base::to_seconds(snap.at - pulse_start_) : 0.0;
     if (heater_commanded_ && host_pulse_limit_ && host_pulse_limit_->count() > 0 &&
         snap.at - pulse_start_ >= *host_pulse_limit_) {
       host_pulse_limit_reached_ = true;
@@ -131,7 +131,7 @@ Status BoundMachine::set_output(Signal signal, bool on)
   return {};
 }
 
-Status BoundMachine::arm_heater_pulse_limit(Duration limit)
+Status BoundMachine::arm_heater_pulse_limit(base::Duration limit)
 {
   Device& dev = device_of(Signal::heater);
   if (limit.count() < 0) {

@@ -12,11 +12,11 @@ namespace thermoform::drivers::detail {
 class BoundMachine final : public MachineIo {
  public:
   BoundMachine(const DeviceConfig& config, std::map<std::string, std::unique_ptr<Device>> devices,
-               const Clock& clock);
+               const base::Clock& clock);
   Result<InputSnapshot> scan() override;
   Status set_heater(bool on) override { return set_output(Signal::heater, on); }
   Status set_pump(bool on) override { return set_output(Signal::pump, on); }
-  Status arm_heater_pulse_limit(Duration limit) override;
+  Status arm_heater_pulse_limit(base::Duration limit) override;
   Status clear_latched_faults() override;
   Status all_off() override;
   [[nodiscard]] ConnectionState connection() const override;
@@ -33,11 +33,11 @@ class BoundMachine final : public MachineIo {
 
   DeviceConfig config_;
   std::map<std::string, std::unique_ptr<Device>> devices_;
-  const Clock& clock_;
+  const base::Clock& clock_;
   bool heater_commanded_ = false, pump_commanded_ = false;
   // Host-side pulse limit, for heater devices without one of their own (GPIO).
-  TimePoint pulse_start_{};
-  std::optional<Duration> host_pulse_limit_;
+  base::TimePoint pulse_start_{};
+  std::optional<base::Duration> host_pulse_limit_;
   bool host_pulse_limit_reached_ = false;
   InputSnapshot last_{};
 };

@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/device_config.hpp"
 #include "thermoform/drivers/machine_io.hpp"
 #include "thermoform/drivers/result.hpp"
@@ -38,7 +38,7 @@ class Device {
   virtual Status write(const SignalBinding& binding, bool on) = 0;
   /// nullopt if the device has no safety features (then the host tracks the pulse itself).
   [[nodiscard]] virtual std::optional<DeviceSafety> safety() const { return std::nullopt; }
-  virtual Status arm_pulse_limit(Duration limit)
+  virtual Status arm_pulse_limit(base::Duration limit)
   {
     (void)limit;
     return Error::make(describe(), "", ErrorCode::unsupported, "no device-side heater pulse limit");

@@ -95,7 +95,7 @@ class ObjectReader {
     }
     return v.get<bool>();
   }
-  Duration millis(const std::string& key, Duration fallback, int min_ms, int max_ms)
+  base::Duration millis(const std::string& key, base::Duration fallback, int min_ms, int max_ms)
   {
     auto fb = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(fallback).count());
     return std::chrono::milliseconds(integer(key, fb, min_ms, max_ms));

@@ -33,7 +33,7 @@ std::string former_state_json(const FormerState& s)
       s.heater_commanded, s.pump_commanded, s.heater_relay, s.clip_height_mm, s.container_present,
       s.estop_pressed, s.sheet_temp_c, s.vacuum_kpa, s.heater_pulse_seconds, s.status_bits,
       std::chrono::duration_cast<std::chrono::milliseconds>(s.watchdog_timeout).count(),
-      to_seconds(s.pulse_limit), s.operator_busy);
+      base::to_seconds(s.pulse_limit), s.operator_busy);
 }
 
 std::optional<std::string> apply_former_command(SimulatedFormer& former, const std::string& line)

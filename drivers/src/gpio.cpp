@@ -8,7 +8,7 @@
 
 namespace thermoform::drivers {
 
-bool Debouncer::update(bool raw, TimePoint now)
+bool Debouncer::update(bool raw, base::TimePoint now)
 {
   if (!initialized_) {
     initialized_ = true;
@@ -95,7 +95,7 @@ Result<std::unique_ptr<GpioLines>> open_gpiod_lines(const DeviceSpec& spec)
   }
 }
 
-GpioBank::GpioBank(const DeviceSpec& spec, const Clock& clock, GpioOpener opener)
+GpioBank::GpioBank(const DeviceSpec& spec, const base::Clock& clock, GpioOpener opener)
     : spec_(spec), clock_(clock), opener_(std::move(opener)), backoff_(spec.reconnect_min)
 {
   next_attempt_ = clock_.now();
@@ -211,7 +211,7 @@ namespace {
 
 class GpioDevice final : public Device {
  public:
-  GpioDevice(const DeviceSpec& spec, const Clock& clock, GpioOpener opener)
+  GpioDevice(const DeviceSpec& spec, const base::Clock& clock, GpioOpener opener)
       : bank_(spec, clock, std::move(opener))
   {
   }
@@ -243,7 +243,8 @@ class GpioDevice final : public Device {
 
 }  // namespace
 
-std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const Clock& clock, const GpioOpener& opener)
+std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const base::Clock& clock,
+                                         const GpioOpener& opener)
 {
   return std::make_unique<GpioDevice>(spec, clock, opener ? opener : GpioOpener(open_gpiod_lines));
 }

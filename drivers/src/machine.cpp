@@ -11,16 +11,16 @@
 namespace thermoform::drivers {
 
 namespace detail {
-std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const Clock& clock,
+std::unique_ptr<Device> make_gpio_device(const DeviceSpec& spec, const base::Clock& clock,
                                          const GpioOpener& opener);
-std::unique_ptr<Device> make_serial_clip_device(const DeviceSpec& spec, const Clock& clock);
+std::unique_ptr<Device> make_serial_clip_device(const DeviceSpec& spec, const base::Clock& clock);
 }  // namespace detail
 
 namespace {
 
 class MockMachineImpl final : public MockMachine {
  public:
-  MockMachineImpl(const DeviceConfig& config, const Clock& clock)
+  MockMachineImpl(const DeviceConfig& config, const base::Clock& clock)
   {
     const DeviceSpec& spec = config.devices.front();
     former_ = std::make_unique<SimulatedFormer>(clock, spec.former, spec.operator_behaviour);
@@ -33,7 +33,10 @@ class MockMachineImpl final : public MockMachine {
   Result<InputSnapshot> scan() override { return machine_->scan(); }
   Status set_heater(bool on) override { return machine_->set_heater(on); }
   Status set_pump(bool on) override { return machine_->set_pump(on); }
-  Status arm_heater_pulse_limit(Duration limit) override { return machine_->arm_heater_pulse_limit(limit); }
+  Status arm_heater_pulse_limit(base::Duration limit) override
+  {
+    return machine_->arm_heater_pulse_limit(limit);
+  }
   Status clear_latched_faults() override { return machine_->clear_latched_faults(); }
   Status all_off() override { return machine_->all_off(); }
   [[nodiscard]] ConnectionState connection() const override { return machine_->connection(); }
@@ -69,7 +72,7 @@ constexpr const char* default_mock_config = R"({
 
 }  // namespace
 
-std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config, const Clock& clock)
+std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config, const base::Clock& clock)
 {
   if (config.devices.size() != 1 || config.devices.front().driver != DriverKind::mock) {
     throw ConfigError(fmt::format("{}: devices: a mock machine needs exactly one device with driver \"mock\"",
@@ -78,7 +81,7 @@ std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config, const
   return std::make_unique<MockMachineImpl>(config, clock);
 }
 
-std::unique_ptr<MockMachine> open_default_mock_machine(const Clock& clock, FormerParams params,
+std::unique_ptr<MockMachine> open_default_mock_machine(const base::Clock& clock, FormerParams params,
                                                        OperatorBehaviour behaviour)
 {
   DeviceConfig config = parse_device_config(default_mock_config, "<default mock config>");
@@ -87,12 +90,12 @@ std::unique_ptr<MockMachine> open_default_mock_machine(const Clock& clock, Forme
   return open_mock_machine(config, clock);
 }
 
-std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock)
+std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const base::Clock& clock)
 {
   return open_machine(config, clock, GpioOpener(open_gpiod_lines));
 }
 
-std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock,
+std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const base::Clock& clock,
                                         const GpioOpener& gpio_opener)
 {
   for (const auto& d : config.devices) {

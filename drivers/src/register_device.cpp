@@ -43,7 +43,7 @@ std::string address_label(const SignalBinding& b)
 }
 
 RegisterDevice::RegisterDevice(const DeviceSpec& spec, std::unique_ptr<RegisterTransport> transport,
-                               const Clock& clock)
+                               const base::Clock& clock)
     : spec_(spec), transport_(std::move(transport)), clock_(clock), backoff_(spec.reconnect_min)
 {
   description_ = transport_->describe();
@@ -203,7 +203,7 @@ Status RegisterDevice::write(const SignalBinding& b, bool on)
   return {};
 }
 
-Status RegisterDevice::arm_pulse_limit(Duration limit)
+Status RegisterDevice::arm_pulse_limit(base::Duration limit)
 {
   armed_limit_ = limit;
   if (!open_) {

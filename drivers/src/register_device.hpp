@@ -12,7 +12,8 @@ namespace thermoform::drivers::detail {
 
 class RegisterDevice final : public Device {
  public:
-  RegisterDevice(const DeviceSpec& spec, std::unique_ptr<RegisterTransport> transport, const Clock& clock);
+  RegisterDevice(const DeviceSpec& spec, std::unique_ptr<RegisterTransport> transport,
+                 const base::Clock& clock);
   ~RegisterDevice() override;
   [[nodiscard]] std::string describe() const override { return description_; }
   void bind(const SignalBinding& binding) override;
@@ -20,7 +21,7 @@ class RegisterDevice final : public Device {
   [[nodiscard]] Result<std::optional<double>> value(const SignalBinding& binding) const override;
   Status write(const SignalBinding& binding, bool on) override;
   [[nodiscard]] std::optional<DeviceSafety> safety() const override { return safety_; }
-  Status arm_pulse_limit(Duration limit) override;
+  Status arm_pulse_limit(base::Duration limit) override;
   Status clear_latches() override;
   [[nodiscard]] ConnectionState connection() const override { return state_; }
   RegisterTransport& transport() { return *transport_; }
@@ -41,13 +42,13 @@ class RegisterDevice final : public Device {
 
   DeviceSpec spec_;
   std::unique_ptr<RegisterTransport> transport_;
-  const Clock& clock_;
+  const base::Clock& clock_;
   std::string description_;
   ConnectionState state_ = ConnectionState::disconnected;
   bool open_ = false;
-  TimePoint next_attempt_{};
-  Duration backoff_;
-  std::optional<Duration> armed_limit_;
+  base::TimePoint next_attempt_{};
+  base::Duration backoff_;
+  std::optional<base::Duration> armed_limit_;
   bool valid_ = false;  ///< the cached values come from a successful refresh
   Range coils_, inputs_, registers_;
   std::vector<std::uint8_t> coil_values_, input_values_;

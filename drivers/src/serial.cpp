@@ -105,7 +105,7 @@ std::optional<double> parse_clip_line(std::string_view line, std::string* proble
   return mm;
 }
 
-SerialClipSensor::SerialClipSensor(const DeviceSpec& spec, const Clock& clock)
+SerialClipSensor::SerialClipSensor(const DeviceSpec& spec, const base::Clock& clock)
     : spec_(spec), clock_(clock), backoff_(spec.reconnect_min)
 {
   next_attempt_ = clock_.now();
@@ -249,7 +249,7 @@ namespace {
 
 class SerialClipDevice final : public Device {
  public:
-  SerialClipDevice(const DeviceSpec& spec, const Clock& clock) : sensor_(spec, clock) {}
+  SerialClipDevice(const DeviceSpec& spec, const base::Clock& clock) : sensor_(spec, clock) {}
   [[nodiscard]] std::string describe() const override { return sensor_.describe(); }
   void bind(const SignalBinding& /*binding*/) override {}
   Status refresh() override { return sensor_.poll(); }
@@ -273,7 +273,7 @@ class SerialClipDevice final : public Device {
 
 }  // namespace
 
-std::unique_ptr<Device> make_serial_clip_device(const DeviceSpec& spec, const Clock& clock)
+std::unique_ptr<Device> make_serial_clip_device(const DeviceSpec& spec, const base::Clock& clock)
 {
   return std::make_unique<SerialClipDevice>(spec, clock);
 }

@@ -61,7 +61,7 @@ bool SimulatedOperator::busy() const
   return !former_.plan_.empty();
 }
 
-SimulatedFormer::SimulatedFormer(const Clock& clock, FormerParams params, OperatorBehaviour behaviour)
+SimulatedFormer::SimulatedFormer(const base::Clock& clock, FormerParams params, OperatorBehaviour behaviour)
     : clock_(clock), params_(params), behaviour_(behaviour), operator_(*this)
 {
   last_ = clock_.now();
@@ -77,7 +77,7 @@ void SimulatedFormer::set_event_sink(std::function<void(const FormerEvent&)> sin
   sink_ = std::move(sink);
 }
 
-void SimulatedFormer::emit_locked(TimePoint at, const char* kind, const std::string& name, double value,
+void SimulatedFormer::emit_locked(base::TimePoint at, const char* kind, const std::string& name, double value,
                                   const std::string& detail)
 {
   if (sink_) {
@@ -106,7 +106,7 @@ double SimulatedFormer::reported_clip_mm_locked() const
   return frozen_clip_mm_.value_or(clip_mm_);
 }
 
-void SimulatedFormer::plan_locked(OperatorAction action, TimePoint now, bool observed)
+void SimulatedFormer::plan_locked(OperatorAction action, base::TimePoint now, bool observed)
 {
   const char* name = operator_action_name(action);
   if (behaviour_.never_comes) {
@@ -150,12 +150,12 @@ void SimulatedFormer::plan_locked(OperatorAction action, TimePoint now, bool obs
   plan_.push_back(Step{Step::Kind::done, 0, 0, false, name});
 }
 
-void SimulatedFormer::set_heater_locked(bool on, TimePoint at, const std::string& why)
+void SimulatedFormer::set_heater_locked(bool on, base::TimePoint at, const std::string& why)
 {
   if (on == heater_commanded_) {
     return;
   }
-  double pulse_seconds = heater_commanded_ ? to_seconds(at - pulse_start_) : 0.0;
+  double pulse_seconds = heater_commanded_ ? base::to_seconds(at - pulse_start_) : 0.0;
   heater_commanded_ = on;
   emit_locked(at, "output", "heater", on ? 1 : 0, why);
   if (on) {
@@ -181,7 +181,7 @@ void SimulatedFormer::set_heater_locked(bool on, TimePoint at, const std::string
   }
 }
 
-void SimulatedFormer::set_pump_locked(bool on, TimePoint at, const std::string& why)
+void SimulatedFormer::set_pump_locked(bool on, base::TimePoint at, const std::string& why)
 {
   if (on == pump_commanded_) {
     return;
@@ -197,9 +197,9 @@ void SimulatedFormer::set_pump_locked(bool on, TimePoint at, const std::string& 
   }
 }
 
-void SimulatedFormer::advance_continuous_locked(TimePoint from, TimePoint to)
+void SimulatedFormer::advance_continuous_locked(base::TimePoint from, base::TimePoint to)
 {
-  double dt = to_seconds(to - from);
+  double dt = base::to_seconds(to - from);
   if (dt <= 0) {
     return;
   }
@@ -213,20 +213,20 @@ void SimulatedFormer::advance_continuous_locked(TimePoint from, TimePoint to)
                                  std::exp(-dt / std::max(1e-3, params_.vacuum_time_constant_seconds));
   if (!plan_.empty() && plan_.front().kind == Step::Kind::move_clip) {
     double total = step_duration_locked(plan_.front());
-    double done = to_seconds(to - step_started_);
+    double done = base::to_seconds(to - step_started_);
     double target = std::clamp(plan_.front().target_mm, 0.0, params_.clip_travel_mm);
     double frac = total <= 0 ? 1.0 : std::clamp(done / total, 0.0, 1.0);
     clip_mm_ = step_start_clip_mm_ + (target - step_start_clip_mm_) * frac;
   }
 }
 
-void SimulatedFormer::advance_locked(TimePoint now)
+void SimulatedFormer::advance_locked(base::TimePoint now)
 {
   while (true) {
-    TimePoint next = TimePoint::max();
+    base::TimePoint next = base::TimePoint::max();
     enum class Ev { none, step, watchdog, pulse } ev = Ev::none;
     if (!plan_.empty()) {
-      next = step_started_ + from_seconds(step_duration_locked(plan_.front()));
+      next = step_started_ + base::from_seconds(step_duration_locked(plan_.front()));
       ev = Ev::step;
     }
     if (watchdog_timeout_.count() > 0 && (status_ & mm::status_watchdog_tripped) == 0) {
@@ -274,7 +274,7 @@ void SimulatedFormer::advance_locked(TimePoint now)
         break;
       case Ev::pulse:
         status_ |= mm::status_pulse_limit_reached;
-        emit_locked(next, "fault", "pulse_limit_reached", to_seconds(pulse_limit_), "");
+        emit_locked(next, "fault", "pulse_limit_reached", base::to_seconds(pulse_limit_), "");
         set_heater_locked(false, next, "pulse_limit");
         break;
       case Ev::none:
@@ -287,7 +287,7 @@ void SimulatedFormer::advance_locked(TimePoint now)
   }
 }
 
-void SimulatedFormer::host_request_locked(TimePoint now)
+void SimulatedFormer::host_request_locked(base::TimePoint now)
 {
   advance_locked(now);
   last_request_ = now;
@@ -349,7 +349,7 @@ int SimulatedFormer::read_input_registers(int address, int count, std::uint16_t*
         words[i] = to_word(reported_clip_mm_locked(), 10.0);
         break;
       case mm::register_heater_pulse:
-        words[i] = heater_commanded_ ? to_word(to_seconds(now - pulse_start_), 10.0) : 0;
+        words[i] = heater_commanded_ ? to_word(base::to_seconds(now - pulse_start_), 10.0) : 0;
         break;
       case mm::register_status:
         words[i] = status_;
@@ -468,7 +468,7 @@ FormerState SimulatedFormer::state()
   s.estop_pressed = estop_;
   s.sheet_temp_c = sheet_temp_c_;
   s.vacuum_kpa = vacuum_kpa_;
-  s.heater_pulse_seconds = heater_commanded_ ? to_seconds(now - pulse_start_) : 0.0;
+  s.heater_pulse_seconds = heater_commanded_ ? base::to_seconds(now - pulse_start_) : 0.0;
   s.status_bits = status_;
   s.watchdog_timeout = watchdog_timeout_;
   s.pulse_limit = pulse_limit_;

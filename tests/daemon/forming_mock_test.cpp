@@ -6,16 +6,17 @@
 #include "thermoform/daemon_core/forming.hpp"
 
 using namespace thermoform::daemon_core;
+namespace base = thermoform::base;
 namespace drv = thermoform::drivers;
 using namespace std::chrono_literals;
 
 namespace {
 
 struct MockRun {
-  ManualClock clock;
+  base::VirtualClock clock;
   std::unique_ptr<DriversMachinePort> port;
   std::vector<std::pair<std::string, bool>> outputs;
-  std::vector<Clock::time_point> heater_times;
+  std::vector<base::TimePoint> heater_times;
   std::optional<FormingEnd> end;
   std::string reason;
   std::unique_ptr<FormingController> controller;
@@ -24,7 +25,7 @@ struct MockRun {
   {
     port = std::make_unique<DriversMachinePort>(drv::open_default_mock_machine(clock, {}, behaviour));
     FormingEvents e;
-    e.output_changed = [this](const std::string& o, bool on, Clock::time_point at) {
+    e.output_changed = [this](const std::string& o, bool on, base::TimePoint at) {
       outputs.emplace_back(o, on);
       if (o == "heater") {
         heater_times.push_back(at);
@@ -48,7 +49,7 @@ struct MockRun {
   }
 
   /// Scans at 50 Hz, waking early for the sequencer's deadlines, as the daemon's loop does.
-  void run_for(Clock::duration span)
+  void run_for(base::Duration span)
   {
     const auto until = clock.now() + span;
     while (clock.now() < until) {
@@ -81,7 +82,7 @@ TEST(FormingOnMock, FullRecipeWithTheSimulatedOperator)
   ASSERT_TRUE(run.end);
   EXPECT_EQ(*run.end, FormingEnd::done) << run.reason;
   ASSERT_EQ(run.heater_times.size(), 2U);
-  EXPECT_EQ(run.heater_times[1] - run.heater_times[0], std::chrono::duration_cast<Clock::duration>(300s));
+  EXPECT_EQ(run.heater_times[1] - run.heater_times[0], std::chrono::duration_cast<base::Duration>(300s));
   auto& former = run.port->mock()->former();
   EXPECT_FALSE(former.state().heater_relay);
   EXPECT_FALSE(former.state().pump_relay);

@@ -9,6 +9,7 @@
 #include "support/fake_machine.hpp"
 
 using namespace thermoform::daemon_core;
+namespace base = thermoform::base;
 using thermoform::daemon_core::testing::FakeMachine;
 using namespace std::chrono_literals;
 
@@ -17,13 +18,13 @@ namespace {
 struct OutputChange {
   std::string output;
   bool on;
-  Clock::time_point at;
+  base::TimePoint at;
 };
 
 class Forming : public ::testing::Test {
  protected:
   FakeMachine machine;
-  ManualClock clock;
+  base::VirtualClock clock;
   std::vector<OutputChange> changes;
   std::vector<std::string> prompts;
   std::optional<FormingEnd> end;
@@ -34,11 +35,11 @@ class Forming : public ::testing::Test {
   FormingEvents events()
   {
     FormingEvents e;
-    e.output_changed = [this](const std::string& o, bool on, Clock::time_point at) {
+    e.output_changed = [this](const std::string& o, bool on, base::TimePoint at) {
       changes.push_back({o, on, at});
     };
     e.prompt = [this](const std::string&, const std::string& step, const std::string&,
-                      std::optional<Clock::time_point>) { prompts.push_back(step); };
+                      std::optional<base::TimePoint>) { prompts.push_back(step); };
     e.finished = [this](const std::string&, FormingEnd how, const std::string& why) {
       end = how;
       end_reason = why;
@@ -46,11 +47,11 @@ class Forming : public ::testing::Test {
     return e;
   }
 
-  void run_for(Clock::duration span, Clock::duration scan = 10ms)
+  void run_for(base::Duration span, base::Duration scan = 10ms)
   {
     const auto until = clock.now() + span;
     while (clock.now() < until) {
-      clock.advance(std::min<Clock::duration>(scan, until - clock.now()));
+      clock.advance(std::min<base::Duration>(scan, until - clock.now()));
       controller.tick();
     }
   }
@@ -100,7 +101,7 @@ class Forming : public ::testing::Test {
 
   double heater_on_seconds() const
   {
-    std::optional<Clock::time_point> on;
+    std::optional<base::TimePoint> on;
     double total = 0;
     for (const auto& c : changes) {
       if (c.output != "heater") {
@@ -381,7 +382,7 @@ TEST_F(Forming, ConfirmAndCancelCheckJobAndStep)
 TEST(SafetySupervisor, CapsTheHeaterAtHeatSecondsPlusOneWhateverTheSequencerDoes)
 {
   SafetySupervisor supervisor;
-  const Clock::time_point t0{};
+  const base::TimePoint t0{};
   supervisor.allow_heating(300.0);
   EXPECT_FALSE(supervisor.check(true, t0));
   EXPECT_FALSE(supervisor.check(true, t0 + 301s));

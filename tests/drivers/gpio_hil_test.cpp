@@ -57,7 +57,7 @@ TEST(GpioSim, OutputsDriveAndInputsFollowTheSimulatedPull)
         << "no /dev/gpiochip* from gpio-sim here (needs the gpio-sim kernel module and a configfs bank "
            "with 2+ lines, as root)";
   }
-  VirtualClock clock;
+  base::VirtualClock clock;
   DeviceSpec spec;
   spec.driver = DriverKind::gpio;
   spec.chip = *chip;

@@ -90,7 +90,7 @@ DeviceSpec gpio_spec()
 TEST(Debouncer, ChangesOnlyAfterTheLevelHeldForTheDebounceTime)
 {
   Debouncer d(20ms);
-  TimePoint t{};
+  base::TimePoint t{};
   EXPECT_FALSE(d.update(false, t));
   EXPECT_FALSE(d.update(true, t + 5ms));    // bounce
   EXPECT_FALSE(d.update(false, t + 10ms));  // back: pending cleared
@@ -104,7 +104,7 @@ TEST(Debouncer, ChangesOnlyAfterTheLevelHeldForTheDebounceTime)
 TEST(GpioBank, ActiveLowOutputsStartOffAndSwitch)
 {
   FakeChip chip;
-  VirtualClock clock;
+  base::VirtualClock clock;
   GpioBank bank(gpio_spec(), clock, fake_opener(chip));
   bank.add_output(17, true, "heater");
   bank.add_output(27, false, "pump");
@@ -126,7 +126,7 @@ TEST(GpioBank, ActiveLowOutputsStartOffAndSwitch)
 TEST(GpioBank, InputsAreDebouncedAndActiveLowInverted)
 {
   FakeChip chip;
-  VirtualClock clock;
+  base::VirtualClock clock;
   GpioBank bank(gpio_spec(), clock, fake_opener(chip));
   bank.add_input(22, true, "estop");  // the button pulls the line low when pressed
   chip.level[22] = true;
@@ -149,7 +149,7 @@ TEST(GpioBank, MissingChipIsDisconnectedAndRetriedWithBackoff)
 {
   FakeChip chip;
   chip.fail_open = true;
-  VirtualClock clock;
+  base::VirtualClock clock;
   GpioBank bank(gpio_spec(), clock, fake_opener(chip));
   bank.add_output(17, false, "heater");
   auto s = bank.refresh();
@@ -167,7 +167,7 @@ TEST(GpioBank, MissingChipIsDisconnectedAndRetriedWithBackoff)
 TEST(GpioBank, ALineFailureNamesTheLineAndReRequests)
 {
   FakeChip chip;
-  VirtualClock clock;
+  base::VirtualClock clock;
   GpioBank bank(gpio_spec(), clock, fake_opener(chip));
   bank.add_output(17, true, "heater");
   bank.add_input(23, false, "container_present");

@@ -18,15 +18,15 @@ class MockBackend final : public ContractBackend {
     machine_->machine_operator().set_behaviour(b);
   }
   MachineIo& io() override { return *machine_; }
-  void elapse(Duration simulated) override { clock_.advance(simulated); }
+  void elapse(base::Duration simulated) override { clock_.advance(simulated); }
   std::string control(const std::string& command) override
   {
     return apply_former_command(machine_->former(), command).value_or("error: not a mock command");
   }
-  Duration watchdog_timeout() const override { return std::chrono::milliseconds(1000); }
+  base::Duration watchdog_timeout() const override { return std::chrono::milliseconds(1000); }
 
  private:
-  VirtualClock clock_;
+  base::VirtualClock clock_;
   std::unique_ptr<MockMachine> machine_;
 };
 

@@ -14,7 +14,7 @@ using namespace std::chrono_literals;
 
 TEST(MockMachine, DroppedLinkFailsFastThenReconnectsWithBackoff)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   EXPECT_EQ(m->connection(), ConnectionState::disconnected);  // lazy: not yet connected
   ASSERT_TRUE(m->scan().ok());
@@ -40,7 +40,7 @@ TEST(MockMachine, DroppedLinkFailsFastThenReconnectsWithBackoff)
 
 TEST(MockMachine, UnansweringDeviceTimesOutAndRecovers)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   ASSERT_TRUE(m->scan().ok());
   m->set_answering(false);
@@ -56,11 +56,11 @@ TEST(MockMachine, UnansweringDeviceTimesOutAndRecovers)
 
 TEST(MockMachine, BackoffDoublesUpToTheMaximum)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   m->drop_link();
   auto t0 = clock.now();
-  std::vector<Duration> attempts;
+  std::vector<base::Duration> attempts;
   // Poll every 10 ms for 20 s; record when a connect attempt was really made (message differs).
   for (int i = 0; i < 2000; ++i) {
     auto r = m->scan();
@@ -80,7 +80,7 @@ TEST(MockMachine, BackoffDoublesUpToTheMaximum)
 
 TEST(MockMachine, WatchdogIsWrittenOnConnect)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   ASSERT_TRUE(m->scan().ok());
   EXPECT_EQ(m->former().state().watchdog_timeout, 1000ms);
@@ -91,7 +91,7 @@ TEST(MockMachine, WatchdogIsWrittenOnConnect)
 
 TEST(MockMachine, ArmedPulseLimitSurvivesAReconnect)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   ASSERT_TRUE(m->arm_heater_pulse_limit(5s).ok());
   ASSERT_TRUE(m->former().write_register(1, 0) == 0);  // as if the device had rebooted
@@ -105,7 +105,7 @@ TEST(MockMachine, ArmedPulseLimitSurvivesAReconnect)
 
 TEST(MockMachine, FullJobWithTheAutomaticOperator)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   OperatorBehaviour b;
   b.mode = OperatorBehaviour::Mode::automatic;
   auto m = open_default_mock_machine(clock, {}, b);
@@ -139,7 +139,7 @@ TEST(MockMachine, FullJobWithTheAutomaticOperator)
 
 TEST(MockMachine, DescribeNamesTheMachineAndDevice)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   EXPECT_EQ(m->describe(), "mock former: mock");
   EXPECT_TRUE(m->has(Signal::vacuum_kpa));
@@ -148,7 +148,7 @@ TEST(MockMachine, DescribeNamesTheMachineAndDevice)
 
 TEST(MockMachine, OpenMachineReturnsAMockForAMockConfig)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto io = open_machine(load_device_config(THERMOFORM_SOURCE_DIR "/config/devices/mock.json"), clock);
   EXPECT_NE(dynamic_cast<MockMachine*>(io.get()), nullptr);
 }
@@ -163,7 +163,7 @@ namespace {
 // from another; run under -fsanitize=thread this checks the locking.
 TEST(MockMachine, ScanLoopAndTestThreadMayRunConcurrently)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   auto m = open_default_mock_machine(clock);
   std::atomic<bool> done{false};
   std::atomic<bool> scanning{false};

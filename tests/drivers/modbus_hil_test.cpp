@@ -48,7 +48,7 @@ int next_record_number = 0;
 /// Real-time mockdev (time scale 1) with a record file, over TCP.
 class RealTime : public ::testing::Test {
  protected:
-  void start(Duration watchdog, std::vector<std::string> extra = {})
+  void start(base::Duration watchdog, std::vector<std::string> extra = {})
   {
     record_ =
         std::filesystem::temp_directory_path() / ("thermoform-record-" + std::to_string(getpid()) + "-" +
@@ -235,7 +235,7 @@ TEST(ModbusErrors, NobodyListeningFailsFastAsDisconnected)
     c.devices[0].port = m.port();
     m.process().stop();
   }
-  SteadyClock clock;
+  base::SteadyClock clock;
   auto io = open_machine(c, clock);
   auto t0 = Clock::now();
   auto r = io->scan();
@@ -253,7 +253,7 @@ TEST(ModbusErrors, RtuDeviceThatDoesNotExistIsAnError)
 {
   DeviceConfig c = load_device_config(THERMOFORM_SOURCE_DIR "/config/devices/modbus-rtu.json");
   c.devices[0].serial_port = "/nonexistent/ttyUSB9";
-  SteadyClock clock;
+  base::SteadyClock clock;
   auto io = open_machine(c, clock);
   auto r = io->scan();
   ASSERT_FALSE(r.ok());

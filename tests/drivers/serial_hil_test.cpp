@@ -60,7 +60,7 @@ class SerialSensor : public ::testing::Test {
   std::unique_ptr<PtyPair> pty_;
   int fd_ = -1;
   DeviceSpec spec_;
-  SteadyClock clock_;
+  base::SteadyClock clock_;
 };
 
 TEST_F(SerialSensor, StreamsHeightsIgnoresBadLinesAndGoesStale)

@@ -41,7 +41,7 @@ TEST(SerialPorts, ListingWorksEvenWithNoPorts)
 
 TEST(SerialClipSensor, MissingPortIsDisconnectedWithBackoff)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   DeviceSpec spec;
   spec.driver = DriverKind::serial_clip_sensor;
   spec.serial_port = "/nonexistent/ttyACM7";

@@ -33,7 +33,7 @@ class Former : public ::testing::Test {
     b.mode = mode;
     return b;
   }
-  VirtualClock clock_;
+  base::VirtualClock clock_;
   SimulatedFormer former_;
   std::vector<FormerEvent> events_;
 };
@@ -111,7 +111,7 @@ TEST_F(Former, RegistersFollowTheMap)
 
 TEST(FormerSensor, NoSheetSensorReads0x8000)
 {
-  VirtualClock clock;
+  base::VirtualClock clock;
   FormerParams p;
   p.has_sheet_temp_sensor = false;
   SimulatedFormer former(clock, p);

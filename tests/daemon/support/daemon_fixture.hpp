@@ -60,7 +60,7 @@ class DaemonFixture {
  public:
   std::filesystem::path dir;
   FakeMachine machine;
-  ScaledSteadyClock clock{1.0};
+  base::SteadyClock clock;
   FakePlanner planner;
   DaemonConfig config;
   asio::io_context io;

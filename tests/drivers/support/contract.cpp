@@ -21,10 +21,10 @@ InputSnapshot MachineContract::scan_ok()
   return r.ok() ? *r : InputSnapshot{};
 }
 
-InputSnapshot MachineContract::scan_for(Duration total, Duration step)
+InputSnapshot MachineContract::scan_for(base::Duration total, base::Duration step)
 {
   InputSnapshot last = scan_ok();
-  for (Duration t{}; t < total; t += step) {
+  for (base::Duration t{}; t < total; t += step) {
     backend_->elapse(step);
     last = scan_ok();
   }
@@ -32,10 +32,10 @@ InputSnapshot MachineContract::scan_for(Duration total, Duration step)
 }
 
 InputSnapshot MachineContract::scan_until(const std::function<bool(const InputSnapshot&)>& pred,
-                                          Duration limit)
+                                          base::Duration limit)
 {
   InputSnapshot last = scan_ok();
-  for (Duration t{}; t < limit && !pred(last); t += 50ms) {
+  for (base::Duration t{}; t < limit && !pred(last); t += 50ms) {
     backend_->elapse(50ms);
     last = scan_ok();
   }
@@ -100,7 +100,7 @@ TEST_P(MachineContract, PulseLimitCutsTheHeaterWhileTheHostKeepsItOn)
   EXPECT_EQ(again.error().code, ErrorCode::device_exception);
   EXPECT_NE(again.error().message.find("pulse limit reached"), std::string::npos) << again.error().message;
   ASSERT_TRUE(backend_->io().clear_latched_faults().ok());
-  ASSERT_TRUE(backend_->io().arm_heater_pulse_limit(Duration::zero()).ok());
+  ASSERT_TRUE(backend_->io().arm_heater_pulse_limit(base::Duration::zero()).ok());
   EXPECT_TRUE(backend_->io().set_heater(true).ok());
   EXPECT_TRUE(scan_ok().heater_on);
 }

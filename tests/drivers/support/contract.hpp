@@ -19,11 +19,11 @@ class ContractBackend {
   virtual ~ContractBackend() = default;
   virtual MachineIo& io() = 0;
   /// Lets `simulated` machine time pass without touching the machine (virtual clock or sleep).
-  virtual void elapse(Duration simulated) = 0;
+  virtual void elapse(base::Duration simulated) = 0;
   /// One command of the control language (docs/drivers.md); returns the reply line.
   virtual std::string control(const std::string& command) = 0;
   /// The device watchdog timeout the backend's config writes (simulated time).
-  virtual Duration watchdog_timeout() const = 0;
+  virtual base::Duration watchdog_timeout() const = 0;
 };
 
 struct BackendFactory {
@@ -40,9 +40,9 @@ class MachineContract : public ::testing::TestWithParam<BackendFactory> {
  protected:
   void SetUp() override;
   /// Scans every `step` for `total` simulated time, asserting every scan succeeds; returns the last.
-  InputSnapshot scan_for(Duration total, Duration step);
+  InputSnapshot scan_for(base::Duration total, base::Duration step);
   /// Scans (succeeding) until `pred` holds or `limit` simulated time passed.
-  InputSnapshot scan_until(const std::function<bool(const InputSnapshot&)>& pred, Duration limit);
+  InputSnapshot scan_until(const std::function<bool(const InputSnapshot&)>& pred, base::Duration limit);
   InputSnapshot scan_ok();
   std::unique_ptr<ContractBackend> backend_;
 };

@@ -5,7 +5,7 @@
 
 namespace thermoform::drivers::testing {
 
-ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, Duration watchdog,
+ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, base::Duration watchdog,
                              double time_scale)
     : watchdog_(watchdog), time_scale_(time_scale)
 {
@@ -36,9 +36,9 @@ ModbusBackend::ModbusBackend(bool rtu, std::vector<std::string> extra_args, Dura
   io_ = open_machine(config_, clock_);
 }
 
-void ModbusBackend::elapse(Duration simulated)
+void ModbusBackend::elapse(base::Duration simulated)
 {
-  std::this_thread::sleep_for(std::chrono::duration_cast<Duration>(simulated / time_scale_));
+  std::this_thread::sleep_for(std::chrono::duration_cast<base::Duration>(simulated / time_scale_));
 }
 
 std::unique_ptr<ContractBackend> make_modbus_backend(bool rtu)

@@ -18,12 +18,12 @@ class ModbusBackend final : public ContractBackend {
  public:
   /// `rtu` false: TCP. Extra mockdev arguments follow the defaults (--operator none, --time-scale).
   explicit ModbusBackend(bool rtu, std::vector<std::string> extra_args = {},
-                         Duration watchdog = std::chrono::milliseconds(1000),
+                         base::Duration watchdog = std::chrono::milliseconds(1000),
                          double time_scale = hil_time_scale);
   MachineIo& io() override { return *io_; }
-  void elapse(Duration simulated) override;
+  void elapse(base::Duration simulated) override;
   std::string control(const std::string& command) override { return mockdev_->control(command); }
-  Duration watchdog_timeout() const override { return watchdog_; }
+  base::Duration watchdog_timeout() const override { return watchdog_; }
   Mockdev& mockdev() { return *mockdev_; }
   DeviceConfig& config() { return config_; }
   TempDir& dir() { return dir_; }
@@ -32,9 +32,9 @@ class ModbusBackend final : public ContractBackend {
   TempDir dir_;
   std::unique_ptr<PtyPair> pty_;
   std::unique_ptr<Mockdev> mockdev_;
-  SteadyClock clock_;
+  base::SteadyClock clock_;
   DeviceConfig config_;
-  Duration watchdog_;
+  base::Duration watchdog_;
   double time_scale_;
   std::unique_ptr<MachineIo> io_;
 };

@@ -15,6 +15,7 @@
 #include <string>
 #include <thread>
 
+#include "thermoform/base/clock.hpp"
 #include "thermoform/daemon_core/config.hpp"
 #include "thermoform/daemon_core/forming.hpp"
 #include "thermoform/daemon_core/job_store.hpp"
@@ -54,7 +55,7 @@ class PlanningBackend {
 class Daemon {
  public:
   /// Throws std::runtime_error when the clock is accelerated on a real (non-simulated) machine.
-  Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const Clock& clock,
+  Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const base::Clock& clock,
          PlanningBackend& planner);
   ~Daemon();
   Daemon(const Daemon&) = delete;
@@ -96,7 +97,7 @@ class Daemon {
   asio::io_context& io_;
   DaemonConfig config_;
   MachinePort& port_;
-  const Clock& clock_;
+  const base::Clock& clock_;
   PlanningBackend& planner_;
   std::unique_ptr<JobStore> store_;
   FormingController controller_;

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "thermoform/base/clock.hpp"
 #include "thermoform/daemon_core/machine_port.hpp"
 
 namespace thermoform::daemon_core {
@@ -34,11 +35,11 @@ enum class FormingEnd { done, failed, cancelled };
 /// What the controller tells the rest of the daemon. Every callback runs on the caller's thread,
 /// inside tick()/confirm()/...; none may call back into the controller.
 struct FormingEvents {
-  std::function<void(const std::string& output, bool on, Clock::time_point at)> output_changed;
+  std::function<void(const std::string& output, bool on, base::TimePoint at)> output_changed;
   std::function<void(const std::string& job_id, FormingStep step)> step_changed;
   /// A prompt the operator answers with operator.confirm(job, step); deadline nullopt = none.
   std::function<void(const std::string& job_id, const std::string& step, const std::string& text,
-                     std::optional<Clock::time_point> deadline)>
+                     std::optional<base::TimePoint> deadline)>
       prompt;
   std::function<void(const std::string& job_id, FormingEnd end, const std::string& reason)> finished;
   std::function<void(bool faulted, const std::string& reason)> latch_changed;
@@ -53,7 +54,7 @@ class SafetySupervisor {
   /// Back to "heater must be off".
   void forbid_heating() noexcept { allowed_seconds_ = 0.0; }
   /// Called every scan (before the sequencer). Returns a reason when the heater must be cut now.
-  [[nodiscard]] std::optional<std::string> check(bool heater_on, Clock::time_point now);
+  [[nodiscard]] std::optional<std::string> check(bool heater_on, base::TimePoint now);
   /// The cap in seconds including the 1 s grace.
   [[nodiscard]] double cap_seconds() const noexcept { return allowed_seconds_ + grace_seconds; }
 
@@ -61,14 +62,14 @@ class SafetySupervisor {
 
  private:
   double allowed_seconds_ = 0.0;
-  std::optional<Clock::time_point> heater_on_since_;
+  std::optional<base::TimePoint> heater_on_since_;
 };
 
 /// Drives one machine: the fault latch, the sequencer of the forming steps, the supervisor.
 /// Single-threaded: call everything from the event loop.
 class FormingController {
  public:
-  FormingController(MachinePort& port, const Clock& clock, ClipLimits clip, FormingEvents events,
+  FormingController(MachinePort& port, const base::Clock& clock, ClipLimits clip, FormingEvents events,
                     double prompt_timeout_seconds = 600.0);
 
   /// Drives outputs safe (start-up, shutdown). Never throws.
@@ -103,7 +104,7 @@ class FormingController {
   /// Seconds left in the current timed step (heating, transfer, vacuum); nullopt otherwise.
   [[nodiscard]] std::optional<double> remaining_seconds() const;
   /// The next instant tick() must run at for exact timing (end of heat/transfer/hold).
-  [[nodiscard]] std::optional<Clock::time_point> next_deadline() const;
+  [[nodiscard]] std::optional<base::TimePoint> next_deadline() const;
   [[nodiscard]] const SafetySupervisor& supervisor() const noexcept { return supervisor_; }
 
  private:
@@ -117,7 +118,7 @@ class FormingController {
   void advance();
 
   MachinePort& port_;
-  const Clock& clock_;
+  const base::Clock& clock_;
   ClipLimits clip_;
   FormingEvents events_;
   double prompt_timeout_seconds_;
@@ -131,8 +132,8 @@ class FormingController {
   FormingStep step_ = FormingStep::idle;
   std::string job_id_;
   HeatRecipe recipe_;
-  Clock::time_point step_started_{};
-  std::optional<Clock::time_point> step_deadline_;
+  base::TimePoint step_started_{};
+  std::optional<base::TimePoint> step_deadline_;
   double heat_clip_height_mm_ = 0.0;
   bool transfer_raised_ = false;
 };

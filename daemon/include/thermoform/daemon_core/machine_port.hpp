@@ -1,46 +1,12 @@
 #pragma once
 // The sequencer's narrow view of the machine: named inputs read once per scan, two outputs,
-// and a clock. drivers_machine.hpp adapts thermoform::drivers::MachineIo to it.
+// and a clock (base::Clock, shared with the drivers so the mock backend runs on the sequencer's
+// time line). drivers_port.hpp adapts thermoform::drivers::MachineIo to it.
 
 #include <chrono>
 #include <string>
 
-#include "thermoform/drivers/clock.hpp"
-
 namespace thermoform::daemon_core {
-
-/// Time as the sequencer sees it: the drivers' clock (so the mock backend shares it) plus its
-/// speed. Steady (never jumps); virtual in tests, accelerated on mock backends.
-class Clock : public drivers::Clock {
- public:
-  using duration = drivers::Duration;
-  using time_point = drivers::TimePoint;
-  /// How many clock seconds pass per real second (1 on a real machine).
-  [[nodiscard]] virtual double scale() const { return 1.0; }
-};
-
-/// The real steady clock, optionally accelerated by `scale` (mock backends only).
-class ScaledSteadyClock final : public Clock {
- public:
-  explicit ScaledSteadyClock(double scale = 1.0);
-  [[nodiscard]] time_point now() const override;
-  [[nodiscard]] double scale() const override { return scale_; }
-
- private:
-  double scale_;
-  std::chrono::steady_clock::time_point origin_;
-};
-
-/// A clock tests move by hand.
-class ManualClock final : public Clock {
- public:
-  [[nodiscard]] time_point now() const override { return now_; }
-  /// Moves time forward by `step` (>= 0).
-  void advance(duration step) { now_ += step; }
-
- private:
-  time_point now_{};
-};
 
 /// One scan of the machine's inputs.
 struct MachineInputs {

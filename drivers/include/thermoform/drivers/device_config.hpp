@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/signals.hpp"
 #include "thermoform/drivers/simulated_former.hpp"
 
@@ -40,16 +40,17 @@ struct DeviceSpec {
   int stop_bits = 1;
   // modbus_*
   int unit_id = 1;
-  Duration response_timeout = std::chrono::milliseconds(200);
-  Duration watchdog_timeout = std::chrono::milliseconds(1000);  ///< written to holding 0 on connect; 0 = off
+  base::Duration response_timeout = std::chrono::milliseconds(200);
+  base::Duration watchdog_timeout =
+      std::chrono::milliseconds(1000);  ///< written to holding 0 on connect; 0 = off
   // every networked driver
-  Duration reconnect_min = std::chrono::milliseconds(100);
-  Duration reconnect_max = std::chrono::milliseconds(5000);
+  base::Duration reconnect_min = std::chrono::milliseconds(100);
+  base::Duration reconnect_max = std::chrono::milliseconds(5000);
   // gpio
   std::string chip = "gpiochip0";
-  Duration debounce = std::chrono::milliseconds(20);
+  base::Duration debounce = std::chrono::milliseconds(20);
   // serial_clip_sensor: a reading older than this is an error
-  Duration stale_after = std::chrono::milliseconds(500);
+  base::Duration stale_after = std::chrono::milliseconds(500);
   // mock
   FormerParams former;
   OperatorBehaviour operator_behaviour;

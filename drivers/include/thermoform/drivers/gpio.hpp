@@ -6,7 +6,7 @@
 #include <optional>
 #include <string>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/device_config.hpp"
 #include "thermoform/drivers/machine_io.hpp"
 #include "thermoform/drivers/result.hpp"
@@ -38,17 +38,17 @@ using GpioOpener = std::function<Result<std::unique_ptr<GpioLines>>(const Device
 /// from it for at least `stable_for` (the first sample is taken as is).
 class Debouncer {
  public:
-  explicit Debouncer(Duration stable_for) : stable_for_(stable_for) {}
+  explicit Debouncer(base::Duration stable_for) : stable_for_(stable_for) {}
   /// Feeds one raw sample taken at `now`; returns the debounced value.
-  bool update(bool raw, TimePoint now);
+  bool update(bool raw, base::TimePoint now);
   [[nodiscard]] bool value() const { return value_; }
 
  private:
-  Duration stable_for_;
+  base::Duration stable_for_;
   bool initialized_ = false;
   bool value_ = false;
   bool pending_ = false;
-  TimePoint pending_since_{};
+  base::TimePoint pending_since_{};
 };
 
 /// The lines of one gpio device: outputs with active-high/low, debounced inputs. Requests the lines on
@@ -56,7 +56,7 @@ class Debouncer {
 class GpioBank {
  public:
   /// `clock` must outlive the bank; `opener` defaults to open_gpiod_lines.
-  GpioBank(const DeviceSpec& spec, const Clock& clock, GpioOpener opener = open_gpiod_lines);
+  GpioBank(const DeviceSpec& spec, const base::Clock& clock, GpioOpener opener = open_gpiod_lines);
   /// Declares a line before the first refresh. `label` names it in errors, e.g. "heater".
   void add_output(int offset, bool active_low, const std::string& label);
   void add_input(int offset, bool active_low, const std::string& label);
@@ -75,7 +75,7 @@ class GpioBank {
     bool output = false;
     bool active_low = false;
     std::string label;
-    Debouncer debouncer{Duration::zero()};
+    Debouncer debouncer{base::Duration::zero()};
     std::optional<bool> logical;
   };
   Status ensure_open();
@@ -83,17 +83,17 @@ class GpioBank {
   [[nodiscard]] std::string line_label(int offset) const;
 
   DeviceSpec spec_;
-  const Clock& clock_;
+  const base::Clock& clock_;
   GpioOpener opener_;
   std::unique_ptr<GpioLines> lines_;
   std::map<int, Line> bank_;
   ConnectionState state_ = ConnectionState::disconnected;
-  TimePoint next_attempt_{};
-  Duration backoff_;
+  base::TimePoint next_attempt_{};
+  base::Duration backoff_;
 };
 
 /// open_machine with a custom GPIO opener (tests, or a board that needs special chip handling).
-[[nodiscard]] std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock,
+[[nodiscard]] std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const base::Clock& clock,
                                                       const GpioOpener& gpio_opener);
 
 }  // namespace thermoform::drivers

@@ -4,7 +4,7 @@
 #include <optional>
 #include <string>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/result.hpp"
 #include "thermoform/drivers/signals.hpp"
 
@@ -25,7 +25,7 @@ enum class ConnectionState {
 /// Every input of the machine read in one scan, plus the output readback and the device-side safety
 /// state. Absent optional signals are nullopt.
 struct InputSnapshot {
-  TimePoint at{};                      ///< when the scan completed, on the injected clock
+  base::TimePoint at{};                ///< when the scan completed, on the injected clock
   double clip_height_mm = 0.0;         ///< see ClipGeometry: 0 = clip down at its lower stop
   bool container_present = false;      ///< the model container is in the machine
   bool estop_pressed = false;          ///< the e-stop is pressed
@@ -67,7 +67,7 @@ class MachineIo {
   /// Arms the device-side heater pulse limit: the device itself turns the heater off once the current
   /// pulse has lasted `limit` (resolution 0.1 s on Modbus), even if the host crashed. Zero disarms.
   /// ErrorCode::unsupported if the heater's device has no timed output; invalid_argument if negative.
-  virtual Status arm_heater_pulse_limit(Duration limit) = 0;
+  virtual Status arm_heater_pulse_limit(base::Duration limit) = 0;
   /// Clears the latched watchdog and pulse-limit flags so the outputs may be switched on again.
   virtual Status clear_latched_faults() = 0;
   /// The safe state: every output off, trying every channel even if one fails; returns the first error.
@@ -89,6 +89,6 @@ class MachineIo {
 /// `clock` must outlive the result. For a "mock" device the returned object is a MockMachine
 /// (thermoform/drivers/mock.hpp). Throws ConfigError only for things load_device_config cannot check
 /// (e.g. a mock device combined with a second device).
-[[nodiscard]] std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock);
+[[nodiscard]] std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const base::Clock& clock);
 
 }  // namespace thermoform::drivers

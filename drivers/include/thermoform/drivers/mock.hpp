@@ -12,7 +12,7 @@ namespace thermoform::drivers {
 /// reached through the same register-level driver as Modbus (only the transport differs), so the mock
 /// behaves like the real driver. drop_link(), restore_link() and set_answering() may be called from
 /// any thread. Tests and the demo reach the simulation through former(): prompt the
-/// operator, inject faults, inspect the physical state. Advance the VirtualClock between scans.
+/// operator, inject faults, inspect the physical state. Advance the base::VirtualClock between scans.
 class MockMachine : public MachineIo {
  public:
   /// The simulated machine (thread-safe; may be used from another thread than the scan loop).
@@ -31,10 +31,11 @@ class MockMachine : public MachineIo {
 
 /// Opens a mock machine from a config whose only device has driver "mock" (config/devices/mock.json).
 /// Throws ConfigError otherwise. `clock` must outlive the result.
-[[nodiscard]] std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config, const Clock& clock);
+[[nodiscard]] std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config,
+                                                             const base::Clock& clock);
 
 /// A ready mock machine with the default register map binding (as config/devices/mock.json), for tests.
-[[nodiscard]] std::unique_ptr<MockMachine> open_default_mock_machine(const Clock& clock,
+[[nodiscard]] std::unique_ptr<MockMachine> open_default_mock_machine(const base::Clock& clock,
                                                                      FormerParams params = {},
                                                                      OperatorBehaviour behaviour = {});
 

@@ -5,7 +5,7 @@
 #include <string_view>
 #include <vector>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 #include "thermoform/drivers/device_config.hpp"
 #include "thermoform/drivers/machine_io.hpp"
 #include "thermoform/drivers/result.hpp"
@@ -38,7 +38,7 @@ struct SerialPortInfo {
 class SerialClipSensor {
  public:
   /// `spec` is a serial_clip_sensor device; `clock` must outlive the sensor. Opens lazily.
-  SerialClipSensor(const DeviceSpec& spec, const Clock& clock);
+  SerialClipSensor(const DeviceSpec& spec, const base::Clock& clock);
   ~SerialClipSensor();
   SerialClipSensor(const SerialClipSensor&) = delete;
   SerialClipSensor& operator=(const SerialClipSensor&) = delete;
@@ -57,15 +57,15 @@ class SerialClipSensor {
  private:
   void close_port();
   DeviceSpec spec_;
-  const Clock& clock_;
+  const base::Clock& clock_;
   ::sp_port* port_ = nullptr;
   int pty_fd_ = -1;  ///< pseudo terminals, which libserialport cannot open
   ConnectionState state_ = ConnectionState::disconnected;
-  TimePoint next_attempt_{};
-  Duration backoff_;
+  base::TimePoint next_attempt_{};
+  base::Duration backoff_;
   std::string partial_;
   std::optional<double> latest_mm_;
-  TimePoint latest_at_{};
+  base::TimePoint latest_at_{};
   std::string last_problem_;
   int bad_lines_ = 0;
 };

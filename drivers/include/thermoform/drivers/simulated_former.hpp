@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
 
 namespace thermoform::drivers {
 
@@ -61,7 +61,7 @@ struct OperatorBehaviour {
 
 /// One recorded change the device saw (for mockdev --record and tests).
 struct FormerEvent {
-  TimePoint at;
+  base::TimePoint at;
   std::string kind;  ///< "output" (coil), "input" (a physical input changed), "fault", "operator", "host"
   std::string name;  ///< e.g. "heater", "clip_height_mm", "watchdog_tripped", "raise_clip_..."
   double value = 0;  ///< 0/1 for bits, mm / degC / kPa / s for analog values
@@ -70,7 +70,7 @@ struct FormerEvent {
 
 /// Everything observable about the simulated machine at one instant.
 struct FormerState {
-  TimePoint at;
+  base::TimePoint at;
   bool heater_commanded = false, pump_commanded = false;
   bool heater_relay = false, pump_relay = false;  ///< physical relays (commanded, or stuck)
   double clip_height_mm = 0;
@@ -80,8 +80,8 @@ struct FormerState {
   double vacuum_kpa = 0;
   double heater_pulse_seconds = 0;
   std::uint16_t status_bits = 0;
-  Duration watchdog_timeout{};
-  Duration pulse_limit{};
+  base::Duration watchdog_timeout{};
+  base::Duration pulse_limit{};
   bool operator_busy = false;
 };
 
@@ -118,7 +118,7 @@ class SimulatedOperator {
 class SimulatedFormer {
  public:
   /// `clock` must outlive the former.
-  SimulatedFormer(const Clock& clock, FormerParams params = {}, OperatorBehaviour behaviour = {});
+  SimulatedFormer(const base::Clock& clock, FormerParams params = {}, OperatorBehaviour behaviour = {});
   SimulatedFormer(const SimulatedFormer&) = delete;
   SimulatedFormer& operator=(const SimulatedFormer&) = delete;
 
@@ -167,25 +167,25 @@ class SimulatedFormer {
     std::string label;
   };
 
-  void advance_locked(TimePoint now);
-  void advance_continuous_locked(TimePoint from, TimePoint to);
-  void host_request_locked(TimePoint now);
-  void set_heater_locked(bool on, TimePoint at, const std::string& why);
-  void set_pump_locked(bool on, TimePoint at, const std::string& why);
-  void plan_locked(OperatorAction action, TimePoint now, bool observed);
-  void emit_locked(TimePoint at, const char* kind, const std::string& name, double value,
+  void advance_locked(base::TimePoint now);
+  void advance_continuous_locked(base::TimePoint from, base::TimePoint to);
+  void host_request_locked(base::TimePoint now);
+  void set_heater_locked(bool on, base::TimePoint at, const std::string& why);
+  void set_pump_locked(bool on, base::TimePoint at, const std::string& why);
+  void plan_locked(OperatorAction action, base::TimePoint now, bool observed);
+  void emit_locked(base::TimePoint at, const char* kind, const std::string& name, double value,
                    const std::string& detail = {});
   [[nodiscard]] double step_duration_locked(const Step& step) const;
   [[nodiscard]] double reported_clip_mm_locked() const;
 
-  const Clock& clock_;
+  const base::Clock& clock_;
   FormerParams params_;
   OperatorBehaviour behaviour_;
   SimulatedOperator operator_;
   mutable std::mutex mutex_;
   std::function<void(const FormerEvent&)> sink_;
 
-  TimePoint last_;  ///< events processed up to here
+  base::TimePoint last_;  ///< events processed up to here
   bool heater_commanded_ = false, pump_commanded_ = false;
   bool heater_stuck_ = false;
   bool estop_ = false;
@@ -194,16 +194,16 @@ class SimulatedFormer {
   bool container_ = false;
   double sheet_temp_c_ = 20;
   double vacuum_kpa_ = 0;
-  TimePoint pulse_start_{};
+  base::TimePoint pulse_start_{};
   std::uint16_t status_ = 0;
-  Duration watchdog_timeout_{};
-  Duration pulse_limit_{};
-  TimePoint last_request_{};
+  base::Duration watchdog_timeout_{};
+  base::Duration pulse_limit_{};
+  base::TimePoint last_request_{};
   int injected_exception_ = 0;
   bool pump_ran_with_container_ = false;
 
   std::deque<Step> plan_;
-  TimePoint step_started_{};
+  base::TimePoint step_started_{};
   double step_start_clip_mm_ = 0;
 };
 

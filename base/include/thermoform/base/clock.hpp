@@ -1,21 +1,30 @@
 #pragma once
+// The one clock family: every component that needs "now" takes a `const Clock&`, so drivers, the
+// simulated former and the daemon's sequencer can share one time line, and tests can run minutes of
+// machine time without sleeping.
 
 #include <atomic>
 #include <chrono>
+#include <stdexcept>
 
-namespace thermoform::drivers {
+namespace thermoform::base {
 
-/// Durations and instants of the monotonic clock; every time in the HAL is one of these.
+/// Durations and instants of the monotonic clock; every time in drivers and daemon is one of these.
 using Duration = std::chrono::steady_clock::duration;
 using TimePoint = std::chrono::steady_clock::time_point;
 
-/// The source of "now" injected wherever time matters (drivers, simulation, daemon), so tests can
-/// run minutes of machine time without sleeping.
+/// The source of "now" injected wherever time matters.
 class Clock {
  public:
+  using duration = Duration;
+  using time_point = TimePoint;
+
   virtual ~Clock() = default;
-  /// The current instant on this clock's monotonic time line. Thread-safe.
+  /// The current instant on this clock's monotonic time line (never jumps back). Thread-safe.
   [[nodiscard]] virtual TimePoint now() const = 0;
+  /// How many seconds of this clock pass per real second: 1 on a real machine, more on an
+  /// accelerated mock backend. A clock that only moves when told (VirtualClock) reports 1.
+  [[nodiscard]] virtual double scale() const { return 1.0; }
 };
 
 /// The real monotonic clock (std::chrono::steady_clock).
@@ -24,9 +33,9 @@ class SteadyClock final : public Clock {
   [[nodiscard]] TimePoint now() const override { return std::chrono::steady_clock::now(); }
 };
 
-/// A clock that only moves when told to. Starts at an arbitrary fixed epoch (not zero, so code that
-/// treats a zero time_point as "never" still works). Thread-safe: one thread may advance while
-/// others read.
+/// A clock that only moves when told to, for tests. Starts at an arbitrary fixed epoch (one hour, not
+/// zero, so code that treats a zero time_point as "never" still works). Thread-safe: one thread may
+/// advance while others read.
 class VirtualClock final : public Clock {
  public:
   VirtualClock() = default;
@@ -55,17 +64,25 @@ class VirtualClock final : public Clock {
 };
 
 /// A clock that runs `scale` times faster than `base` from the moment it is made (mockdev's
-/// --time-scale): scaled now = start + (base.now() - start) * scale.
+/// --time-scale, thermoformd's time_scale): now = start + (base.now() - start) * scale, where start
+/// is base.now() at construction. Both clocks read the same instant at that moment.
 class ScaledClock final : public Clock {
  public:
-  /// `base` must outlive this clock; `scale` > 0.
-  ScaledClock(const Clock& base, double scale) : base_(base), start_(base.now()), scale_(scale) {}
+  /// `base` must outlive this clock. Throws std::invalid_argument unless `scale` > 0.
+  ScaledClock(const Clock& base, double scale) : base_(base), start_(base.now()), scale_(scale)
+  {
+    if (!(scale > 0.0)) {
+      throw std::invalid_argument("time scale must be > 0");
+    }
+  }
   [[nodiscard]] TimePoint now() const override
   {
     auto real = base_.now() - start_;
     return start_ + std::chrono::duration_cast<Duration>(real * scale_);
   }
-  /// The real (base clock) duration that corresponds to `simulated` on this clock.
+  /// This clock's speed relative to real time: its own factor times its base's.
+  [[nodiscard]] double scale() const override { return scale_ * base_.scale(); }
+  /// The duration on the base clock that corresponds to `simulated` on this clock.
   [[nodiscard]] Duration to_real(Duration simulated) const
   {
     return std::chrono::duration_cast<Duration>(simulated / scale_);
@@ -82,10 +99,10 @@ class ScaledClock final : public Clock {
 {
   return std::chrono::duration<double>(d).count();
 }
-/// A Duration from seconds (rounded to the clock's resolution).
+/// A Duration from seconds (rounded toward zero to the clock's resolution).
 [[nodiscard]] inline Duration from_seconds(double seconds)
 {
   return std::chrono::duration_cast<Duration>(std::chrono::duration<double>(seconds));
 }
 
-}  // namespace thermoform::drivers
+}  // namespace thermoform::base
