@@ -8,31 +8,6 @@
 
 namespace thermoform::drivers {
 
-const char* error_code_name(ErrorCode code) noexcept
-{
-  switch (code) {
-    case ErrorCode::timeout:
-      return "timeout";
-    case ErrorCode::disconnected:
-      return "disconnected";
-    case ErrorCode::device_exception:
-      return "device_exception";
-    case ErrorCode::bad_reply:
-      return "bad_reply";
-    case ErrorCode::io_error:
-      return "io_error";
-    case ErrorCode::unsupported:
-      return "unsupported";
-    case ErrorCode::invalid_argument:
-      return "invalid_argument";
-    case ErrorCode::output_mismatch:
-      return "output_mismatch";
-    case ErrorCode::stale:
-      return "stale";
-  }
-  return "unknown";
-}
-
 Error Error::make(std::string device, std::string address, ErrorCode code, const std::string& problem,
                   int detail_code)
 {

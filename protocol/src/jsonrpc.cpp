@@ -8,41 +8,6 @@
 
 namespace thermoform::protocol {
 
-std::string_view error_name(ErrorCode code) noexcept
-{
-  switch (code) {
-    case ErrorCode::parse_error:
-      return "parse_error";
-    case ErrorCode::invalid_request:
-      return "invalid_request";
-    case ErrorCode::method_not_found:
-      return "method_not_found";
-    case ErrorCode::invalid_params:
-      return "invalid_params";
-    case ErrorCode::internal_error:
-      return "internal_error";
-    case ErrorCode::job_not_found:
-      return "job_not_found";
-    case ErrorCode::invalid_state:
-      return "invalid_state";
-    case ErrorCode::machine_faulted:
-      return "machine_faulted";
-    case ErrorCode::machine_busy:
-      return "machine_busy";
-    case ErrorCode::profile_mismatch:
-      return "profile_mismatch";
-    case ErrorCode::unsafe_inputs:
-      return "unsafe_inputs";
-    case ErrorCode::invalid_job:
-      return "invalid_job";
-    case ErrorCode::device_error:
-      return "device_error";
-    case ErrorCode::overloaded:
-      return "overloaded";
-  }
-  return "unknown_error";
-}
-
 namespace {
 
 Json parse_json_line(std::string_view line)

@@ -105,12 +105,15 @@ TEST(Params, WrongTypesNameTheField)
   EXPECT_NO_THROW(reject_unknown_fields(p, {"id", "follow"}, "params"));
 }
 
-TEST(ErrorCodes, StandardValuesAndNames)
+TEST(ErrorCodes, TheWireCarriesTheCodesIntegerBothWays)
 {
-  EXPECT_EQ(static_cast<int>(ErrorCode::parse_error), -32700);
-  EXPECT_EQ(static_cast<int>(ErrorCode::invalid_request), -32600);
-  EXPECT_EQ(static_cast<int>(ErrorCode::method_not_found), -32601);
-  EXPECT_EQ(static_cast<int>(ErrorCode::invalid_params), -32602);
-  EXPECT_EQ(static_cast<int>(ErrorCode::internal_error), -32603);
-  EXPECT_EQ(error_name(ErrorCode::profile_mismatch), "profile_mismatch");
+  // The values themselves are pinned in tests/base/error_code_test.cpp.
+  for (auto code : {ErrorCode::parse_error, ErrorCode::internal_error, ErrorCode::device_error}) {
+    auto line = make_error(1, code, "m");
+    EXPECT_EQ(Json::parse(line)["error"]["code"], static_cast<int>(code));
+    auto in = parse_incoming(line);
+    ASSERT_TRUE(in.response && in.response->error);
+    EXPECT_EQ(in.response->error->code(), code);
+  }
+  EXPECT_EQ(Json::parse(make_error(1, ErrorCode::device_error, "m"))["error"]["code"], -32008);
 }

@@ -6,23 +6,13 @@
 #include <utility>
 #include <variant>
 
+#include "thermoform/base/error_code.hpp"
+
 namespace thermoform::drivers {
 
-/// What kind of failure a driver call met; the caller decides (retry, stop the job, latch off).
-enum class ErrorCode {
-  timeout,           ///< the device did not answer within the response timeout
-  disconnected,      ///< no connection (connecting failed, dropped, or waiting out the reconnect backoff)
-  device_exception,  ///< the device answered with an exception (Modbus exception code in Error::detail_code)
-  bad_reply,         ///< the device answered something that does not parse (CRC, framing, out of range)
-  io_error,          ///< the OS refused (open, read, write on a port, chip or socket)
-  unsupported,       ///< the machine has no such signal or feature (e.g. no device-side pulse limit)
-  invalid_argument,  ///< the caller asked for something impossible (negative duration, ...)
-  output_mismatch,   ///< an output reads back on while commanded off (stuck relay): stop the machine
-  stale,             ///< a streaming sensor has sent no valid reading within its staleness limit
-};
-
-/// The name of an error code, e.g. "timeout".
-[[nodiscard]] const char* error_code_name(ErrorCode code) noexcept;
+/// What kind of failure a driver call met (timeout, disconnected, device_exception, ...); the caller
+/// decides (retry, stop the job, latch off). The project's one error-code enum, named by base::name_of.
+using ErrorCode = base::ErrorCode;
 
 /// A failed driver call. `message` is the one line to log or show, naming device, address and problem:
 /// "modbus tcp 127.0.0.1:1502 unit 1: coil 0 (heater): exception 2 ILLEGAL DATA ADDRESS".

@@ -9,31 +9,15 @@
 #include <string>
 #include <string_view>
 
+#include "thermoform/base/error_code.hpp"
+
 namespace thermoform::protocol {
 
 using Json = nlohmann::json;
 
-/// Error codes: the standard JSON-RPC ones and thermoformd's application codes
-/// (-32000..-32099 is the range the spec reserves for servers). docs/protocol.md lists them.
-enum class ErrorCode : int {
-  parse_error = -32700,       ///< not JSON or not UTF-8
-  invalid_request = -32600,   ///< not a JSON-RPC 2.0 request, or a line over 1 MiB
-  method_not_found = -32601,  ///< unknown method
-  invalid_params = -32602,    ///< a parameter missing or of the wrong type; the message names it
-  internal_error = -32603,    ///< a daemon bug; the machine is driven safe
-  job_not_found = -32001,     ///< no job with that id
-  invalid_state = -32002,     ///< the job or machine is not in a state that allows this
-  machine_faulted = -32003,   ///< the fault latch is set; `machine.reset` first
-  machine_busy = -32004,      ///< another job is forming
-  profile_mismatch = -32005,  ///< the material changed since planning (content hash differs)
-  unsafe_inputs = -32006,     ///< reset refused: e-stop pressed, container present, ...
-  invalid_job = -32007,       ///< the job object failed validation; the message names the field
-  device_error = -32008,      ///< the machine does not answer
-  overloaded = -32009,        ///< the client's outgoing queue overflowed
-};
-
-/// The symbolic name of a code ("invalid_params"), for logs and the CLI's --json output.
-[[nodiscard]] std::string_view error_name(ErrorCode code) noexcept;
+/// The JSON-RPC error codes (standard and thermoformd's application codes, docs/protocol.md) are
+/// values of the project's one error-code enum; base::name_of gives their symbolic names.
+using ErrorCode = base::ErrorCode;
 
 /// A failure to report to the client as a JSON-RPC error object.
 class RpcError : public std::runtime_error {
