@@ -176,7 +176,7 @@ void Daemon::on_tick()
         last_remaining_whole_seconds_ = whole;
         server_.notify("job", "job.progress",
                        Json{{"id", controller_.job_id()},
-                            {"phase", to_string(controller_.step())},
+                            {"phase", base::name_of(controller_.step())},
                             {"remaining_seconds", *remaining}},
                        controller_.job_id());
       }
@@ -200,11 +200,12 @@ void Daemon::set_job_state(const std::string& id, JobState state, const std::str
 {
   store_->set_state(id, state, reason);
   if (!reason.empty()) {
-    spdlog::info("job {}: {} ({})", id, to_string(state), reason);
+    spdlog::info("job {}: {} ({})", id, base::name_of(state), reason);
   } else {
-    spdlog::info("job {}: {}", id, to_string(state));
+    spdlog::info("job {}: {}", id, base::name_of(state));
   }
-  server_.notify("job", "job.state", Json{{"id", id}, {"state", to_string(state)}, {"reason", reason}}, id);
+  server_.notify("job", "job.state", Json{{"id", id}, {"state", base::name_of(state)}, {"reason", reason}},
+                 id);
 }
 
 Json Daemon::server_info() const
@@ -225,7 +226,7 @@ Json Daemon::machine_status() const
   const auto& in = controller_.last_inputs();
   Json status{{"faulted", controller_.faulted()},
               {"fault_reason", controller_.fault_reason()},
-              {"step", to_string(controller_.step())},
+              {"step", base::name_of(controller_.step())},
               {"job", controller_.job_id().empty() ? Json(nullptr) : Json(controller_.job_id())},
               {"heater", controller_.heater_commanded()},
               {"pump", controller_.pump_commanded()},
@@ -250,7 +251,7 @@ Json Daemon::machine_status() const
 Json Daemon::job_json(const JobRecord& job, bool with_history) const
 {
   Json out{{"id", job.id},
-           {"state", to_string(job.state)},
+           {"state", base::name_of(job.state)},
            {"reason", job.reason},
            {"job", protocol::to_json(job.spec)},
            {"progress", job.progress},
@@ -262,7 +263,8 @@ Json Daemon::job_json(const JobRecord& job, bool with_history) const
   if (with_history) {
     Json history = Json::array();
     for (const auto& h : store_->history(job.id)) {
-      history.push_back(Json{{"state", to_string(h.state)}, {"reason", h.reason}, {"unix_ms", h.unix_ms}});
+      history.push_back(
+          Json{{"state", base::name_of(h.state)}, {"reason", h.reason}, {"unix_ms", h.unix_ms}});
     }
     out["history"] = history;
   }
@@ -396,8 +398,8 @@ Json Daemon::job_form(const std::string& id)
     throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
   }
   if (job->state != JobState::planned) {
-    throw RpcError(ErrorCode::invalid_state,
-                   fmt::format("job {} is {}: only a planned job can be formed", id, to_string(job->state)));
+    throw RpcError(ErrorCode::invalid_state, fmt::format("job {} is {}: only a planned job can be formed", id,
+                                                         base::name_of(job->state)));
   }
   MaterialInfo material;
   try {
@@ -439,7 +441,8 @@ Json Daemon::job_cancel(const std::string& id)
     throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
   }
   if (is_final(job->state)) {
-    throw RpcError(ErrorCode::invalid_state, fmt::format("job {} is already {}", id, to_string(job->state)));
+    throw RpcError(ErrorCode::invalid_state,
+                   fmt::format("job {} is already {}", id, base::name_of(job->state)));
   }
   if (job->state == JobState::forming) {
     if (auto why = controller_.cancel(id)) {
@@ -498,17 +501,13 @@ Json Daemon::handle(ClientSession& session, const protocol::Request& request)
   if (m == "job.list") {
     protocol::reject_unknown_fields(p, {"state"}, "params");
     auto filter = protocol::optional_string(p, "state");
-    if (filter) {
-      try {
-        (void)job_state_from_string(*filter);
-      } catch (const std::invalid_argument&) {
-        throw RpcError(ErrorCode::invalid_params, fmt::format("state: \"{}\" is not a job state", *filter),
-                       Json{{"field", "state"}});
-      }
+    if (filter && !base::from_name<JobState>(*filter)) {
+      throw RpcError(ErrorCode::invalid_params, fmt::format("state: \"{}\" is not a job state", *filter),
+                     Json{{"field", "state"}});
     }
     Json jobs = Json::array();
     for (const auto& job : store_->list()) {
-      if (!filter || *filter == to_string(job.state)) {
+      if (!filter || *filter == base::name_of(job.state)) {
         jobs.push_back(job_json(job, false));
       }
     }

@@ -7,25 +7,6 @@
 
 namespace thermoform::daemon_core {
 
-const char* to_string(FormingStep step) noexcept
-{
-  switch (step) {
-    case FormingStep::idle:
-      return "idle";
-    case FormingStep::await_sheet:
-      return "await_sheet";
-    case FormingStep::heating:
-      return "heating";
-    case FormingStep::transfer:
-      return "transfer";
-    case FormingStep::vacuum:
-      return "vacuum";
-    case FormingStep::await_removal:
-      return "await_removal";
-  }
-  return "unknown";
-}
-
 std::optional<std::string> SafetySupervisor::check(bool heater_on, base::TimePoint now)
 {
   if (!heater_on) {
@@ -267,7 +248,7 @@ std::optional<std::string> FormingController::confirm(const std::string& job_id,
     finish(FormingEnd::done, "");
     return std::nullopt;
   }
-  return fmt::format("job {} is in step {}, not waiting for {}", job_id, to_string(step_), step);
+  return fmt::format("job {} is in step {}, not waiting for {}", job_id, base::name_of(step_), step);
 }
 
 std::optional<std::string> FormingController::cancel(const std::string& job_id)
@@ -289,7 +270,7 @@ std::optional<std::string> FormingController::cancel(const std::string& job_id)
       events_.output_changed("pump", false, now);
     }
   }
-  finish(FormingEnd::cancelled, fmt::format("cancelled by the operator during {}", to_string(step_)));
+  finish(FormingEnd::cancelled, fmt::format("cancelled by the operator during {}", base::name_of(step_)));
   return std::nullopt;
 }
 

@@ -7,40 +7,6 @@
 
 namespace thermoform::daemon_core {
 
-const char* to_string(JobState state) noexcept
-{
-  switch (state) {
-    case JobState::submitted:
-      return "submitted";
-    case JobState::planning:
-      return "planning";
-    case JobState::planned:
-      return "planned";
-    case JobState::forming:
-      return "forming";
-    case JobState::done:
-      return "done";
-    case JobState::failed:
-      return "failed";
-    case JobState::cancelled:
-      return "cancelled";
-    case JobState::interrupted:
-      return "interrupted";
-  }
-  return "unknown";
-}
-
-JobState job_state_from_string(const std::string& name)
-{
-  for (auto s : {JobState::submitted, JobState::planning, JobState::planned, JobState::forming,
-                 JobState::done, JobState::failed, JobState::cancelled, JobState::interrupted}) {
-    if (name == to_string(s)) {
-      return s;
-    }
-  }
-  throw std::invalid_argument("unknown job state " + name);
-}
-
 bool is_final(JobState state) noexcept
 {
   return state == JobState::done || state == JobState::failed || state == JobState::cancelled ||
@@ -48,6 +14,15 @@ bool is_final(JobState state) noexcept
 }
 
 namespace {
+
+// A row whose state no JobState names is refused, not read as some default state.
+JobState stored_state(const std::string& name)
+{
+  if (auto state = base::from_name<JobState>(name)) {
+    return *state;
+  }
+  throw std::invalid_argument("unknown job state " + name);
+}
 
 std::int64_t unix_ms_now()
 {
@@ -118,7 +93,7 @@ JobRecord read_job(const Statement& s)
   JobRecord r;
   r.id = s.text(0);
   r.spec = protocol::parse_job_spec(nlohmann::json::parse(s.text(1)));
-  r.state = job_state_from_string(s.text(2));
+  r.state = stored_state(s.text(2));
   r.reason = s.text(3);
   r.material_hash = s.text(4);
   r.plan_dir = s.text(5);
@@ -210,10 +185,10 @@ void JobStore::set_state(const std::string& id, JobState state, const std::strin
   exec("BEGIN IMMEDIATE");
   try {
     Statement s(db_, path_, "UPDATE jobs SET state = ?2, reason = ?3, updated_ms = ?4 WHERE id = ?1");
-    s.bind(1, id).bind(2, std::string(to_string(state))).bind(3, reason).bind(4, now).step();
+    s.bind(1, id).bind(2, std::string(base::name_of(state))).bind(3, reason).bind(4, now).step();
     Statement h(db_, path_,
                 "INSERT INTO job_history (job_id, state, reason, unix_ms) VALUES (?1, ?2, ?3, ?4)");
-    h.bind(1, id).bind(2, std::string(to_string(state))).bind(3, reason).bind(4, now).step();
+    h.bind(1, id).bind(2, std::string(base::name_of(state))).bind(3, reason).bind(4, now).step();
     exec("COMMIT");
   } catch (...) {
     exec("ROLLBACK");
@@ -263,7 +238,7 @@ std::vector<StateChange> JobStore::history(const std::string& id) const
   s.bind(1, id);
   std::vector<StateChange> out;
   while (s.step()) {
-    out.push_back({job_state_from_string(s.text(0)), s.text(1), s.integer(2)});
+    out.push_back({stored_state(s.text(0)), s.text(1), s.integer(2)});
   }
   return out;
 }

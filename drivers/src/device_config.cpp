@@ -122,7 +122,7 @@ DriverKind parse_driver(ObjectReader& r)
   std::string name = r.string("driver");
   for (auto k : {DriverKind::mock, DriverKind::modbus_tcp, DriverKind::modbus_rtu, DriverKind::gpio,
                  DriverKind::serial_clip_sensor}) {
-    if (name == driver_kind_name(k)) {
+    if (name == base::name_of(k)) {
       return k;
     }
   }
@@ -244,7 +244,7 @@ bool register_device(DriverKind k)
 SignalBinding parse_binding(Signal signal, const json& j, const DeviceConfig& config,
                             const std::string& source)
 {
-  std::string name(signal_name(signal));
+  std::string name(base::name_of(signal));
   ObjectReader r(j, "signals." + name, source);
   SignalBinding b;
   b.signal = signal;
@@ -281,7 +281,7 @@ SignalBinding parse_binding(Signal signal, const json& j, const DeviceConfig& co
   }
   for (const auto& [key, kind] : kinds) {
     if (!r.contains(key)) {
-      r.fail_at(r.field(key), fmt::format("is required for a {} device", driver_kind_name(dev->driver)));
+      r.fail_at(r.field(key), fmt::format("is required for a {} device", base::name_of(dev->driver)));
     }
     b.kind = kind;
     int max = kind == BindingKind::gpio_line ? 511 : 65535;
@@ -399,7 +399,7 @@ DeviceConfig parse_device_config(const std::string& json_text, const std::string
     top.fail_at("signals", "must be an object");
   }
   for (const auto& [name, sj] : signals.items()) {
-    auto signal = signal_from_name(name);
+    auto signal = base::from_name<Signal>(name);
     if (!signal) {
       top.fail_at("signals." + name,
                   "unknown signal (heater, pump, clip_height_mm, container_present, estop, sheet_temp_c, "
@@ -412,14 +412,14 @@ DeviceConfig parse_device_config(const std::string& json_text, const std::string
       if (same_space) {
         top.fail_at("signals." + name, fmt::format("{} address {} on device \"{}\" is already bound to {}",
                                                    b.kind == BindingKind::gpio_line ? "line" : "register-map",
-                                                   b.address, b.device, signal_name(other.signal)));
+                                                   b.address, b.device, base::name_of(other.signal)));
       }
     }
     config.signals.push_back(b);
   }
   for (Signal s : all_signals) {
     if (is_required(s) && config.binding(s) == nullptr) {
-      top.fail_at("signals", fmt::format("{} is required but not bound", signal_name(s)));
+      top.fail_at("signals", fmt::format("{} is required but not bound", base::name_of(s)));
     }
   }
   bool has_mock = false;

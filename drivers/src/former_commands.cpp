@@ -97,7 +97,7 @@ std::optional<std::string> apply_former_command(SimulatedFormer& former, const s
     return "ok";
   }
   if (cmd == "operator") {
-    auto action = operator_action_from_name(arg);
+    auto action = base::from_name<OperatorAction>(arg);
     if (!action) {
       return fmt::format(
           "error: operator: unknown action \"{}\" (prepare_heating, raise_clip_load_container_lower_clip, "

@@ -218,7 +218,7 @@ class GpioDevice final : public Device {
   [[nodiscard]] std::string describe() const override { return bank_.describe(); }
   void bind(const SignalBinding& b) override
   {
-    std::string label(signal_name(b.signal));
+    std::string label(base::name_of(b.signal));
     if (is_output(b.signal)) {
       bank_.add_output(b.address, b.active_low, label);
     } else {

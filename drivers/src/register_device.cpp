@@ -37,9 +37,9 @@ std::string address_label(const SignalBinding& b)
       kind = "line";
       break;
     case BindingKind::serial_value:
-      return fmt::format("{}", signal_name(b.signal));
+      return fmt::format("{}", base::name_of(b.signal));
   }
-  return fmt::format("{} {} ({})", kind, b.address, signal_name(b.signal));
+  return fmt::format("{} {} ({})", kind, b.address, base::name_of(b.signal));
 }
 
 RegisterDevice::RegisterDevice(const DeviceSpec& spec, std::unique_ptr<RegisterTransport> transport,

@@ -108,7 +108,7 @@ double SimulatedFormer::reported_clip_mm_locked() const
 
 void SimulatedFormer::plan_locked(OperatorAction action, base::TimePoint now, bool observed)
 {
-  const char* name = operator_action_name(action);
+  const std::string name(base::name_of(action));
   if (behaviour_.never_comes) {
     emit_locked(now, "operator", name, 0, "ignored (never comes)");
     return;

@@ -20,7 +20,7 @@ TEST(DeviceConfig, ShippedConfigsLoad)
     EXPECT_FALSE(c.name.empty());
     for (Signal s : all_signals) {
       if (is_required(s)) {
-        EXPECT_NE(c.binding(s), nullptr) << signal_name(s);
+        EXPECT_NE(c.binding(s), nullptr) << base::name_of(s);
       }
     }
   }
@@ -35,8 +35,8 @@ TEST(DeviceConfig, ModbusTcpConfigIsTheDefaultRegisterMap)
   auto expect = [&](Signal s, BindingKind kind, int address) {
     const SignalBinding* b = c.binding(s);
     ASSERT_NE(b, nullptr);
-    EXPECT_EQ(b->kind, kind) << signal_name(s);
-    EXPECT_EQ(b->address, address) << signal_name(s);
+    EXPECT_EQ(b->kind, kind) << base::name_of(s);
+    EXPECT_EQ(b->address, address) << base::name_of(s);
   };
   expect(Signal::heater, BindingKind::coil, 0);
   expect(Signal::pump, BindingKind::coil, 1);

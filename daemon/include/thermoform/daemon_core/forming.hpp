@@ -2,11 +2,13 @@
 // The forming sequence of Sec. 6.3 with the heat recipe enforced, the fault latch, and the
 // independent safety supervisor.
 
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
 
 #include "thermoform/base/clock.hpp"
+#include "thermoform/base/enum_names.hpp"
 #include "thermoform/daemon_core/machine_port.hpp"
 
 namespace thermoform::daemon_core {
@@ -27,7 +29,17 @@ struct ClipLimits {
 
 /// Steps of one forming run.
 enum class FormingStep { idle, await_sheet, heating, transfer, vacuum, await_removal };
-[[nodiscard]] const char* to_string(FormingStep step) noexcept;
+/// The step names of machine.state's "step" and job.progress's "phase" (base::name_of).
+constexpr std::array<base::EnumName<FormingStep>, 6> enum_names(FormingStep)
+{
+  using enum FormingStep;
+  return {{{idle, "idle"},
+           {await_sheet, "await_sheet"},
+           {heating, "heating"},
+           {transfer, "transfer"},
+           {vacuum, "vacuum"},
+           {await_removal, "await_removal"}}};
+}
 
 /// How a forming run ended.
 enum class FormingEnd { done, failed, cancelled };

@@ -1,6 +1,7 @@
 #pragma once
 // Jobs, their state history and the audit log of every output change, in SQLite (WAL).
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/base/enum_names.hpp"
 #include "thermoform/protocol/job_spec.hpp"
 
 struct sqlite3;
@@ -17,9 +19,19 @@ namespace thermoform::daemon_core {
 
 /// Job lifecycle: submitted -> planning -> planned -> forming -> done | failed | cancelled | interrupted.
 enum class JobState { submitted, planning, planned, forming, done, failed, cancelled, interrupted };
-[[nodiscard]] const char* to_string(JobState state) noexcept;
-/// Throws std::invalid_argument for an unknown name.
-[[nodiscard]] JobState job_state_from_string(const std::string& name);
+/// The state names of the protocol and the jobs table (base::name_of, base::from_name).
+constexpr std::array<base::EnumName<JobState>, 8> enum_names(JobState)
+{
+  using enum JobState;
+  return {{{submitted, "submitted"},
+           {planning, "planning"},
+           {planned, "planned"},
+           {forming, "forming"},
+           {done, "done"},
+           {failed, "failed"},
+           {cancelled, "cancelled"},
+           {interrupted, "interrupted"}}};
+}
 /// True for states a job never leaves.
 [[nodiscard]] bool is_final(JobState state) noexcept;
 

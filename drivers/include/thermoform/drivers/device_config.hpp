@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -7,6 +8,7 @@
 #include <vector>
 
 #include "thermoform/base/clock.hpp"
+#include "thermoform/base/enum_names.hpp"
 #include "thermoform/drivers/signals.hpp"
 #include "thermoform/drivers/simulated_former.hpp"
 
@@ -22,8 +24,16 @@ class ConfigError : public std::runtime_error {
 /// Which driver talks to a device.
 enum class DriverKind { mock, modbus_tcp, modbus_rtu, gpio, serial_clip_sensor };
 
-/// The config name of a driver, e.g. "modbus_tcp".
-[[nodiscard]] const char* driver_kind_name(DriverKind kind) noexcept;
+/// The config names of the drivers, e.g. "modbus_tcp" (base::name_of, base::from_name).
+constexpr std::array<base::EnumName<DriverKind>, 5> enum_names(DriverKind)
+{
+  using enum DriverKind;
+  return {{{mock, "mock"},
+           {modbus_tcp, "modbus_tcp"},
+           {modbus_rtu, "modbus_rtu"},
+           {gpio, "gpio"},
+           {serial_clip_sensor, "serial_clip_sensor"}}};
+}
 
 /// One entry of "devices". Fields not used by the driver keep their defaults.
 struct DeviceSpec {

@@ -1,10 +1,12 @@
 #pragma once
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
 
 #include "thermoform/base/clock.hpp"
+#include "thermoform/base/enum_names.hpp"
 #include "thermoform/drivers/result.hpp"
 #include "thermoform/drivers/signals.hpp"
 
@@ -19,8 +21,12 @@ enum class ConnectionState {
   disconnected,  ///< never connected yet, or closed
 };
 
-/// The name of a connection state, e.g. "reconnecting".
-[[nodiscard]] const char* connection_state_name(ConnectionState state) noexcept;
+/// The names of the connection states, e.g. "reconnecting" (base::name_of).
+constexpr std::array<base::EnumName<ConnectionState>, 3> enum_names(ConnectionState)
+{
+  using enum ConnectionState;
+  return {{{connected, "connected"}, {reconnecting, "reconnecting"}, {disconnected, "disconnected"}}};
+}
 
 /// Every input of the machine read in one scan, plus the output readback and the device-side safety
 /// state. Absent optional signals are nullopt.

@@ -1,8 +1,8 @@
 #pragma once
 
 #include <array>
-#include <optional>
-#include <string_view>
+
+#include "thermoform/base/enum_names.hpp"
 
 namespace thermoform::drivers {
 
@@ -23,10 +23,18 @@ inline constexpr std::array<Signal, 7> all_signals{
     Signal::heater, Signal::pump,         Signal::clip_height_mm, Signal::container_present,
     Signal::estop,  Signal::sheet_temp_c, Signal::vacuum_kpa};
 
-/// The config name of a signal, e.g. "clip_height_mm".
-[[nodiscard]] std::string_view signal_name(Signal signal) noexcept;
-/// The signal of a config name, or nullopt if there is none.
-[[nodiscard]] std::optional<Signal> signal_from_name(std::string_view name) noexcept;
+/// The config names of the signals, e.g. "clip_height_mm" (base::name_of, base::from_name).
+constexpr std::array<base::EnumName<Signal>, 7> enum_names(Signal)
+{
+  using enum Signal;
+  return {{{heater, "heater"},
+           {pump, "pump"},
+           {clip_height_mm, "clip_height_mm"},
+           {container_present, "container_present"},
+           {estop, "estop"},
+           {sheet_temp_c, "sheet_temp_c"},
+           {vacuum_kpa, "vacuum_kpa"}}};
+}
 /// True for heater and pump.
 [[nodiscard]] constexpr bool is_output(Signal s) noexcept
 {

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -8,6 +9,7 @@
 #include <string>
 
 #include "thermoform/base/clock.hpp"
+#include "thermoform/base/enum_names.hpp"
 
 namespace thermoform::drivers {
 
@@ -32,10 +34,15 @@ enum class OperatorAction {
   remove_part,                           ///< after forming: raise the clip and take the container out
 };
 
-/// The name of an action, e.g. "raise_clip_load_container_lower_clip" (also the control socket word).
-[[nodiscard]] const char* operator_action_name(OperatorAction action) noexcept;
-/// The action of a name, or nullopt.
-[[nodiscard]] std::optional<OperatorAction> operator_action_from_name(const std::string& name) noexcept;
+/// The names of the actions, e.g. "raise_clip_load_container_lower_clip", also the control socket words
+/// (base::name_of, base::from_name).
+constexpr std::array<base::EnumName<OperatorAction>, 3> enum_names(OperatorAction)
+{
+  using enum OperatorAction;
+  return {{{prepare_heating, "prepare_heating"},
+           {raise_clip_load_container_lower_clip, "raise_clip_load_container_lower_clip"},
+           {remove_part, "remove_part"}}};
+}
 
 /// How the operator reacts. In `automatic` mode he also watches the machine like a trained operator:
 /// when a heater pulse of at least min_heat_seconds ends with the clip down and no container, he does
