@@ -37,13 +37,13 @@ std::string address_label(const SignalBinding& b)
       kind = "line";
       break;
     case BindingKind::serial_value:
-      return fmt::format("{}", signal_name(b.signal));
+      return fmt::format("{}", base::name_of(b.signal));
   }
-  return fmt::format("{} {} ({})", kind, b.address, signal_name(b.signal));
+  return fmt::format("{} {} ({})", kind, b.address, base::name_of(b.signal));
 }
 
 RegisterDevice::RegisterDevice(const DeviceSpec& spec, std::unique_ptr<RegisterTransport> transport,
-                               const Clock& clock)
+                               const base::Clock& clock)
     : spec_(spec), transport_(std::move(transport)), clock_(clock), backoff_(spec.reconnect_min)
 {
   description_ = transport_->describe();
@@ -203,7 +203,7 @@ Status RegisterDevice::write(const SignalBinding& b, bool on)
   return {};
 }
 
-Status RegisterDevice::arm_pulse_limit(Duration limit)
+Status RegisterDevice::arm_pulse_limit(base::Duration limit)
 {
   armed_limit_ = limit;
   if (!open_) {

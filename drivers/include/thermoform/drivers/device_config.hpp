@@ -1,12 +1,14 @@
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "thermoform/drivers/clock.hpp"
+#include "thermoform/base/clock.hpp"
+#include "thermoform/base/enum_names.hpp"
 #include "thermoform/drivers/signals.hpp"
 #include "thermoform/drivers/simulated_former.hpp"
 
@@ -22,8 +24,16 @@ class ConfigError : public std::runtime_error {
 /// Which driver talks to a device.
 enum class DriverKind { mock, modbus_tcp, modbus_rtu, gpio, serial_clip_sensor };
 
-/// The config name of a driver, e.g. "modbus_tcp".
-[[nodiscard]] const char* driver_kind_name(DriverKind kind) noexcept;
+/// The config names of the drivers, e.g. "modbus_tcp" (base::name_of, base::from_name).
+constexpr std::array<base::EnumName<DriverKind>, 5> enum_names(DriverKind)
+{
+  using enum DriverKind;
+  return {{{mock, "mock"},
+           {modbus_tcp, "modbus_tcp"},
+           {modbus_rtu, "modbus_rtu"},
+           {gpio, "gpio"},
+           {serial_clip_sensor, "serial_clip_sensor"}}};
+}
 
 /// One entry of "devices". Fields not used by the driver keep their defaults.
 struct DeviceSpec {
@@ -40,16 +50,17 @@ struct DeviceSpec {
   int stop_bits = 1;
   // modbus_*
   int unit_id = 1;
-  Duration response_timeout = std::chrono::milliseconds(200);
-  Duration watchdog_timeout = std::chrono::milliseconds(1000);  ///< written to holding 0 on connect; 0 = off
+  base::Duration response_timeout = std::chrono::milliseconds(200);
+  base::Duration watchdog_timeout =
+      std::chrono::milliseconds(1000);  ///< written to holding 0 on connect; 0 = off
   // every networked driver
-  Duration reconnect_min = std::chrono::milliseconds(100);
-  Duration reconnect_max = std::chrono::milliseconds(5000);
+  base::Duration reconnect_min = std::chrono::milliseconds(100);
+  base::Duration reconnect_max = std::chrono::milliseconds(5000);
   // gpio
   std::string chip = "gpiochip0";
-  Duration debounce = std::chrono::milliseconds(20);
+  base::Duration debounce = std::chrono::milliseconds(20);
   // serial_clip_sensor: a reading older than this is an error
-  Duration stale_after = std::chrono::milliseconds(500);
+  base::Duration stale_after = std::chrono::milliseconds(500);
   // mock
   FormerParams former;
   OperatorBehaviour operator_behaviour;
