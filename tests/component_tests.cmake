@@ -20,6 +20,8 @@ function(thermoform_component_tests component)
       endif()
       thermoform_add_test(test_${component}_${label} LABEL ${label} TIMEOUT ${timeout}
         SOURCES ${${label}_tests} ${support} LIBS ${ARG_LIBS})
+      # Tests in concern subfolders include "support/..." from the component's test folder.
+      target_include_directories(test_${component}_${label} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     endif()
   endforeach()
 endfunction()
