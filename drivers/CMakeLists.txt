@@ -1,4 +1,4 @@
-# thermoform::drivers: the vacuum former's hardware layer. Depends on no other component.
+# thermoform::drivers: the vacuum former's hardware layer. Depends only on base.
 file(GLOB THERMOFORM_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(thermoform_drivers
   ${THERMOFORM_DRIVERS_SOURCES}
@@ -8,6 +8,7 @@ target_include_directories(thermoform_drivers PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_compile_definitions(thermoform_drivers PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_drivers
+  PUBLIC thermoform::base
   PRIVATE thermoform::warnings PkgConfig::MODBUS PkgConfig::GPIODCXX PkgConfig::SERIALPORT
           nlohmann_json::nlohmann_json fmt::fmt)
 

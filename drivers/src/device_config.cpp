@@ -2,11 +2,8 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
-#include <set>
-#include <sstream>
-#include <vector>
 
 namespace thermoform::drivers {
 
@@ -14,108 +11,18 @@ using nlohmann::json;
 
 namespace {
 
-/// Reads one JSON object, remembering which keys were used so unknown keys can be reported.
-class ObjectReader {
- public:
-  ObjectReader(const json& j, std::string path, const std::string& source)
-      : j_(j), path_(std::move(path)), source_(source)
-  {
-    if (!j_.is_object()) {
-      fail_at(path_, "must be an object");
-    }
-  }
+using base::ObjectReader;
 
-  [[noreturn]] void fail_at(const std::string& field, const std::string& problem) const
-  {
-    throw ConfigError(fmt::format("{}: {}: {}", source_, field.empty() ? "(top level)" : field, problem));
-  }
-  [[nodiscard]] std::string field(const std::string& key) const
-  {
-    return path_.empty() ? key : path_ + "." + key;
-  }
-  [[nodiscard]] bool contains(const std::string& key) const { return j_.contains(key); }
-  const json& at(const std::string& key)
-  {
-    used_.insert(key);
-    return j_.at(key);
-  }
-  std::string string(const std::string& key, std::optional<std::string> fallback = std::nullopt)
-  {
-    if (!contains(key)) {
-      if (!fallback) {
-        fail_at(field(key), "is required");
-      }
-      return *fallback;
-    }
-    const json& v = at(key);
-    if (!v.is_string()) {
-      fail_at(field(key), "must be a string");
-    }
-    return v.get<std::string>();
-  }
-  double number(const std::string& key, double fallback, double min, double max)
-  {
-    if (!contains(key)) {
-      return fallback;
-    }
-    const json& v = at(key);
-    if (!v.is_number()) {
-      fail_at(field(key), "must be a number");
-    }
-    double d = v.get<double>();
-    if (d < min || d > max) {
-      fail_at(field(key), fmt::format("{} is out of range ({}..{})", d, min, max));
-    }
-    return d;
-  }
-  int integer(const std::string& key, int fallback, int min, int max, const char* what = nullptr)
-  {
-    if (!contains(key)) {
-      return fallback;
-    }
-    const json& v = at(key);
-    if (!v.is_number_integer()) {
-      fail_at(field(key), "must be an integer");
-    }
-    auto i = v.get<long long>();
-    if (i < min || i > max) {
-      fail_at(field(key), what != nullptr ? fmt::format("{} is not {} ({}..{})", i, what, min, max)
-                                          : fmt::format("{} is out of range ({}..{})", i, min, max));
-    }
-    return static_cast<int>(i);
-  }
-  bool boolean(const std::string& key, bool fallback)
-  {
-    if (!contains(key)) {
-      return fallback;
-    }
-    const json& v = at(key);
-    if (!v.is_boolean()) {
-      fail_at(field(key), "must be true or false");
-    }
-    return v.get<bool>();
-  }
-  Duration millis(const std::string& key, Duration fallback, int min_ms, int max_ms)
-  {
-    auto fb = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(fallback).count());
-    return std::chrono::milliseconds(integer(key, fb, min_ms, max_ms));
-  }
-  /// Fails on the first key not read.
-  void finish() const
-  {
-    for (const auto& [key, value] : j_.items()) {
-      if (used_.count(key) == 0) {
-        fail_at(field(key), "unknown key");
-      }
-    }
-  }
+Duration millis(ObjectReader& r, std::string_view key, Duration fallback, int min_ms, int max_ms)
+{
+  const auto fallback_ms = std::chrono::duration_cast<std::chrono::milliseconds>(fallback).count();
+  return std::chrono::milliseconds(r.integer_or(key, fallback_ms, {min_ms, max_ms}));
+}
 
- private:
-  const json& j_;
-  std::string path_;
-  const std::string& source_;
-  std::set<std::string> used_;
-};
+int integer(ObjectReader& r, std::string_view key, int fallback, int min, int max, std::string_view what = {})
+{
+  return static_cast<int>(r.integer_or(key, fallback, {min, max, what}));
+}
 
 DriverKind parse_driver(ObjectReader& r)
 {
@@ -126,109 +33,105 @@ DriverKind parse_driver(ObjectReader& r)
       return k;
     }
   }
-  r.fail_at(
-      r.field("driver"),
-      fmt::format("unknown driver \"{}\" (mock, modbus_tcp, modbus_rtu, gpio, serial_clip_sensor)", name));
+  r.fail("driver",
+         fmt::format("unknown driver \"{}\" (mock, modbus_tcp, modbus_rtu, gpio, serial_clip_sensor)", name));
 }
 
 void parse_operator(ObjectReader& r, OperatorBehaviour& b)
 {
-  std::string mode = r.string("mode", "prompted");
+  std::string mode = r.string_or("mode", "prompted");
   if (mode == "automatic") {
     b.mode = OperatorBehaviour::Mode::automatic;
   } else if (mode == "prompted") {
     b.mode = OperatorBehaviour::Mode::prompted;
   } else {
-    r.fail_at(r.field("mode"), fmt::format("\"{}\" is not automatic or prompted", mode));
+    r.fail("mode", fmt::format("\"{}\" is not automatic or prompted", mode));
   }
-  b.reaction_seconds = r.number("reaction_seconds", b.reaction_seconds, 0, 3600);
-  b.clip_speed_mm_per_s = r.number("clip_speed_mm_per_s", b.clip_speed_mm_per_s, 0.1, 10000);
-  b.raised_mm = r.number("raised_mm", b.raised_mm, 0, 1000);
-  b.load_seconds = r.number("load_seconds", b.load_seconds, 0, 3600);
-  b.remove_seconds = r.number("remove_seconds", b.remove_seconds, 0, 3600);
-  b.slowness = r.number("slowness", b.slowness, 0.01, 1000);
-  b.min_heat_seconds = r.number("min_heat_seconds", b.min_heat_seconds, 0, 36000);
-  b.never_comes = r.boolean("never_comes", b.never_comes);
-  if (r.contains("disturb_after_seconds")) {
-    b.disturb_after_seconds = r.number("disturb_after_seconds", 0, 0, 36000);
+  b.reaction_seconds = r.number_or("reaction_seconds", b.reaction_seconds, {0, 3600});
+  b.clip_speed_mm_per_s = r.number_or("clip_speed_mm_per_s", b.clip_speed_mm_per_s, {0.1, 10000});
+  b.raised_mm = r.number_or("raised_mm", b.raised_mm, {0, 1000});
+  b.load_seconds = r.number_or("load_seconds", b.load_seconds, {0, 3600});
+  b.remove_seconds = r.number_or("remove_seconds", b.remove_seconds, {0, 3600});
+  b.slowness = r.number_or("slowness", b.slowness, {0.01, 1000});
+  b.min_heat_seconds = r.number_or("min_heat_seconds", b.min_heat_seconds, {0, 36000});
+  b.never_comes = r.boolean_or("never_comes", b.never_comes);
+  if (auto after = r.optional_number("disturb_after_seconds", {0, 36000})) {
+    b.disturb_after_seconds = *after;
   }
-  b.disturb_lift_mm = r.number("disturb_lift_mm", b.disturb_lift_mm, 0, 1000);
-  b.disturb_hold_seconds = r.number("disturb_hold_seconds", b.disturb_hold_seconds, 0, 3600);
+  b.disturb_lift_mm = r.number_or("disturb_lift_mm", b.disturb_lift_mm, {0, 1000});
+  b.disturb_hold_seconds = r.number_or("disturb_hold_seconds", b.disturb_hold_seconds, {0, 3600});
   r.finish();
 }
 
 void parse_former(ObjectReader& r, FormerParams& p)
 {
-  p.initial_clip_height_mm = r.number("initial_clip_height_mm", p.initial_clip_height_mm, 0, 1000);
-  p.initial_container_present = r.boolean("initial_container_present", p.initial_container_present);
-  p.has_sheet_temp_sensor = r.boolean("has_sheet_temp_sensor", p.has_sheet_temp_sensor);
-  p.ambient_c = r.number("ambient_c", p.ambient_c, -50, 100);
-  p.heater_equilibrium_c = r.number("heater_equilibrium_c", p.heater_equilibrium_c, -50, 1000);
+  p.initial_clip_height_mm = r.number_or("initial_clip_height_mm", p.initial_clip_height_mm, {0, 1000});
+  p.initial_container_present = r.boolean_or("initial_container_present", p.initial_container_present);
+  p.has_sheet_temp_sensor = r.boolean_or("has_sheet_temp_sensor", p.has_sheet_temp_sensor);
+  p.ambient_c = r.number_or("ambient_c", p.ambient_c, {-50, 100});
+  p.heater_equilibrium_c = r.number_or("heater_equilibrium_c", p.heater_equilibrium_c, {-50, 1000});
   p.heating_time_constant_seconds =
-      r.number("heating_time_constant_seconds", p.heating_time_constant_seconds, 0.001, 1e6);
+      r.number_or("heating_time_constant_seconds", p.heating_time_constant_seconds, {0.001, 1e6});
   p.cooling_time_constant_seconds =
-      r.number("cooling_time_constant_seconds", p.cooling_time_constant_seconds, 0.001, 1e6);
-  p.vacuum_max_kpa = r.number("vacuum_max_kpa", p.vacuum_max_kpa, 0, 101.325);
-  p.clip_travel_mm = r.number("clip_travel_mm", p.clip_travel_mm, 1, 1000);
+      r.number_or("cooling_time_constant_seconds", p.cooling_time_constant_seconds, {0.001, 1e6});
+  p.vacuum_max_kpa = r.number_or("vacuum_max_kpa", p.vacuum_max_kpa, {0, 101.325});
+  p.clip_travel_mm = r.number_or("clip_travel_mm", p.clip_travel_mm, {1, 1000});
   r.finish();
 }
 
-DeviceSpec parse_device(const std::string& name, const json& j, const std::string& source)
+DeviceSpec parse_device(const std::string& name, ObjectReader r)
 {
-  ObjectReader r(j, "devices." + name, source);
   DeviceSpec d;
   d.name = name;
   d.driver = parse_driver(r);
   bool networked = d.driver != DriverKind::gpio;
   if (networked) {
-    d.reconnect_min = r.millis("reconnect_min_ms", d.reconnect_min, 1, 600000);
-    d.reconnect_max = r.millis("reconnect_max_ms", d.reconnect_max, 1, 600000);
+    d.reconnect_min = millis(r, "reconnect_min_ms", d.reconnect_min, 1, 600000);
+    d.reconnect_max = millis(r, "reconnect_max_ms", d.reconnect_max, 1, 600000);
     if (d.reconnect_max < d.reconnect_min) {
-      r.fail_at(r.field("reconnect_max_ms"), "must not be below reconnect_min_ms");
+      r.fail("reconnect_max_ms", "must not be below reconnect_min_ms");
     }
   }
   switch (d.driver) {
     case DriverKind::modbus_tcp:
       d.host = r.string("host");
       if (d.host.empty()) {
-        r.fail_at(r.field("host"), "must not be empty");
+        r.fail("host", "must not be empty");
       }
-      d.port = r.integer("port", 502, 1, 65535, "a TCP port");
+      d.port = integer(r, "port", 502, 1, 65535, "a TCP port");
       [[fallthrough]];
     case DriverKind::modbus_rtu:
       if (d.driver == DriverKind::modbus_rtu) {
         d.serial_port = r.string("serial_port");
-        d.baud = r.integer("baud", 19200, 300, 4000000);
-        std::string parity = r.string("parity", "N");
+        d.baud = integer(r, "baud", 19200, 300, 4000000);
+        std::string parity = r.string_or("parity", "N");
         if (parity != "N" && parity != "E" && parity != "O") {
-          r.fail_at(r.field("parity"), fmt::format("\"{}\" is not N, E or O", parity));
+          r.fail("parity", fmt::format("\"{}\" is not N, E or O", parity));
         }
         d.parity = parity[0];
-        d.data_bits = r.integer("data_bits", 8, 5, 8);
-        d.stop_bits = r.integer("stop_bits", 1, 1, 2);
+        d.data_bits = integer(r, "data_bits", 8, 5, 8);
+        d.stop_bits = integer(r, "stop_bits", 1, 1, 2);
       }
-      d.unit_id = r.integer("unit_id", 1, 1, 247, "a Modbus unit id");
-      d.response_timeout = r.millis("response_timeout_ms", d.response_timeout, 1, 60000);
-      d.watchdog_timeout = r.millis("watchdog_timeout_ms", d.watchdog_timeout, 0, 65535);
+      d.unit_id = integer(r, "unit_id", 1, 1, 247, "a Modbus unit id");
+      d.response_timeout = millis(r, "response_timeout_ms", d.response_timeout, 1, 60000);
+      d.watchdog_timeout = millis(r, "watchdog_timeout_ms", d.watchdog_timeout, 0, 65535);
       break;
     case DriverKind::gpio:
-      d.chip = r.string("chip", d.chip);
-      d.debounce = r.millis("debounce_ms", d.debounce, 0, 10000);
+      d.chip = r.string_or("chip", d.chip);
+      d.debounce = millis(r, "debounce_ms", d.debounce, 0, 10000);
       break;
     case DriverKind::serial_clip_sensor:
       d.serial_port = r.string("serial_port");
-      d.baud = r.integer("baud", 115200, 300, 4000000);
-      d.stale_after = r.millis("stale_after_ms", d.stale_after, 1, 600000);
+      d.baud = integer(r, "baud", 115200, 300, 4000000);
+      d.stale_after = millis(r, "stale_after_ms", d.stale_after, 1, 600000);
       break;
     case DriverKind::mock:
-      d.watchdog_timeout = r.millis("watchdog_timeout_ms", d.watchdog_timeout, 0, 65535);
-      if (r.contains("former")) {
-        ObjectReader f(r.at("former"), r.field("former"), source);
-        parse_former(f, d.former);
+      d.watchdog_timeout = millis(r, "watchdog_timeout_ms", d.watchdog_timeout, 0, 65535);
+      if (auto former = r.optional_object("former")) {
+        parse_former(*former, d.former);
       }
-      if (r.contains("operator")) {
-        ObjectReader o(r.at("operator"), r.field("operator"), source);
-        parse_operator(o, d.operator_behaviour);
+      if (auto behaviour = r.optional_object("operator")) {
+        parse_operator(*behaviour, d.operator_behaviour);
       }
       break;
   }
@@ -241,21 +144,17 @@ bool register_device(DriverKind k)
   return k == DriverKind::mock || k == DriverKind::modbus_tcp || k == DriverKind::modbus_rtu;
 }
 
-SignalBinding parse_binding(Signal signal, const json& j, const DeviceConfig& config,
-                            const std::string& source)
+SignalBinding parse_binding(Signal signal, ObjectReader r, const DeviceConfig& config)
 {
-  std::string name(signal_name(signal));
-  ObjectReader r(j, "signals." + name, source);
   SignalBinding b;
   b.signal = signal;
   if (!r.contains("device")) {
-    r.fail_at(r.field("device"),
-              is_output(signal) ? "is required (an output without a device)" : "is required");
+    r.fail("device", is_output(signal) ? "is required (an output without a device)" : "is required");
   }
   b.device = r.string("device");
   const DeviceSpec* dev = config.device(b.device);
   if (dev == nullptr) {
-    r.fail_at(r.field("device"), fmt::format("no device \"{}\" in devices", b.device));
+    r.fail("device", fmt::format("no device \"{}\" in devices", b.device));
   }
   std::vector<std::pair<std::string, BindingKind>> kinds;
   if (register_device(dev->driver)) {
@@ -268,70 +167,38 @@ SignalBinding parse_binding(Signal signal, const json& j, const DeviceConfig& co
     }
   } else if (dev->driver == DriverKind::gpio) {
     if (is_analog(signal)) {
-      r.fail_at(r.field("device"),
-                fmt::format("an analog signal cannot be bound to gpio device \"{}\"", b.device));
+      r.fail("device", fmt::format("an analog signal cannot be bound to gpio device \"{}\"", b.device));
     }
     kinds = {{"line", BindingKind::gpio_line}};
   } else {
     if (signal != Signal::clip_height_mm) {
-      r.fail_at(r.field("device"),
-                fmt::format("serial_clip_sensor device \"{}\" can only serve clip_height_mm", b.device));
+      r.fail("device",
+             fmt::format("serial_clip_sensor device \"{}\" can only serve clip_height_mm", b.device));
     }
     b.kind = BindingKind::serial_value;
   }
   for (const auto& [key, kind] : kinds) {
     if (!r.contains(key)) {
-      r.fail_at(r.field(key), fmt::format("is required for a {} device", driver_kind_name(dev->driver)));
+      r.fail(key, fmt::format("is required for a {} device", driver_kind_name(dev->driver)));
     }
     b.kind = kind;
     int max = kind == BindingKind::gpio_line ? 511 : 65535;
-    b.address =
-        r.integer(key, 0, 0, max, kind == BindingKind::gpio_line ? "a GPIO line offset" : "a Modbus address");
+    b.address = integer(r, key, 0, 0, max,
+                        kind == BindingKind::gpio_line ? "a GPIO line offset" : "a Modbus address");
   }
   if (b.kind == BindingKind::input_register) {
-    b.scale = r.number("scale", 1.0, -1e9, 1e9);
-    b.offset = r.number("offset", 0.0, -1e9, 1e9);
-    b.is_signed = r.boolean("signed", false);
-    if (r.contains("absent_value")) {
-      b.absent_value = r.integer("absent_value", 0, 0, 65535);
+    b.scale = r.number_or("scale", 1.0, {-1e9, 1e9});
+    b.offset = r.number_or("offset", 0.0, {-1e9, 1e9});
+    b.is_signed = r.boolean_or("signed", false);
+    if (auto absent = r.optional_integer("absent_value", {0, 65535})) {
+      b.absent_value = static_cast<int>(*absent);
     }
   }
   if (b.kind == BindingKind::gpio_line) {
-    b.active_low = r.boolean("active_low", false);
+    b.active_low = r.boolean_or("active_low", false);
   }
   r.finish();
   return b;
-}
-
-/// nlohmann::json keeps the last of duplicate keys silently; a signal bound twice must be an error.
-void reject_duplicate_keys(const std::string& text, const std::string& source)
-{
-  struct Frame {
-    std::set<std::string> keys;
-    std::string current;
-  };
-  std::vector<Frame> frames;
-  json::parser_callback_t cb = [&](int /*depth*/, json::parse_event_t event, json& parsed) {
-    if (event == json::parse_event_t::object_start) {
-      frames.emplace_back();
-    } else if (event == json::parse_event_t::object_end && !frames.empty()) {
-      frames.pop_back();
-    } else if (event == json::parse_event_t::key && !frames.empty()) {
-      auto key = parsed.get<std::string>();
-      if (!frames.back().keys.insert(key).second) {
-        std::string where;
-        for (std::size_t i = 0; i + 1 < frames.size(); ++i) {
-          where += frames[i].current + ".";
-        }
-        throw ConfigError(fmt::format("{}: {}{}: appears twice{}", source, where, key,
-                                      where == "signals." ? " (a signal bound twice)" : ""));
-      }
-      frames.back().current = key;
-    }
-    return true;
-  };
-  json ignored = json::parse(text, cb, /*allow_exceptions=*/false);
-  (void)ignored;
 }
 
 }  // namespace
@@ -356,70 +223,69 @@ const DeviceSpec* DeviceConfig::device(const std::string& device_name) const
   return nullptr;
 }
 
-DeviceConfig parse_device_config(const std::string& json_text, const std::string& source)
+namespace {
+
+/// base's strict parse, saying which mistake a key twice under "signals" is.
+json parse_strictly(const std::function<json()>& parse)
 {
-  json j;
   try {
-    j = json::parse(json_text);
-  } catch (const json::parse_error& e) {
-    throw ConfigError(fmt::format("{}: not valid JSON (byte {}): {}", source, e.byte, e.what()));
+    return parse();
+  } catch (const base::JsonError& e) {
+    const bool signal_key = e.field().starts_with("signals.") && e.field().find('.', 8) == std::string::npos;
+    if (e.problem() == "appears twice" && signal_key) {
+      throw base::JsonError(e.source(), e.field(), "appears twice (a signal bound twice)");
+    }
+    throw;
   }
-  reject_duplicate_keys(json_text, source);
-  ObjectReader top(j, "", source);
+}
+
+DeviceConfig read_device_config(const json& j, const std::string& source)
+{
+  ObjectReader top(j, source);
   DeviceConfig config;
   config.source = source;
-  config.name = top.string("name", "");
-  if (top.contains("clip")) {
-    ObjectReader c(top.at("clip"), "clip", source);
-    config.clip.down_max_mm = c.number("down_max_mm", config.clip.down_max_mm, 0, 1000);
-    config.clip.raised_min_mm = c.number("raised_min_mm", config.clip.raised_min_mm, 0, 1000);
-    config.clip.travel_mm = c.number("travel_mm", config.clip.travel_mm, 1, 1000);
+  config.name = top.string_or("name", "");
+  if (auto c = top.optional_object("clip")) {
+    config.clip.down_max_mm = c->number_or("down_max_mm", config.clip.down_max_mm, {0, 1000});
+    config.clip.raised_min_mm = c->number_or("raised_min_mm", config.clip.raised_min_mm, {0, 1000});
+    config.clip.travel_mm = c->number_or("travel_mm", config.clip.travel_mm, {1, 1000});
     if (config.clip.raised_min_mm <= config.clip.down_max_mm) {
-      c.fail_at("clip.raised_min_mm", "must be above clip.down_max_mm");
+      c->fail("raised_min_mm", "must be above clip.down_max_mm");
     }
-    c.finish();
-  }
-  if (!top.contains("devices")) {
-    top.fail_at("devices", "is required");
+    c->finish();
   }
   {
-    const json& devices = top.at("devices");
-    if (!devices.is_object() || devices.empty()) {
-      top.fail_at("devices", "must be a non-empty object");
+    ObjectReader devices = top.object("devices");
+    if (devices.entries().empty()) {
+      devices.fail("must be a non-empty object");
     }
-    for (const auto& [name, dj] : devices.items()) {
-      config.devices.push_back(parse_device(name, dj, source));
+    for (const auto& [name, dj] : devices.entries().items()) {
+      config.devices.push_back(parse_device(name, ObjectReader(dj, source, devices.field(name))));
     }
   }
-  if (!top.contains("signals")) {
-    top.fail_at("signals", "is required");
-  }
-  const json& signals = top.at("signals");
-  if (!signals.is_object()) {
-    top.fail_at("signals", "must be an object");
-  }
-  for (const auto& [name, sj] : signals.items()) {
+  ObjectReader signals = top.object("signals");
+  for (const auto& [name, sj] : signals.entries().items()) {
     auto signal = signal_from_name(name);
     if (!signal) {
-      top.fail_at("signals." + name,
-                  "unknown signal (heater, pump, clip_height_mm, container_present, estop, sheet_temp_c, "
-                  "vacuum_kpa)");
+      signals.fail(name,
+                   "unknown signal (heater, pump, clip_height_mm, container_present, estop, sheet_temp_c, "
+                   "vacuum_kpa)");
     }
-    SignalBinding b = parse_binding(*signal, sj, config, source);
+    SignalBinding b = parse_binding(*signal, ObjectReader(sj, source, signals.field(name)), config);
     for (const auto& other : config.signals) {
       bool same_space = other.device == b.device && other.address == b.address && other.kind == b.kind &&
                         b.kind != BindingKind::serial_value;
       if (same_space) {
-        top.fail_at("signals." + name, fmt::format("{} address {} on device \"{}\" is already bound to {}",
-                                                   b.kind == BindingKind::gpio_line ? "line" : "register-map",
-                                                   b.address, b.device, signal_name(other.signal)));
+        signals.fail(name, fmt::format("{} address {} on device \"{}\" is already bound to {}",
+                                       b.kind == BindingKind::gpio_line ? "line" : "register-map", b.address,
+                                       b.device, signal_name(other.signal)));
       }
     }
     config.signals.push_back(b);
   }
   for (Signal s : all_signals) {
     if (is_required(s) && config.binding(s) == nullptr) {
-      top.fail_at("signals", fmt::format("{} is required but not bound", signal_name(s)));
+      signals.fail(fmt::format("{} is required but not bound", signal_name(s)));
     }
   }
   bool has_mock = false;
@@ -427,21 +293,22 @@ DeviceConfig parse_device_config(const std::string& json_text, const std::string
     has_mock |= d.driver == DriverKind::mock;
   }
   if (has_mock && config.devices.size() > 1) {
-    top.fail_at("devices", "a mock device must be the machine's only device");
+    top.fail("devices", "a mock device must be the machine's only device");
   }
   top.finish();
   return config;
 }
 
+}  // namespace
+
+DeviceConfig parse_device_config(const std::string& json_text, const std::string& source)
+{
+  return read_device_config(parse_strictly([&] { return base::parse_json_text(json_text, source); }), source);
+}
+
 DeviceConfig load_device_config(const std::filesystem::path& path)
 {
-  std::ifstream in(path);
-  if (!in) {
-    throw ConfigError(fmt::format("{}: cannot open", path.string()));
-  }
-  std::stringstream text;
-  text << in.rdbuf();
-  return parse_device_config(text.str(), path.string());
+  return read_device_config(parse_strictly([&] { return base::read_json_file(path); }), path.string());
 }
 
 }  // namespace thermoform::drivers

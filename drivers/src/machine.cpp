@@ -1,5 +1,3 @@
-#include <fmt/format.h>
-
 #include <map>
 
 #include "thermoform/drivers/gpio.hpp"
@@ -72,8 +70,8 @@ constexpr const char* default_mock_config = R"({
 std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config, const Clock& clock)
 {
   if (config.devices.size() != 1 || config.devices.front().driver != DriverKind::mock) {
-    throw ConfigError(fmt::format("{}: devices: a mock machine needs exactly one device with driver \"mock\"",
-                                  config.source));
+    throw base::JsonError(config.source, "devices",
+                          "a mock machine needs exactly one device with driver \"mock\"");
   }
   return std::make_unique<MockMachineImpl>(config, clock);
 }

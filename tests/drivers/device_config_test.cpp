@@ -57,7 +57,7 @@ std::string error_of(const std::function<void(nlohmann::json&)>& edit)
   edit(j);
   try {
     (void)parse_device_config(j.dump(), "x.json");
-  } catch (const ConfigError& e) {
+  } catch (const base::JsonError& e) {
     return e.what();
   }
   return "";
@@ -73,7 +73,7 @@ TEST(DeviceConfig, RejectsWithOneLineNamingFileAndField)
       {[](auto& j) { j["devices"]["io"]["colour"] = "red"; }, "x.json: devices.io.colour: unknown key"},
       {[](auto& j) { j["bogus"] = 1; }, "x.json: bogus: unknown key"},
       {[](auto& j) { j["signals"]["heater"]["coil"] = -1; },
-       "x.json: signals.heater.coil: -1 is not a Modbus address (0..65535)"},
+       "x.json: signals.heater.coil: -1 is not a Modbus address (outside [0, 65535])"},
       {[](auto& j) { j["signals"]["heater"]["coil"] = 70000; },
        "signals.heater.coil: 70000 is not a Modbus address"},
       {[](auto& j) { j["signals"]["pump"]["coil"] = 0; },
@@ -95,7 +95,7 @@ TEST(DeviceConfig, RejectsWithOneLineNamingFileAndField)
       {[](auto& j) { j["signals"]["heater"]["discrete_input"] = 3; },
        "signals.heater.discrete_input: unknown key"},
       {[](auto& j) { j["devices"]["io"]["response_timeout_ms"] = "fast"; },
-       "devices.io.response_timeout_ms: must be an integer"},
+       "devices.io.response_timeout_ms: expected an integer, got string"},
   };
   for (const auto& c : cases) {
     std::string msg = error_of(c.edit);
@@ -111,19 +111,19 @@ TEST(DeviceConfig, RejectsASignalBoundTwiceAsDuplicateKey)
   try {
     (void)parse_device_config(text, "dup.json");
     FAIL() << "accepted a duplicate signal";
-  } catch (const ConfigError& e) {
+  } catch (const base::JsonError& e) {
     EXPECT_STREQ(e.what(), "dup.json: signals.heater: appears twice (a signal bound twice)");
   }
 }
 
 TEST(DeviceConfig, RejectsBadJsonAndMissingFiles)
 {
-  EXPECT_THROW((void)parse_device_config("{\"devices\": ", "broken.json"), ConfigError);
+  EXPECT_THROW((void)parse_device_config("{\"devices\": ", "broken.json"), base::JsonError);
   try {
     (void)load_device_config("/nonexistent/dev.json");
     FAIL();
-  } catch (const ConfigError& e) {
-    EXPECT_STREQ(e.what(), "/nonexistent/dev.json: cannot open");
+  } catch (const base::JsonError& e) {
+    EXPECT_STREQ(e.what(), "/nonexistent/dev.json: no such file");
   }
 }
 
@@ -131,14 +131,14 @@ TEST(DeviceConfig, GpioRejectsAnalogSignalsAndSerialOnlyServesTheClip)
 {
   std::string analog = R"({"devices": {"g": {"driver": "gpio"}},
     "signals": {"clip_height_mm": {"device": "g", "line": 3}}})";
-  EXPECT_THROW((void)parse_device_config(analog, "g.json"), ConfigError);
+  EXPECT_THROW((void)parse_device_config(analog, "g.json"), base::JsonError);
   std::string serial =
       R"({"devices": {"g": {"driver": "gpio"}, "s": {"driver": "serial_clip_sensor", "serial_port": "/dev/x"}},
     "signals": {"heater": {"device": "s"}}})";
   try {
     (void)parse_device_config(serial, "s.json");
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const base::JsonError& e) {
     EXPECT_NE(std::string(e.what()).find("can only serve clip_height_mm"), std::string::npos) << e.what();
   }
 }

@@ -2,22 +2,15 @@
 
 #include <filesystem>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/drivers/clock.hpp"
 #include "thermoform/drivers/signals.hpp"
 #include "thermoform/drivers/simulated_former.hpp"
 
 namespace thermoform::drivers {
-
-/// A device config that does not validate. The message is one line naming the file and the field:
-/// "config/devices/x.json: signals.heater.coil: -1 is not a Modbus address (0..65535)".
-class ConfigError : public std::runtime_error {
- public:
-  explicit ConfigError(const std::string& message) : std::runtime_error(message) {}
-};
 
 /// Which driver talks to a device.
 enum class DriverKind { mock, modbus_tcp, modbus_rtu, gpio, serial_clip_sensor };
@@ -87,7 +80,8 @@ struct DeviceConfig {
 
 /// Loads and validates a device config file (format: docs/drivers.md). Rejects unknown keys, bad
 /// addresses, a signal bound twice, a binding to an unknown device, a missing required signal, and a
-/// binding kind the device's driver cannot serve. Throws ConfigError (one line: file and field).
+/// binding kind the device's driver cannot serve. Throws base::JsonError, one line naming the file and
+/// the field: "config/devices/x.json: signals.heater.coil: -1 is not a Modbus address (outside [0, 65535])".
 [[nodiscard]] DeviceConfig load_device_config(const std::filesystem::path& path);
 /// The same from JSON text; `source` names it in messages.
 [[nodiscard]] DeviceConfig parse_device_config(const std::string& json_text, const std::string& source);

@@ -87,7 +87,7 @@ class MachineIo {
 
 /// Opens the machine a validated config describes, connecting lazily: the first scan() connects.
 /// `clock` must outlive the result. For a "mock" device the returned object is a MockMachine
-/// (thermoform/drivers/mock.hpp). Throws ConfigError only for things load_device_config cannot check
+/// (thermoform/drivers/mock.hpp). Throws base::JsonError only for things load_device_config cannot check
 /// (e.g. a mock device combined with a second device).
 [[nodiscard]] std::unique_ptr<MachineIo> open_machine(const DeviceConfig& config, const Clock& clock);
 

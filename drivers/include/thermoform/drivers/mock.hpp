@@ -30,7 +30,7 @@ class MockMachine : public MachineIo {
 };
 
 /// Opens a mock machine from a config whose only device has driver "mock" (config/devices/mock.json).
-/// Throws ConfigError otherwise. `clock` must outlive the result.
+/// Throws base::JsonError otherwise. `clock` must outlive the result.
 [[nodiscard]] std::unique_ptr<MockMachine> open_mock_machine(const DeviceConfig& config, const Clock& clock);
 
 /// A ready mock machine with the default register map binding (as config/devices/mock.json), for tests.
