@@ -9,7 +9,8 @@ target_include_directories(thermoform_daemon_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_compile_definitions(thermoform_daemon_core PRIVATE THERMOFORM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(thermoform_daemon_core
-  PUBLIC thermoform::sim thermoform::drivers thermoform::protocol thermoform::asio spdlog::spdlog
+  PUBLIC thermoform::base thermoform::sim thermoform::drivers thermoform::protocol thermoform::asio
+         spdlog::spdlog
   PRIVATE thermoform::warnings fmt::fmt SQLite::SQLite3
           PkgConfig::SYSTEMD)
 

@@ -1,5 +1,7 @@
 #include "thermoform/daemon_core/config.hpp"
 
+#include <unistd.h>
+
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -41,7 +43,11 @@ TEST(DaemonConfig, RejectsUnknownKeysAndBadValuesNamingThem)
             "thermoformd.json: scan_period_ms: expected a number, got string");
   EXPECT_EQ(error_of({{"time_scale", 0.5}}), "thermoformd.json: time_scale: 0.5 is outside [1, 1000]");
   EXPECT_EQ(error_of({{"clip", {{"down_max_mm", 3}}}}), "thermoformd.json: clip.down_max_mm: unknown key");
-  EXPECT_NE(error_of({{"log_level", "loud"}}).find("log_level"), std::string::npos);
+  EXPECT_EQ(
+      error_of({{"log_level", "loud"}}),
+      "thermoformd.json: log_level: \"loud\" is not one of trace, debug, info, warn, error, critical, off");
+  EXPECT_EQ(error_of({{"allowed_roots", {"/srv", 3}}}),
+            "thermoformd.json: allowed_roots[1]: expected a string, got number");
   EXPECT_EQ(error_of(json::array()), "thermoformd.json: expected an object, got array");
 }
 
@@ -61,6 +67,28 @@ TEST(DaemonConfig, AMissingFileNamesIt)
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/thermoformd.json"), std::string::npos);
   }
+}
+
+TEST(DaemonConfig, ASyntaxErrorOrAKeyWrittenTwiceNamesTheFileAndWhere)
+{
+  const auto path =
+      std::filesystem::temp_directory_path() / ("tf_config_" + std::to_string(::getpid()) + ".json");
+  std::ofstream(path) << "{\n  \"time_scale\": 2,\n  \"time_scale\": 3\n}\n";
+  try {
+    (void)load_config(path);
+    FAIL() << "a key written twice was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), path.string() + ": time_scale: appears twice");
+  }
+  std::ofstream(path) << "{\n  \"time_scale\": 2,\n}\n";
+  try {
+    (void)load_config(path);
+    FAIL() << "a trailing comma was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_TRUE(std::string(e.what()).starts_with(path.string() + ": line 3, column 1: not valid JSON"))
+        << e.what();
+  }
+  std::filesystem::remove(path);
 }
 
 TEST(ExampleJob, TheShippedJobFileIsValidAndItsFilesExist)

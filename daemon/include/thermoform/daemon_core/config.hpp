@@ -27,8 +27,8 @@ struct DaemonConfig {
 };
 
 /// Reads and validates a config file. Relative paths are resolved against the file's directory.
-/// Unknown keys, wrong types and bad values throw std::runtime_error with one line naming the
-/// file and the key ("thermoformd.json: socket.mode: expected an octal string like \"0660\"").
+/// Unknown keys, wrong types, bad values and JSON syntax errors throw base::JsonError with one line
+/// naming the file and the key ("thermoformd.json: socket.mode: expected an octal string like \"0660\"").
 [[nodiscard]] DaemonConfig load_config(const std::filesystem::path& path);
 
 /// The same, from an already parsed document; `name` is used in messages, `base_dir` for paths.
