@@ -207,6 +207,25 @@ void Daemon::set_job_state(const std::string& id, JobState state, const std::str
   server_.notify("job", "job.state", Json{{"id", id}, {"state", to_string(state)}, {"reason", reason}}, id);
 }
 
+namespace {
+
+/// server.info's list of methods(): name, summary and each param's name, type and presence.
+Json method_list()
+{
+  Json methods = Json::array();
+  for (const auto& method : Daemon::methods()) {
+    Json params = Json::array();
+    for (const auto& param : method.params) {
+      params.push_back(
+          Json{{"name", param.name}, {"type", base::name_of(param.type)}, {"required", param.required}});
+    }
+    methods.push_back(Json{{"name", method.name}, {"summary", method.summary}, {"params", params}});
+  }
+  return methods;
+}
+
+}  // namespace
+
 Json Daemon::server_info() const
 {
   return Json{{"name", "thermoformd"},
@@ -217,7 +236,8 @@ Json Daemon::server_info() const
               {"time_scale", clock_.scale()},
               {"scan_period_ms", config_.scan_period_ms},
               {"socket", config_.socket.path.string()},
-              {"pid", static_cast<std::int64_t>(::getpid())}};
+              {"pid", static_cast<std::int64_t>(::getpid())},
+              {"methods", method_list()}};
 }
 
 Json Daemon::machine_status() const
@@ -456,115 +476,6 @@ Json Daemon::job_cancel(const std::string& id)
   }
   set_job_state(id, JobState::cancelled, "cancelled by the operator");
   return Json{{"id", id}, {"state", "cancelled"}};
-}
-
-Json Daemon::handle(ClientSession& session, const protocol::Request& request)
-{
-  const auto& m = request.method;
-  const Json& p = request.params;
-  if (!p.is_object()) {
-    throw RpcError(ErrorCode::invalid_params, "params: expected an object");
-  }
-  if (m == "server.info") {
-    protocol::reject_unknown_fields(p, {}, "params");
-    return server_info();
-  }
-  if (m == "machine.status") {
-    protocol::reject_unknown_fields(p, {}, "params");
-    return machine_status();
-  }
-  if (m == "machine.estop") {
-    protocol::reject_unknown_fields(p, {}, "params");
-    controller_.fault("e-stop requested by an operator");
-    return machine_status();
-  }
-  if (m == "machine.reset") {
-    protocol::reject_unknown_fields(p, {}, "params");
-    if (auto why = controller_.reset()) {
-      throw RpcError(ErrorCode::unsafe_inputs, "reset refused: " + *why);
-    }
-    return machine_status();
-  }
-  if (m == "job.submit") {
-    protocol::reject_unknown_fields(p, {"job", "base_dir"}, "params");
-    const Json& job = protocol::require_field(p, "job");
-    const auto base = protocol::optional_string(p, "base_dir").value_or("/");
-    if (!std::filesystem::path(base).is_absolute()) {
-      throw RpcError(ErrorCode::invalid_params, "base_dir: must be an absolute path",
-                     Json{{"field", "base_dir"}});
-    }
-    return job_json(submit(validate_job(job, base)), false);
-  }
-  if (m == "job.list") {
-    protocol::reject_unknown_fields(p, {"state"}, "params");
-    auto filter = protocol::optional_string(p, "state");
-    if (filter) {
-      try {
-        (void)job_state_from_string(*filter);
-      } catch (const std::invalid_argument&) {
-        throw RpcError(ErrorCode::invalid_params, fmt::format("state: \"{}\" is not a job state", *filter),
-                       Json{{"field", "state"}});
-      }
-    }
-    Json jobs = Json::array();
-    for (const auto& job : store_->list()) {
-      if (!filter || *filter == to_string(job.state)) {
-        jobs.push_back(job_json(job, false));
-      }
-    }
-    return Json{{"jobs", jobs}};
-  }
-  if (m == "job.get") {
-    protocol::reject_unknown_fields(p, {"id"}, "params");
-    const auto id = protocol::require_string(p, "id");
-    auto job = store_->get(id);
-    if (!job) {
-      throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
-    }
-    return job_json(*job, true);
-  }
-  if (m == "job.cancel") {
-    protocol::reject_unknown_fields(p, {"id"}, "params");
-    return job_cancel(protocol::require_string(p, "id"));
-  }
-  if (m == "job.form") {
-    protocol::reject_unknown_fields(p, {"id"}, "params");
-    return job_form(protocol::require_string(p, "id"));
-  }
-  if (m == "operator.confirm") {
-    protocol::reject_unknown_fields(p, {"id", "step"}, "params");
-    const auto id = protocol::require_string(p, "id");
-    const auto step = protocol::require_string(p, "step");
-    if (!store_->get(id)) {
-      throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
-    }
-    if (auto why = controller_.confirm(id, step)) {
-      throw RpcError(controller_.faulted() ? ErrorCode::machine_faulted : ErrorCode::invalid_state, *why);
-    }
-    return Json{{"id", id}, {"step", step}, {"accepted", true}};
-  }
-  if (m == "events.subscribe") {
-    protocol::reject_unknown_fields(p, {"topics", "job"}, "params");
-    std::set<std::string> topics{"job", "machine", "prompt"};
-    if (p.contains("topics")) {
-      if (!p["topics"].is_array()) {
-        throw RpcError(ErrorCode::invalid_params, "topics: expected an array of strings",
-                       Json{{"field", "topics"}});
-      }
-      topics.clear();
-      for (const auto& t : p["topics"]) {
-        if (!t.is_string() || (t != "job" && t != "machine" && t != "prompt")) {
-          throw RpcError(ErrorCode::invalid_params, "topics: each must be \"job\", \"machine\" or \"prompt\"",
-                         Json{{"field", "topics"}});
-        }
-        topics.insert(t.get<std::string>());
-      }
-    }
-    session.topics = topics;
-    session.job_filter = protocol::optional_string(p, "job");
-    return Json{{"topics", topics}, {"job", session.job_filter ? Json(*session.job_filter) : Json(nullptr)}};
-  }
-  throw RpcError(ErrorCode::method_not_found, fmt::format("unknown method \"{}\"", m));
 }
 
 }  // namespace thermoform::daemon_core

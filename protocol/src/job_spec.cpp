@@ -2,9 +2,10 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
+#include <array>
 #include <system_error>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/protocol/jsonrpc.hpp"
 
 namespace thermoform::protocol {
@@ -14,25 +15,6 @@ namespace {
 RpcError job_error(const std::string& message, std::string_view field)
 {
   return RpcError(ErrorCode::invalid_job, message, Json{{"field", field}});
-}
-
-std::string read_string(const Json& job, std::string_view key, bool required)
-{
-  auto it = job.find(key);
-  if (it == job.end()) {
-    if (required) {
-      throw job_error(fmt::format("job.{}: missing", key), key);
-    }
-    return {};
-  }
-  if (!it->is_string()) {
-    throw job_error(fmt::format("job.{}: expected a string, got {}", key, it->type_name()), key);
-  }
-  auto value = it->get<std::string>();
-  if (required && value.empty()) {
-    throw job_error(fmt::format("job.{}: must not be empty", key), key);
-  }
-  return value;
 }
 
 bool is_profile_name(std::string_view name)
@@ -55,44 +37,44 @@ bool is_profile_name(std::string_view name)
 
 JobSpec parse_job_spec(const nlohmann::json& job)
 {
-  if (!job.is_object()) {
-    throw job_error(fmt::format("job: expected an object, got {}", job.type_name()), "job");
-  }
-  static constexpr std::string_view known[] = {"name",    "model",      "texture", "material",
-                                               "machine", "output_dir", "plan"};
-  for (const auto& [key, value] : job.items()) {
-    if (std::find(std::begin(known), std::end(known), key) == std::end(known)) {
-      throw job_error(fmt::format("job.{}: unknown field", key), key);
-    }
-  }
-  JobSpec spec;
-  spec.name = read_string(job, "name", false);
-  spec.model = read_string(job, "model", true);
-  spec.texture = read_string(job, "texture", false);
-  spec.material = read_string(job, "material", true);
-  spec.machine = read_string(job, "machine", true);
-  spec.output_dir = read_string(job, "output_dir", false);
-  for (const auto* kind : {"material", "machine"}) {
-    const auto& value = std::string_view(kind) == "material" ? spec.material : spec.machine;
-    if (!is_profile_name(value)) {
-      throw job_error(
-          fmt::format("job.{}: \"{}\" is not a profile name (letters, digits, - _ .)", kind, value), kind);
-    }
-  }
-  if (auto plan = job.find("plan"); plan != job.end()) {
-    if (!plan->is_object()) {
-      throw job_error(fmt::format("job.plan: expected an object, got {}", plan->type_name()), "plan");
-    }
-    for (const auto& [key, value] : plan->items()) {
-      if (!value.is_number() && !value.is_boolean() && !value.is_string()) {
-        throw job_error(
-            fmt::format("job.plan.{}: expected a number, boolean or string, got {}", key, value.type_name()),
-            "plan." + key);
+  static constexpr std::array<base::FieldSpec, 7> fields{{{"name", base::JsonType::string, false},
+                                                          {"model", base::JsonType::string, true},
+                                                          {"texture", base::JsonType::string, false},
+                                                          {"material", base::JsonType::string, true},
+                                                          {"machine", base::JsonType::string, true},
+                                                          {"output_dir", base::JsonType::string, false},
+                                                          {"plan", base::JsonType::object, false}}};
+  try {
+    base::ObjectReader r(job, "", "job");
+    r.check(fields);
+    JobSpec spec;
+    spec.name = r.string_or("name", "");
+    spec.texture = r.string_or("texture", "");
+    spec.output_dir = r.string_or("output_dir", "");
+    for (auto [key, value] : {std::pair{"model", &spec.model}, std::pair{"material", &spec.material},
+                              std::pair{"machine", &spec.machine}}) {
+      *value = r.string(key);
+      if (value->empty()) {
+        r.fail(key, "must not be empty");
       }
     }
-    spec.plan = *plan;
+    for (auto [key, value] : {std::pair{"material", spec.material}, std::pair{"machine", spec.machine}}) {
+      if (!is_profile_name(value)) {
+        r.fail(key, fmt::format("\"{}\" is not a profile name (letters, digits, - _ .)", value));
+      }
+    }
+    if (auto plan = r.optional_object("plan")) {
+      for (const auto& [key, value] : plan->entries().items()) {
+        if (!value.is_number() && !value.is_boolean() && !value.is_string()) {
+          plan->fail(key, fmt::format("expected a number, boolean or string, got {}", value.type_name()));
+        }
+      }
+      spec.plan = plan->entries();
+    }
+    return spec;
+  } catch (const base::JsonError& e) {
+    throw to_rpc_error(e, ErrorCode::invalid_job);
   }
-  return spec;
 }
 
 nlohmann::json to_json(const JobSpec& job)

@@ -2,8 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
-
 #include "thermoform/protocol/framing.hpp"
 
 namespace thermoform::protocol {
@@ -170,78 +168,13 @@ std::string make_notification(std::string_view method, const Json& params)
   return line_of(Json{{"jsonrpc", "2.0"}, {"method", method}, {"params", params}});
 }
 
-namespace {
-RpcError bad_param(std::string_view field, std::string_view expected, const Json& got)
+RpcError to_rpc_error(const base::JsonError& error, ErrorCode code)
 {
-  return RpcError(ErrorCode::invalid_params,
-                  fmt::format("{}: expected {}, got {}", field, expected, got.type_name()),
-                  Json{{"field", field}});
-}
-}  // namespace
-
-const Json& require_field(const Json& object, std::string_view field)
-{
-  if (!object.is_object()) {
-    throw RpcError(ErrorCode::invalid_params, fmt::format("params: expected an object with \"{}\"", field),
-                   Json{{"field", field}});
-  }
-  auto it = object.find(field);
-  if (it == object.end()) {
-    throw RpcError(ErrorCode::invalid_params, fmt::format("{}: missing", field), Json{{"field", field}});
-  }
-  return *it;
-}
-
-std::string require_string(const Json& object, std::string_view field)
-{
-  const Json& value = require_field(object, field);
-  if (!value.is_string()) {
-    throw bad_param(field, "a string", value);
-  }
-  return value.get<std::string>();
-}
-
-std::optional<std::string> optional_string(const Json& object, std::string_view field)
-{
-  if (!object.is_object() || !object.contains(field)) {
-    return std::nullopt;
-  }
-  return require_string(object, field);
-}
-
-std::int64_t require_integer(const Json& object, std::string_view field)
-{
-  const Json& value = require_field(object, field);
-  if (!value.is_number_integer()) {
-    throw bad_param(field, "an integer", value);
-  }
-  return value.get<std::int64_t>();
-}
-
-std::optional<bool> optional_bool(const Json& object, std::string_view field)
-{
-  if (!object.is_object() || !object.contains(field)) {
-    return std::nullopt;
-  }
-  const Json& value = object.at(field);
-  if (!value.is_boolean()) {
-    throw bad_param(field, "a boolean", value);
-  }
-  return value.get<bool>();
-}
-
-void reject_unknown_fields(const Json& object, std::initializer_list<std::string_view> allowed,
-                           std::string_view where)
-{
-  if (!object.is_object()) {
-    return;
-  }
-  for (const auto& [key, value] : object.items()) {
-    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
-      throw RpcError(ErrorCode::invalid_params, fmt::format("{}.{}: unknown field", where, key),
-                     Json{{"field", key}});
-    }
-  }
+  // The first segment is the reader's root ("params", "job"); data.field is the path below it.
+  const std::string& path = error.field();
+  const auto dot = path.find('.');
+  const std::string field = dot == std::string::npos ? path : path.substr(dot + 1);
+  return RpcError(code, error.what(), field.empty() ? Json(nullptr) : Json{{"field", field}});
 }
 
 }  // namespace thermoform::protocol

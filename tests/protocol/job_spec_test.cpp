@@ -49,7 +49,7 @@ TEST(JobSpec, ErrorsNameTheField)
   EXPECT_EQ(message_of(j), "job.material: expected a string, got number");
   j = good_job();
   j["colour"] = "red";
-  EXPECT_EQ(message_of(j), "job.colour: unknown field");
+  EXPECT_EQ(message_of(j), "job.colour: unknown key");
   j = good_job();
   j["machine"] = "../../etc/passwd";
   EXPECT_NE(message_of(j).find("job.machine"), std::string::npos);

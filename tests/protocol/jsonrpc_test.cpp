@@ -85,24 +85,26 @@ TEST(Messages, InvalidUtf8InPayloadDoesNotThrowOnSerialise)
   EXPECT_TRUE(Json::accept(s));
 }
 
-TEST(Params, WrongTypesNameTheField)
+TEST(Params, AStrictReadingErrorBecomesTheCodeWithTheFieldBelowTheRoot)
 {
-  Json p{{"id", 5}, {"follow", "yes"}};
+  const Json p{{"id", 5}};
   try {
-    (void)require_string(p, "id");
+    (void)thermoform::base::ObjectReader(p, "", "params").string("id");
     FAIL();
-  } catch (const RpcError& e) {
+  } catch (const thermoform::base::JsonError& base_error) {
+    const RpcError e = to_rpc_error(base_error, ErrorCode::invalid_params);
     EXPECT_EQ(e.code(), ErrorCode::invalid_params);
-    EXPECT_NE(std::string(e.what()).find("id: expected a string, got number"), std::string::npos) << e.what();
+    EXPECT_STREQ(e.what(), "params.id: expected a string, got number");
     EXPECT_EQ(e.data()["field"], "id");
   }
-  EXPECT_THROW((void)optional_bool(p, "follow"), RpcError);
-  EXPECT_THROW((void)require_string(p, "missing"), RpcError);
-  EXPECT_THROW((void)require_integer(Json{{"n", 1.5}}, "n"), RpcError);
-  EXPECT_EQ(require_integer(Json{{"n", 4}}, "n"), 4);
-  EXPECT_FALSE(optional_string(p, "nothing"));
-  EXPECT_THROW(reject_unknown_fields(p, {"id"}, "params"), RpcError);
-  EXPECT_NO_THROW(reject_unknown_fields(p, {"id", "follow"}, "params"));
+  const RpcError nested = to_rpc_error(
+      thermoform::base::JsonError("", "job.plan.grid_mm", "expected a number"), ErrorCode::invalid_job);
+  EXPECT_EQ(nested.code(), ErrorCode::invalid_job);
+  EXPECT_EQ(nested.data()["field"], "plan.grid_mm");
+  EXPECT_EQ(to_rpc_error(thermoform::base::JsonError("", "job", "expected an object"), ErrorCode::invalid_job)
+                .data()["field"],
+            "job")
+      << "the root itself is the field";
 }
 
 TEST(ErrorCodes, StandardValuesAndNames)

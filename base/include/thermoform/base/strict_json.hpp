@@ -8,6 +8,7 @@
 //   auto socket = r.optional_object("socket");        // reads "socket.path", ...
 //   r.finish();                                       // "x.json: sockett: unknown key"
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <initializer_list>
@@ -20,6 +21,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "thermoform/base/enum_names.hpp"
 
 namespace thermoform::base {
 
@@ -62,6 +65,18 @@ struct Range {
 
 /// The JSON type a field must have, for FieldSpec and messages.
 enum class JsonType { any, string, number, integer, boolean, object, array, string_array };
+
+constexpr std::array<EnumName<JsonType>, 8> enum_names(JsonType)
+{
+  return {{{JsonType::any, "any"},
+           {JsonType::string, "string"},
+           {JsonType::number, "number"},
+           {JsonType::integer, "integer"},
+           {JsonType::boolean, "boolean"},
+           {JsonType::object, "object"},
+           {JsonType::array, "array"},
+           {JsonType::string_array, "string_array"}}};
+}
 
 /// The message name of a type ("a string", "an array of strings").
 [[nodiscard]] std::string_view describe(JsonType type) noexcept;

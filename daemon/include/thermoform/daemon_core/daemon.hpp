@@ -13,8 +13,11 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
+#include <vector>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/daemon_core/config.hpp"
 #include "thermoform/daemon_core/forming.hpp"
 #include "thermoform/daemon_core/job_store.hpp"
@@ -53,6 +56,17 @@ class PlanningBackend {
 
 class Daemon {
  public:
+  /// One JSON-RPC method (Moonraker's register_endpoint, Kea's command manager): its params are
+  /// checked against `params` before `handler` runs, which reads them through the same reader.
+  struct Method {
+    std::string_view name;
+    std::string_view summary;             ///< one line, listed by server.info
+    std::vector<base::FieldSpec> params;  ///< every other key is invalid_params
+    protocol::Json (Daemon::*handler)(ClientSession& session, base::ObjectReader& params);
+  };
+  /// Every method the daemon answers, in the order docs/protocol.md lists them (a test compares).
+  [[nodiscard]] static const std::vector<Method>& methods();
+
   /// Throws std::runtime_error when the clock is accelerated on a real (non-simulated) machine.
   Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, const Clock& clock,
          PlanningBackend& planner);
@@ -66,7 +80,8 @@ class Daemon {
   /// Outputs safe, the forming job failed with `reason`, socket closed, worker joined. Idempotent.
   void stop(const std::string& reason = "daemon shutting down");
 
-  /// Answers one request (exposed for in-process tests). Throws protocol::RpcError.
+  /// Answers one request through methods() (exposed for in-process tests). Throws protocol::RpcError:
+  /// method_not_found for a name not in the table, invalid_params naming the field.
   protocol::Json handle(ClientSession& session, const protocol::Request& request);
 
   [[nodiscard]] const FormingController& controller() const noexcept { return controller_; }
@@ -80,6 +95,19 @@ class Daemon {
                                                const std::filesystem::path& base_dir);
 
  private:
+  // The handlers of methods(), in daemon_methods.cpp.
+  protocol::Json on_server_info(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_machine_status(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_machine_estop(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_machine_reset(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_job_submit(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_job_list(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_job_get(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_job_cancel(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_job_form(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_operator_confirm(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_events_subscribe(ClientSession& session, base::ObjectReader& params);
+
   protocol::Json server_info() const;
   protocol::Json machine_status() const;
   protocol::Json job_json(const JobRecord& job, bool with_history) const;

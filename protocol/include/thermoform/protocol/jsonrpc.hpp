@@ -1,13 +1,13 @@
 #pragma once
 // JSON-RPC 2.0 messages (https://www.jsonrpc.org/specification) and this project's error codes.
 
-#include <cstdint>
-#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+
+#include "thermoform/base/strict_json.hpp"
 
 namespace thermoform::protocol {
 
@@ -86,15 +86,8 @@ struct Incoming {
                                      const Json& data = nullptr);
 [[nodiscard]] std::string make_notification(std::string_view method, const Json& params);
 
-/// Parameter checks: each throws RpcError(invalid_params) naming the field and the expected type.
-/// `field` may be a dotted path ("job.model") for nested objects.
-[[nodiscard]] const Json& require_field(const Json& object, std::string_view field);
-[[nodiscard]] std::string require_string(const Json& object, std::string_view field);
-[[nodiscard]] std::optional<std::string> optional_string(const Json& object, std::string_view field);
-[[nodiscard]] std::int64_t require_integer(const Json& object, std::string_view field);
-[[nodiscard]] std::optional<bool> optional_bool(const Json& object, std::string_view field);
-/// Rejects keys of `object` not in `allowed` (typos must not be silently ignored).
-void reject_unknown_fields(const Json& object, std::initializer_list<std::string_view> allowed,
-                           std::string_view where);
+/// The RpcError for a document that failed base's strict reading (params, a job object): its one-line
+/// message, and data.field the field path below the reader's root ("params.id" -> "id").
+[[nodiscard]] RpcError to_rpc_error(const base::JsonError& error, ErrorCode code);
 
 }  // namespace thermoform::protocol
