@@ -10,10 +10,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/daemon_core/rpc_client.hpp"
 #include "thermoform/drivers/serial.hpp"
 #include "thermoform/protocol/version.hpp"
@@ -270,16 +270,11 @@ int main(int argc, char** argv)
       });
     }
     if (submit->parsed()) {
-      std::ifstream in(file);
-      if (!in) {
-        std::cerr << "thermoformctl: " << file << ": cannot read the job file\n";
-        return exit_usage;
-      }
       Json job;
       try {
-        job = Json::parse(in);
-      } catch (const Json::parse_error& e) {
-        std::cerr << "thermoformctl: " << file << ": not valid JSON (byte " << e.byte << ")\n";
+        job = thermoform::base::read_json_file(file);
+      } catch (const thermoform::base::JsonError& e) {
+        std::cerr << "thermoformctl: " << e.what() << "\n";
         return exit_usage;
       }
       const auto base = std::filesystem::absolute(file).parent_path().string();

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/daemon_core/daemon.hpp"
 
 namespace thermoform::daemon_core {
@@ -144,13 +145,7 @@ SpoolOutcome Spool::process(const std::string& name)
     std::ifstream in(file);
     std::stringstream text;
     text << in.rdbuf();
-    nlohmann::json job;
-    try {
-      job = nlohmann::json::parse(text.str());
-    } catch (const nlohmann::json::parse_error& e) {
-      throw std::runtime_error(fmt::format("not valid JSON (byte {})", e.byte));
-    }
-    spec = daemon_.validate_job(job, incoming);
+    spec = daemon_.validate_job(base::parse_json_text(text.str(), ""), incoming);
   } catch (const std::exception& e) {
     outcome.error = fmt::format("{}: {}", name, e.what());
   }

@@ -38,7 +38,7 @@ TEST(Thermoformctl, DaemonErrorsAreOneLineWithExitOne)
   EXPECT_EQ(out, "thermoformctl: job.material: expected a string, got number\n");
   std::tie(code, out) = rig.ctl("submit " + (rig.dir / "missing.json").string());
   EXPECT_EQ(code, 2);
-  EXPECT_NE(out.find("missing.json: cannot read"), std::string::npos) << out;
+  EXPECT_NE(out.find("missing.json: no such file"), std::string::npos) << out;
   std::tie(code, out) = rig.ctl("reset");
   EXPECT_EQ(code, 0) << out;
   auto status = rig.ctl_json("status");
