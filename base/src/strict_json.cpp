@@ -126,27 +126,17 @@ JsonError::JsonError(std::string source, std::string field, std::string problem)
 {
 }
 
-std::string_view describe(JsonType type) noexcept
+std::string describe(JsonType type)
 {
-  switch (type) {
-    case JsonType::any:
-      return "a value";
-    case JsonType::string:
-      return "a string";
-    case JsonType::number:
-      return "a number";
-    case JsonType::integer:
-      return "an integer";
-    case JsonType::boolean:
-      return "a boolean";
-    case JsonType::object:
-      return "an object";
-    case JsonType::array:
-      return "an array";
-    case JsonType::string_array:
-      return "an array of strings";
+  if (type == JsonType::any) {
+    return "a value";
   }
-  return "a value";
+  if (type == JsonType::string_array) {
+    return "an array of strings";
+  }
+  const std::string_view name = name_of(type);
+  return fmt::format(
+      "{} {}", std::string_view("aeiou").find(name.front()) == std::string_view::npos ? "a" : "an", name);
 }
 
 Json parse_json_text(std::string_view text, const std::string& source)

@@ -117,6 +117,14 @@ TEST(StrictJson, WithoutASourceTheFieldPathLeads)
   EXPECT_EQ(error_of([&] { ObjectReader r(five, "", "job"); }), "job: expected an object, got number");
 }
 
+TEST(StrictJson, TypesHaveANameAndAMessageName)
+{
+  EXPECT_EQ(name_of(JsonType::string_array), "string_array");
+  EXPECT_EQ(describe(JsonType::integer), "an integer");
+  EXPECT_EQ(describe(JsonType::boolean), "a boolean");
+  EXPECT_EQ(describe(JsonType::string_array), "an array of strings");
+}
+
 TEST(StrictJson, ChoicesListTheAllowedValues)
 {
   const Json doc{{"level", "loud"}};

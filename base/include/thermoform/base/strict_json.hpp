@@ -79,7 +79,7 @@ constexpr std::array<EnumName<JsonType>, 8> enum_names(JsonType)
 }
 
 /// The message name of a type ("a string", "an array of strings").
-[[nodiscard]] std::string_view describe(JsonType type) noexcept;
+[[nodiscard]] std::string describe(JsonType type);
 
 /// One declared field of an object, for ObjectReader::check (e.g. a JSON-RPC method's params).
 struct FieldSpec {
