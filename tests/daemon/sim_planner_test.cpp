@@ -61,19 +61,19 @@ TEST(SimPlanner, NamesTheJobFieldOfABadPlanOption)
 {
   EXPECT_EQ(plan_error({{"dpi", 5}}), "job.plan.dpi: must be in [10, 2400], got 5");
   EXPECT_EQ(plan_error({{"up", "x"}}), "job.plan.up: must be one of z, y, got 'x'");
-  EXPECT_EQ(plan_error({{"tension_field", 1}}), "job.plan.tension_field: expected true or false, got number");
+  EXPECT_EQ(plan_error({{"tension_field", 1}}), "job.plan.tension_field: expected a boolean, got number");
   EXPECT_EQ(plan_error({{"pressure_ramp_steps", 2.5}}),
-            "job.plan.pressure_ramp_steps: expected an integer, got 2.5");
+            "job.plan.pressure_ramp_steps: expected an integer, got number");
   EXPECT_EQ(plan_error({{"loading_step_mm", 0}}), "job.plan.loading_step_mm: must be > 0, got 0");
   EXPECT_EQ(plan_error({{"max_triangle_area_mm2", -1}}),
             "job.plan.max_triangle_area_mm2: must be > 0, got -1");
   EXPECT_EQ(plan_error({{"color", "#12"}}).rfind("job.plan.color", 0), 0u) << plan_error({{"color", "#12"}});
   const std::string unknown = plan_error({{"grid_mm", 5}});
-  EXPECT_EQ(unknown.rfind("job.plan.grid_mm: unknown option (units, fit_mm, up,", 0), 0u) << unknown;
+  EXPECT_EQ(unknown, "job.plan.grid_mm: unknown key");
 }
 
 TEST(SimPlanner, MaterialMachineAndTextureAreJobFieldsNotPlanKeys)
 {
-  EXPECT_EQ(plan_error({{"material", "pe-1mm"}}).rfind("job.plan.material: unknown option", 0), 0u);
-  EXPECT_EQ(plan_error({{"texture", "t.png"}}).rfind("job.plan.texture: unknown option", 0), 0u);
+  EXPECT_EQ(plan_error({{"material", "pe-1mm"}}).rfind("job.plan.material: unknown key", 0), 0u);
+  EXPECT_EQ(plan_error({{"texture", "t.png"}}).rfind("job.plan.texture: unknown key", 0), 0u);
 }

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
@@ -23,36 +24,19 @@ namespace {
 
 using nlohmann::json;
 
-void reject_unknown_keys(const json& object, std::initializer_list<const char*> known,
-                         const std::string& where)
+/// `key` of `r` as exactly `size` numbers.
+Eigen::VectorXd number_array(base::ObjectReader& r, std::string_view key, int size)
 {
-  for (const auto& [key, value] : object.items()) {
-    if (std::none_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) {
-      throw InputError(fmt::format("{}: unknown key '{}'", where, key));
-    }
-  }
-}
-
-double finite_number(const json& value, const std::string& where)
-{
-  if (!value.is_number()) {
-    throw InputError(fmt::format("{}: expected a number", where));
-  }
-  const double v = value.get<double>();
-  if (!std::isfinite(v)) {
-    throw InputError(fmt::format("{}: not a finite number", where));
-  }
-  return v;
-}
-
-Eigen::VectorXd number_array(const json& value, int size, const std::string& where)
-{
+  const json& value = r.value(key);
   if (!value.is_array() || static_cast<int>(value.size()) != size) {
-    throw InputError(fmt::format("{}: expected an array of {} numbers", where, size));
+    r.fail(key, fmt::format("expected an array of {} numbers", size));
   }
   Eigen::VectorXd out(size);
   for (int k = 0; k < size; ++k) {
-    out[k] = finite_number(value[k], fmt::format("{}[{}]", where, k));
+    if (!value[k].is_number()) {
+      r.fail(fmt::format("{}[{}]", key, k), fmt::format("expected a number, got {}", value[k].type_name()));
+    }
+    out[k] = value[k].get<double>();
   }
   return out;
 }
@@ -112,105 +96,87 @@ bool better(const CalibrationRun& a, const std::optional<CalibrationRun>& b)
 Measurements load_measurements(const std::filesystem::path& file, double working_half_extent_x_mm,
                                double working_half_extent_y_mm)
 {
-  const std::string name = file.string();
-  std::ifstream in(file);
-  if (!in) {
-    throw InputError(fmt::format("{}: cannot open the measurement file", name));
-  }
-  json doc;
   try {
-    doc = json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw InputError(fmt::format("{}: invalid JSON at byte {}", name, e.byte));
-  }
-  if (!doc.is_object()) {
-    throw InputError(fmt::format("{}: expected a JSON object", name));
-  }
-  reject_unknown_keys(doc, {"schema", "cone", "grid", "points", "comment"}, name);
-  if (!doc.contains("schema") || doc["schema"] != 1) {
-    throw InputError(fmt::format("{}: schema: expected 1", name));
-  }
+    const std::string name = file.string();
+    const json doc = base::read_json_file(file);
+    base::ObjectReader r(doc, name);
+    if (r.integer("schema") != 1) {
+      r.fail("schema", "expected 1");
+    }
+    (void)r.optional_value("comment");  // free text for the user
 
-  Measurements m;
-  m.source = name;
-  m.content_hash = fnv1a64_hex(doc.dump());
+    Measurements m;
+    m.source = name;
+    m.content_hash = fnv1a64_hex(doc.dump());
 
-  if (doc.contains("cone")) {
-    const json& cone = doc["cone"];
-    if (!cone.is_object()) {
-      throw InputError(fmt::format("{}: cone: expected an object", name));
-    }
-    reject_unknown_keys(cone, {"height_mm", "top_radius_mm", "bottom_radius_mm"}, name + ": cone");
-    m.cone.height_mm = finite_number(cone.value("height_mm", json(30.0)), name + ": cone.height_mm");
-    m.cone.top_radius_mm =
-        finite_number(cone.value("top_radius_mm", json(10.0)), name + ": cone.top_radius_mm");
-    m.cone.bottom_radius_mm =
-        finite_number(cone.value("bottom_radius_mm", json(20.0)), name + ": cone.bottom_radius_mm");
-    if (m.cone.height_mm <= 0 || m.cone.top_radius_mm <= 0 ||
-        m.cone.bottom_radius_mm < m.cone.top_radius_mm) {
-      throw InputError(fmt::format("{}: cone: need height > 0 and 0 < top radius <= bottom radius", name));
-    }
-  }
-
-  std::optional<double> pitch_mm;
-  Eigen::Vector2d origin_mm = Eigen::Vector2d::Zero();
-  if (doc.contains("grid")) {
-    const json& grid = doc["grid"];
-    if (!grid.is_object()) {
-      throw InputError(fmt::format("{}: grid: expected an object", name));
-    }
-    reject_unknown_keys(grid, {"pitch_mm", "origin_mm"}, name + ": grid");
-    pitch_mm = finite_number(grid.value("pitch_mm", json()), name + ": grid.pitch_mm");
-    if (*pitch_mm <= 0) {
-      throw InputError(fmt::format("{}: grid.pitch_mm: must be positive", name));
-    }
-    if (grid.contains("origin_mm")) {
-      origin_mm = number_array(grid["origin_mm"], 2, name + ": grid.origin_mm");
-    }
-  }
-
-  if (!doc.contains("points") || !doc["points"].is_array()) {
-    throw InputError(fmt::format("{}: points: expected an array", name));
-  }
-  int index = 0;
-  for (const json& p : doc["points"]) {
-    const std::string where = fmt::format("{}: points[{}]", name, index++);
-    if (!p.is_object()) {
-      throw InputError(fmt::format("{}: expected an object", where));
-    }
-    reject_unknown_keys(p, {"sheet_mm", "grid", "formed_mm", "height_mm", "label"}, where);
-    MeasuredPoint point;
-    if (p.contains("sheet_mm") == p.contains("grid")) {
-      throw InputError(fmt::format("{}: give exactly one of sheet_mm and grid", where));
-    }
-    if (p.contains("sheet_mm")) {
-      point.sheet_mm = number_array(p["sheet_mm"], 2, where + ".sheet_mm");
-    } else {
-      if (!pitch_mm) {
-        throw InputError(fmt::format("{}.grid: grid indices need the top-level grid.pitch_mm", where));
-      }
-      const Eigen::Vector2d ij = number_array(p["grid"], 2, where + ".grid");
-      point.sheet_mm = origin_mm + *pitch_mm * ij;
-    }
-    if (std::abs(point.sheet_mm.x()) > working_half_extent_x_mm ||
-        std::abs(point.sheet_mm.y()) > working_half_extent_y_mm) {
-      throw InputError(fmt::format("{}: sheet position ({:.2f}, {:.2f}) mm is off the clamped sheet area",
-                                   where, point.sheet_mm.x(), point.sheet_mm.y()));
-    }
-    if (p.contains("formed_mm") == p.contains("height_mm")) {
-      throw InputError(fmt::format("{}: give exactly one of formed_mm and height_mm", where));
-    }
-    if (p.contains("formed_mm")) {
-      point.formed_mm = number_array(p["formed_mm"], 3, where + ".formed_mm");
-    } else {
-      point.height_mm = finite_number(p["height_mm"], where + ".height_mm");
-      if (*point.height_mm < 0) {
-        throw InputError(fmt::format("{}.height_mm: a height above the bed cannot be negative", where));
+    if (auto cone = r.optional_object("cone")) {
+      m.cone.height_mm = cone->number_or("height_mm", 30.0);
+      m.cone.top_radius_mm = cone->number_or("top_radius_mm", 10.0);
+      m.cone.bottom_radius_mm = cone->number_or("bottom_radius_mm", 20.0);
+      cone->finish();
+      if (m.cone.height_mm <= 0 || m.cone.top_radius_mm <= 0 ||
+          m.cone.bottom_radius_mm < m.cone.top_radius_mm) {
+        r.fail("cone", "need height > 0 and 0 < top radius <= bottom radius");
       }
     }
-    m.points.push_back(point);
+
+    std::optional<double> pitch_mm;
+    Eigen::Vector2d origin_mm = Eigen::Vector2d::Zero();
+    if (auto grid = r.optional_object("grid")) {
+      pitch_mm = grid->number("pitch_mm");
+      if (*pitch_mm <= 0) {
+        grid->fail("pitch_mm", "must be positive");
+      }
+      if (grid->contains("origin_mm")) {
+        origin_mm = number_array(*grid, "origin_mm", 2);
+      }
+      grid->finish();
+    }
+
+    const json& points = r.value("points");
+    if (!points.is_array()) {
+      r.fail("points", fmt::format("expected an array, got {}", points.type_name()));
+    }
+    r.finish();
+    for (std::size_t index = 0; index < points.size(); ++index) {
+      base::ObjectReader p(points[index], name, fmt::format("points[{}]", index));
+      MeasuredPoint point;
+      if (p.contains("sheet_mm") == p.contains("grid")) {
+        p.fail("give exactly one of sheet_mm and grid");
+      }
+      if (p.contains("sheet_mm")) {
+        point.sheet_mm = number_array(p, "sheet_mm", 2);
+      } else {
+        if (!pitch_mm) {
+          p.fail("grid", "grid indices need the top-level grid.pitch_mm");
+        }
+        const Eigen::Vector2d ij = number_array(p, "grid", 2);
+        point.sheet_mm = origin_mm + *pitch_mm * ij;
+      }
+      if (std::abs(point.sheet_mm.x()) > working_half_extent_x_mm ||
+          std::abs(point.sheet_mm.y()) > working_half_extent_y_mm) {
+        p.fail(fmt::format("sheet position ({:.2f}, {:.2f}) mm is off the clamped sheet area",
+                           point.sheet_mm.x(), point.sheet_mm.y()));
+      }
+      if (p.contains("formed_mm") == p.contains("height_mm")) {
+        p.fail("give exactly one of formed_mm and height_mm");
+      }
+      if (p.contains("formed_mm")) {
+        point.formed_mm = number_array(p, "formed_mm", 3);
+      } else {
+        point.height_mm = p.number("height_mm");
+        if (*point.height_mm < 0) {
+          p.fail("height_mm", "a height above the bed cannot be negative");
+        }
+      }
+      (void)p.optional_value("label");
+      p.finish();
+      m.points.push_back(point);
+    }
+    return m;
+  } catch (const base::JsonError& e) {
+    throw InputError(e.what());
   }
-  return m;
 }
 
 void ParameterAxis::validate() const

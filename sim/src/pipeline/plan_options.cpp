@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/sim/errors.hpp"
 
 #include "pattern/texture.hpp"
@@ -188,55 +189,43 @@ void validate_plan_options(const PlanOptions& options, PlanOptionNaming naming)
 
 void apply_plan_json(PlanOptions& options, const nlohmann::json& plan, std::string_view where)
 {
-  if (!plan.is_object()) {
-    throw InputError(fmt::format("{}: expected an object, got {}", where, plan.type_name()));
-  }
-  for (const auto& [key, value] : plan.items()) {
-    const auto& rows = table();
-    const auto row = std::find_if(rows.begin(), rows.end(), [&key = key](const PlanOptionSpec& r) {
-      return !r.json_key.empty() && r.json_key == key;
-    });
-    if (row == rows.end()) {
-      std::vector<std::string_view> keys;
-      for (const PlanOptionSpec& r : rows) {
-        if (!r.json_key.empty()) {
-          keys.push_back(r.json_key);
-        }
+  try {
+    base::ObjectReader r(plan, "", std::string(where));
+    for (const PlanOptionSpec& row : table()) {
+      if (row.json_key.empty()) {
+        continue;
       }
-      throw InputError(fmt::format("{}.{}: unknown option ({})", where, key, fmt::join(keys, ", ")));
+      switch (row.type) {
+        case PlanOptionType::number:
+          if (const auto value = r.optional_number(row.json_key)) {
+            if (row.optional_number != nullptr) {
+              options.*row.optional_number = *value;
+            } else {
+              options.*row.number = *value;
+            }
+          }
+          break;
+        case PlanOptionType::integer:
+          if (const auto value = r.optional_integer(row.json_key)) {
+            check_range(row, static_cast<double>(*value), r.field(row.json_key));
+            options.*row.integer = static_cast<int>(*value);
+          }
+          break;
+        case PlanOptionType::text:
+          if (auto value = r.optional_string(row.json_key)) {
+            options.*row.text = std::move(*value);
+          }
+          break;
+        case PlanOptionType::flag:
+          if (const auto value = r.optional_boolean(row.json_key)) {
+            options.*row.flag = *value;
+          }
+          break;
+      }
     }
-    const std::string name = fmt::format("{}.{}", where, key);
-    switch (row->type) {
-      case PlanOptionType::number:
-        if (!value.is_number()) {
-          throw InputError(fmt::format("{}: expected a number, got {}", name, value.type_name()));
-        }
-        if (row->optional_number != nullptr) {
-          options.*row->optional_number = value.get<double>();
-        } else {
-          options.*row->number = value.get<double>();
-        }
-        break;
-      case PlanOptionType::integer:
-        if (!value.is_number_integer()) {
-          throw InputError(fmt::format("{}: expected an integer, got {}", name, value.dump()));
-        }
-        check_range(*row, value.get<double>(), name);
-        options.*row->integer = value.get<int>();
-        break;
-      case PlanOptionType::text:
-        if (!value.is_string()) {
-          throw InputError(fmt::format("{}: expected a string, got {}", name, value.type_name()));
-        }
-        options.*row->text = value.get<std::string>();
-        break;
-      case PlanOptionType::flag:
-        if (!value.is_boolean()) {
-          throw InputError(fmt::format("{}: expected true or false, got {}", name, value.type_name()));
-        }
-        options.*row->flag = value.get<bool>();
-        break;
-    }
+    r.finish();
+  } catch (const base::JsonError& e) {
+    throw InputError(e.what());
   }
   validate(options, PlanOptionNaming::job, where);
 }

@@ -11,10 +11,10 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <sstream>
 #include <system_error>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/sim/errors.hpp"
 
 #ifndef THERMOFORM_SOURCE_CONFIG_DIR
@@ -108,80 +108,48 @@ const std::vector<NumberField<MachineProfile>>& machine_fields()
   return fields;
 }
 
-json parse_json(const std::string& text, const std::string& source)
-{
-  try {
-    return json::parse(text);
-  } catch (const json::exception& error) {  // parse_error, and out_of_range for overflowing numbers
-    std::string what = error.what();
-    // nlohmann's messages start with "[json.exception.parse_error.101] "; keep the useful part.
-    if (const auto bracket = what.find("] "); bracket != std::string::npos) {
-      what = what.substr(bracket + 2);
-    }
-    throw InputError(fmt::format("{}: not valid JSON: {}", source, what));
-  }
-}
-
-/// The common part: object, schema, name, no unknown keys, every number field.
+/// The common part: schema, name, every number field with its check, then the profile's own keys;
+/// every other key is an error. Read with base's strict reader, reported as InputError.
 template <typename Profile>
 Profile parse_profile(const std::string& text, const std::string& source,
                       const std::vector<NumberField<Profile>>& fields,
-                      const std::set<std::string>& other_keys,
-                      const std::function<void(const json&, Profile&)>& parse_others)
+                      const std::function<void(base::ObjectReader&, Profile&)>& parse_others)
 {
-  const json document = parse_json(text, source);
-  if (!document.is_object()) {
-    throw InputError(fmt::format("{}: the profile must be a JSON object", source));
-  }
-  std::set<std::string> known = {"schema", "name"};
-  known.insert(other_keys.begin(), other_keys.end());
-  for (const auto& field : fields) {
-    known.insert(field.key);
-  }
-  for (const auto& [key, value] : document.items()) {
-    if (known.count(key) == 0) {
-      throw InputError(fmt::format("{}: {}: unknown key", source, key));
+  try {
+    const json document = base::parse_json_text(text, source);
+    base::ObjectReader r(document, source);
+    const json* schema = r.optional_value("schema");
+    if (schema == nullptr) {
+      r.fail("schema", fmt::format("missing (this build reads schema {})", profile_schema_version));
     }
-  }
-  if (!document.contains("schema")) {
-    throw InputError(
-        fmt::format("{}: schema: missing (this build reads schema {})", source, profile_schema_version));
-  }
-  if (!document["schema"].is_number_integer() || document["schema"].get<long>() != profile_schema_version) {
-    throw InputError(fmt::format("{}: schema: {} is not supported (this build reads schema {})", source,
-                                 document["schema"].dump(), profile_schema_version));
-  }
-  Profile profile;
-  profile.name = fs::path(source).stem().string();
-  if (document.contains("name")) {
-    if (!document["name"].is_string() || document["name"].get<std::string>().empty()) {
-      throw InputError(fmt::format("{}: name: must be a non-empty string", source));
+    if (!schema->is_number_integer() || schema->get<long>() != profile_schema_version) {
+      r.fail("schema", fmt::format("{} is not supported (this build reads schema {})", schema->dump(),
+                                   profile_schema_version));
     }
-    profile.name = document["name"].get<std::string>();
+    Profile profile;
+    profile.name = fs::path(source).stem().string();
+    if (auto name = r.optional_string("name")) {
+      if (name->empty()) {
+        r.fail("name", "must be a non-empty string");
+      }
+      profile.name = *name;
+    }
+    for (const auto& field : fields) {
+      profile.*field.member = r.number(field.key);
+    }
+    for (const auto& field : fields) {
+      if (const char* problem = field.check(profile.*field.member, profile)) {
+        r.fail(field.key, fmt::format("{}, got {}", problem, profile.*field.member));
+      }
+    }
+    parse_others(r, profile);
+    r.finish();
+    // The canonical dump: keys sorted (nlohmann's object is a std::map), no whitespace.
+    profile.content_hash = fnv1a64_hex(document.dump());
+    return profile;
+  } catch (const base::JsonError& e) {
+    throw InputError(e.what());
   }
-  for (const auto& field : fields) {
-    if (!document.contains(field.key)) {
-      throw InputError(fmt::format("{}: {}: missing", source, field.key));
-    }
-    const json& value = document[field.key];
-    if (!value.is_number()) {
-      throw InputError(fmt::format("{}: {}: must be a number, got {}", source, field.key, value.dump()));
-    }
-    const double number = value.get<double>();
-    if (!std::isfinite(number)) {
-      throw InputError(fmt::format("{}: {}: must be a finite number", source, field.key));
-    }
-    profile.*field.member = number;
-  }
-  for (const auto& field : fields) {
-    if (const char* problem = field.check(profile.*field.member, profile)) {
-      throw InputError(fmt::format("{}: {}: {}, got {}", source, field.key, problem, profile.*field.member));
-    }
-  }
-  parse_others(document, profile);
-  // The canonical dump: keys sorted (nlohmann's object is a std::map), no whitespace.
-  profile.content_hash = fnv1a64_hex(document.dump());
-  return profile;
 }
 
 std::string read_text(const fs::path& file)
@@ -227,37 +195,30 @@ std::string fnv1a64_hex(const std::string& text)
 MaterialProfile parse_material_profile(const std::string& json_text, const std::string& source_name)
 {
   return parse_profile<MaterialProfile>(
-      json_text, source_name, material_fields(), {"surface", "calibrated_from"},
-      [&](const json& document, MaterialProfile& profile) {
+      json_text, source_name, material_fields(), [](base::ObjectReader& r, MaterialProfile& profile) {
         // Written by `thermoform-sim calibrate`: where the fitted values came from.
-        if (document.contains("calibrated_from")) {
-          const json& from = document["calibrated_from"];
-          if (!from.is_object() || !from.contains("measurement_hash") ||
-              !from["measurement_hash"].is_string()) {
-            throw InputError(
-                fmt::format("{}: calibrated_from: expected an object with measurement_hash", source_name));
-          }
-          profile.calibrated_from_measurement_hash = from["measurement_hash"].get<std::string>();
+        if (auto from = r.optional_object("calibrated_from")) {
+          // The rest of the record (grid, residual) is for the reader; only the hash is checked.
+          profile.calibrated_from_measurement_hash = from->string("measurement_hash");
         }
-        if (!document.contains("surface")) {
-          throw InputError(fmt::format("{}: surface: missing (smooth or rough)", source_name));
+        const json* surface_value = r.optional_value("surface");
+        if (surface_value == nullptr) {
+          r.fail("surface", "missing (smooth or rough)");
         }
-        const json& surface = document["surface"];
-        const auto named = surface.is_string() ? base::from_name<MoldSurface>(surface.get<std::string>())
-                                               : std::nullopt;
-        if (named) {
-          profile.surface = *named;
-        } else {
-          throw InputError(fmt::format("{}: surface: must be \"smooth\" or \"rough\", got {}", source_name,
-                                       surface.dump()));
+        const json& surface = *surface_value;
+        const auto named =
+            surface.is_string() ? base::from_name<MoldSurface>(surface.get<std::string>()) : std::nullopt;
+        if (!named) {
+          r.fail("surface", fmt::format("must be \"smooth\" or \"rough\", got {}", surface.dump()));
         }
+        profile.surface = *named;
       });
 }
 
 MachineProfile parse_machine_profile(const std::string& json_text, const std::string& source_name)
 {
-  return parse_profile<MachineProfile>(json_text, source_name, machine_fields(), {},
-                                       [](const json&, MachineProfile&) {});
+  return parse_profile<MachineProfile>(json_text, source_name, machine_fields(),
+                                       [](base::ObjectReader&, MachineProfile&) {});
 }
 
 MaterialProfile load_material_profile(const fs::path& file)

@@ -121,7 +121,8 @@ TEST(CalibrateCli, BadInputIsOneLineAndExit2BeforeAnySimulation)
     std::string expect;
   };
   const Case cases[] = {
-      {"calibrate " + (dir.path / "nope.json").string() + " --out " + dir.path.string(), "cannot open"},
+      {"calibrate " + (dir.path / "nope.json").string() + " --out " + dir.path.string(),
+       "nope.json: no such file"},
       {"calibrate " + one_point.string() + " --out " + dir.path.string(), "cannot determine 2 parameters"},
       {"calibrate " + measurements.string() + " --out " + dir.path.string() + " --sigma0 400:100",
        "sigma0 range"},

@@ -159,12 +159,12 @@ TEST(Measurements, BadFilesGiveOneLineNamingTheField)
       {R"({"schema": 1, "points": [{"sheet_mm": [80, 0], "height_mm": 1}]})", "points[0]: sheet position"},
       {R"({"schema": 1, "points": [{"sheet_mm": [0, 0]}]})", "points[0]: give exactly one of formed_mm"},
       {R"({"schema": 1, "points": [{"grid": [0, 0], "height_mm": 1}]})", "grid.pitch_mm"},
-      {R"({"schema": 1, "points": [], "colour": 1})", "unknown key 'colour'"},
+      {R"({"schema": 1, "points": [], "colour": 1})", "colour: unknown key"},
       {R"({"schema": 2, "points": []})", "schema: expected 1"},
       {R"({"schema": 1, "points": [{"sheet_mm": [0, "a"], "height_mm": 1}]})",
        "sheet_mm[1]: expected a number"},
       {R"({"schema": 1, "points": [{"sheet_mm": [0, 0], "height_mm": -2}]})", "cannot be negative"},
-      {R"({"schema": 1, "points": [)", "invalid JSON"},
+      {R"({"schema": 1, "points": [)", "not valid JSON"},
   };
   for (const Case& c : cases) {
     const fs::path f = write_file(dir.path / "bad.json", c.json);

@@ -140,17 +140,17 @@ TEST(ProfileLoader, InvalidMaterialValuesNameTheField)
   EXPECT_EQ(with("youngs_modulus_pa", -1.0), "m.json: youngs_modulus_pa: must be > 0, got -1");
   EXPECT_EQ(with("heat_seconds", 0), "m.json: heat_seconds: must be > 0, got 0");
   EXPECT_EQ(with("friction", -0.1), "m.json: friction: must be >= 0, got -0.1");
-  EXPECT_EQ(with("thickness_mm", "1"), "m.json: thickness_mm: must be a number, got \"1\"");
+  EXPECT_EQ(with("thickness_mm", "1"), "m.json: thickness_mm: expected a number, got string");
   EXPECT_EQ(with("surface", "bumpy"), "m.json: surface: must be \"smooth\" or \"rough\", got \"bumpy\"");
   // JSON has no NaN; the nearest thing a file can hold is null or an overflowing literal.
-  EXPECT_EQ(with("yield_stress_pa", nullptr), "m.json: yield_stress_pa: must be a number, got null");
+  EXPECT_EQ(with("yield_stress_pa", nullptr), "m.json: yield_stress_pa: expected a number, got null");
   auto overflow = base.dump();
   overflow.replace(overflow.find("220.0"), 5, "1e999");
   try {
     (void)parse_material_profile(overflow, "m.json");
     FAIL() << "an overflowing number was accepted";
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()), "m.json: not valid JSON: number overflow parsing '1e999'");
+    EXPECT_EQ(std::string(error.what()), "m.json: not valid JSON (number overflow parsing '1e999')");
   }
 }
 
@@ -182,9 +182,9 @@ TEST(ProfileLoader, BadJsonIsOneLine)
     }
     return std::string();
   }();
-  EXPECT_EQ(error.rfind("machine.json: not valid JSON: ", 0), 0u) << error;
+  EXPECT_EQ(error.rfind("machine.json: line 1, column 14: not valid JSON (", 0), 0u) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos);
-  EXPECT_EQ(machine_error(nlohmann::json::array()), "machine.json: the profile must be a JSON object");
+  EXPECT_EQ(machine_error(nlohmann::json::array()), "machine.json: expected an object, got array");
 }
 
 TEST(ProfileLoader, ContentHashIsStableAndFollowsTheContent)
