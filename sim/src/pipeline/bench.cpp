@@ -85,16 +85,10 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
       const PostFormingResult stages = pipeline.write_post_forming(dir, result);
       std::error_code ignored;
       std::filesystem::remove_all(dir, ignored);
-      row.pockets_seconds = stages.pockets_seconds;
+      row.post_forming = stages;
       const double simulated = result.loading.seconds + result.vacuum.seconds;
       row.pockets_share = simulated > 0.0 ? stages.pockets_seconds / simulated : 0.0;
-      row.vents_seconds = stages.vents_seconds;
-      row.vented_model_seconds = stages.vented_model_seconds;
-      row.outputs_seconds = stages.outputs_seconds;
       row.max_area_ratio = result.max_area_ratio;
-      row.pockets_raw = stages.pockets_raw;
-      row.pockets_kept = stages.pockets_kept;
-      row.vents = stages.vent_count;
     }
     row.loading_seconds = result.loading.seconds;
     row.vacuum_seconds = result.vacuum.seconds;
@@ -137,9 +131,11 @@ std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
                                  r.total_seconds, r.loading_iterations, r.vacuum_iterations, r.factorizations,
                                  r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {
-    line += fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} |",
-                        r.pockets_seconds, 100.0 * r.pockets_share, r.pockets_raw, r.pockets_kept, r.vents,
-                        r.vents_seconds, r.vented_model_seconds, r.outputs_seconds, r.max_area_ratio);
+    line +=
+        fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} |",
+                    r.post_forming.pockets_seconds, 100.0 * r.pockets_share, r.post_forming.pockets_raw,
+                    r.post_forming.pockets_kept, r.post_forming.vent_count, r.post_forming.vents_seconds,
+                    r.post_forming.vented_model_seconds, r.post_forming.outputs_seconds, r.max_area_ratio);
     for (std::size_t k = 0; k < r.pattern_seconds.size(); ++k) {
       line +=
           fmt::format(" {:.3f} ({}, {}) |", r.pattern_seconds[k], r.pattern_width_px[k], r.pattern_passes[k]);

@@ -27,10 +27,10 @@ BenchRow sample_row()
 {
   BenchRow r;
   r.triangles = 2450;
-  r.pockets_seconds = 0.006;
+  r.post_forming.pockets_seconds = 0.006;
   r.pockets_share = 0.0037;
-  r.pockets_raw = 33;
-  r.pockets_kept = 21;
+  r.post_forming.pockets_raw = 33;
+  r.post_forming.pockets_kept = 21;
   r.max_area_ratio = 1.86;
   r.pattern_dpi = {300, 600};
   r.pattern_seconds = {0.166, 0.681};

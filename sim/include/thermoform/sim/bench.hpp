@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/sim/plan.hpp"
 #include "thermoform/sim/simulation_settings.hpp"
 
 namespace thermoform::sim {
@@ -23,15 +24,9 @@ struct BenchRow {
   bool converged = false;
   long peak_rss_mb = 0;  ///< process peak resident set after this size (getrusage, monotonic)
   // The plan stages after forming (Sec. 4.3, 5); zero when BenchOptions::plan_stages is off.
-  double pockets_seconds = 0.0;       ///< air-pocket tracking during the vacuum stage plus merging
-  double pockets_share = 0.0;         ///< pockets_seconds / (loading + vacuum seconds)
-  double vents_seconds = 0.0;         ///< vent placement
-  double vented_model_seconds = 0.0;  ///< CGAL corefinement (or the copy when no vent is needed)
-  double outputs_seconds = 0.0;       ///< pattern.png, TIFFs, PDF, stretch map and vents preview
-  double max_area_ratio = 0.0;        ///< largest A'/A of a formed triangle (sets the pattern's passes)
-  int pockets_raw = 0;
-  int pockets_kept = 0;
-  int vents = 0;
+  PostFormingSummary post_forming;      ///< pockets, vents, vented model and outputs: counts and times
+  double pockets_share = 0.0;           ///< post_forming.pockets_seconds / (loading + vacuum seconds)
+  double max_area_ratio = 0.0;          ///< largest A'/A of a formed triangle (sets the pattern's passes)
   std::vector<double> pattern_dpi;      ///< one entry per BenchOptions::pattern_dpi
   std::vector<double> pattern_seconds;  ///< compute_pattern() alone, same order
   std::vector<int> pattern_width_px;
