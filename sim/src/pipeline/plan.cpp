@@ -52,7 +52,7 @@ MoldLoadOptions mold_load_options(const PlanOptions& options)
   MoldLoadOptions load;
   load.units = options.units;
   load.fit_mm = options.fit_mm;
-  load.up = options.up.empty() ? 'z' : options.up[0];
+  load.up = options.up.front();  // validate_plan_options: "z" or "y"
   return load;
 }
 
@@ -99,6 +99,7 @@ void record_sheet(PlanReport& report, const SheetMesh& sheet)
 
 std::string summary_json(const PlanReport& report, bool with_timings)
 {
+  const SimulationSettings settings = simulation_settings(report.request.options);
   const Placement& placement = report.mold.placement;
   nlohmann::json rotation = nlohmann::json::array();
   for (int r = 0; r < 3; ++r) {
@@ -117,8 +118,8 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"material", {{"name", report.material.name}, {"hash", report.material.content_hash}}},
       {"machine", {{"name", report.machine.name}, {"hash", report.machine.content_hash}}},
       {"max_triangle_area_mm2", report.request.options.max_triangle_area_mm2},
-      {"bending_stiffness_n_mm", report.settings.bending_stiffness_n_mm},
-      {"compression", base::name_of(report.settings.compression)}};
+      {"bending_stiffness_n_mm", settings.bending_stiffness_n_mm},
+      {"compression", base::name_of(settings.compression)}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};
   if (with_timings) {
@@ -212,11 +213,9 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
   try {
     write_formed_sheet_ply(result.formed, tmp / "sheet_formed.ply");
     report.stage_times.push_back({"write", seconds_since(started)});
-    if (pipeline.post_forming() != nullptr) {
-      PostFormingResult post = pipeline.write_post_forming(tmp, result);
-      report.warnings.insert(report.warnings.end(), post.warnings.begin(), post.warnings.end());
-      report.post_forming = static_cast<PostFormingSummary&&>(std::move(post));
-    }
+    PostFormingResult post = pipeline.write_post_forming(tmp, result);
+    report.warnings.insert(report.warnings.end(), post.warnings.begin(), post.warnings.end());
+    report.post_forming = std::move(post);  // the summary; the forest and vents end with their files
     {
       std::ofstream out(tmp / "summary.json", std::ios::binary);
       out << summary_json(report, true);
@@ -259,7 +258,6 @@ PlanReport run_plan(const PlanRequest& request, const ProgressCallback& progress
   validate_plan_options(request.options, PlanOptionNaming::command_line);
   PlanReport report;
   report.request = request;
-  report.settings = simulation_settings(request.options);
   auto started = Clock::now();
   const fs::path config = request.config_dir.empty() ? default_config_dir() : request.config_dir;
   report.material = resolve_material(request.options.material, config);
@@ -273,11 +271,9 @@ PlanReport run_plan(const PlanRequest& request, const ProgressCallback& progress
   record_sheet(report, setup->sheet);
   report.stage_times.push_back({"mesh", seconds_since(started)});
 
-  std::optional<PostFormingOptions> post;
-  if (request.post_forming) {
-    post = post_forming_options(request, report.settings.threads);
-  }
-  PlanPipeline pipeline(std::move(setup), report.material, report.settings, std::move(post));
+  const SimulationSettings settings = simulation_settings(request.options);
+  PlanPipeline pipeline(std::move(setup), report.material, settings,
+                        post_forming_options(request, settings.threads));
   pipeline.set_progress(progress);
   pipeline.set_cancel(cancel);
   const SimulationResult result = pipeline.simulate();

@@ -207,6 +207,7 @@ void apply_plan_json(PlanOptions& options, const nlohmann::json& plan, std::stri
           break;
         case PlanOptionType::integer:
           if (const auto value = r.optional_integer(row.json_key)) {
+            // Checked before the narrowing to int; validate() below sees the int.
             check_range(row, static_cast<double>(*value), r.field(row.json_key));
             options.*row.integer = static_cast<int>(*value);
           }

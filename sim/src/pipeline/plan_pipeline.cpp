@@ -31,9 +31,6 @@ SimulationResult PlanPipeline::simulate() const
   if (post_) {
     simulation.add_observer(&post_->observer());
   }
-  for (StepObserver* observer : observers_) {
-    simulation.add_observer(observer);
-  }
   simulation.set_progress(progress_);
   simulation.set_cancel(cancel_);
   return simulation.run();

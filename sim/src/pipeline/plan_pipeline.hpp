@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
-#include <vector>
 
 #include "thermoform/sim/geometry.hpp"
 #include "thermoform/sim/profiles.hpp"
@@ -15,7 +14,6 @@
 
 #include "distance/mold_distance.hpp"
 #include "forming/simulation.hpp"
-#include "forming/step_observer.hpp"
 #include "pipeline/post_forming.hpp"
 
 namespace thermoform::sim {
@@ -44,8 +42,6 @@ class PlanPipeline {
   PlanPipeline(std::shared_ptr<const FormingSetup> setup, MaterialProfile material,
                SimulationSettings settings, std::optional<PostFormingOptions> post_forming = std::nullopt);
 
-  /// Extra per-step hooks (not owned), after the pocket tracker.
-  void add_observer(StepObserver* observer) { observers_.push_back(observer); }
   void set_progress(ProgressCallback progress) { progress_ = std::move(progress); }
   void set_cancel(const std::atomic<bool>* cancel) { cancel_ = cancel; }
 
@@ -56,7 +52,6 @@ class PlanPipeline {
   [[nodiscard]] PostFormingResult write_post_forming(const std::filesystem::path& dir,
                                                      const SimulationResult& result);
 
-  [[nodiscard]] const FormingSetup& setup() const { return *setup_; }
   /// The stages after forming, or nullptr when not asked for.
   [[nodiscard]] PostFormingStages* post_forming() { return post_.get(); }
 
@@ -65,7 +60,6 @@ class PlanPipeline {
   MaterialProfile material_;
   SimulationSettings settings_;
   std::unique_ptr<PostFormingStages> post_;
-  std::vector<StepObserver*> observers_;
   ProgressCallback progress_;
   const std::atomic<bool>* cancel_ = nullptr;
 };

@@ -8,10 +8,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <system_error>
 
 #include "thermoform/base/strict_json.hpp"
@@ -111,12 +109,12 @@ const std::vector<NumberField<MachineProfile>>& machine_fields()
 /// The common part: schema, name, every number field with its check, then the profile's own keys;
 /// every other key is an error. Read with base's strict reader, reported as InputError.
 template <typename Profile>
-Profile parse_profile(const std::string& text, const std::string& source,
+Profile parse_profile(const std::function<json()>& read, const std::string& source,
                       const std::vector<NumberField<Profile>>& fields,
                       const std::function<void(base::ObjectReader&, Profile&)>& parse_others)
 {
   try {
-    const json document = base::parse_json_text(text, source);
+    const json document = read();
     base::ObjectReader r(document, source);
     const json* schema = r.optional_value("schema");
     if (schema == nullptr) {
@@ -152,21 +150,6 @@ Profile parse_profile(const std::string& text, const std::string& source,
   }
 }
 
-std::string read_text(const fs::path& file)
-{
-  std::error_code ec;
-  if (!fs::exists(file, ec)) {
-    throw InputError(fmt::format("{}: no such file", file.string()));
-  }
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (!in) {
-    throw InputError(fmt::format("{}: cannot read the file", file.string()));
-  }
-  return text.str();
-}
-
 fs::path resolve(const std::string& name_or_path, const fs::path& config_dir, const char* folder)
 {
   const bool is_path = name_or_path.find('/') != std::string::npos ||
@@ -180,22 +163,11 @@ fs::path resolve(const std::string& name_or_path, const fs::path& config_dir, co
   return config_dir / folder / (name_or_path + ".json");
 }
 
-}  // namespace
-
-std::string fnv1a64_hex(const std::string& text)
-{
-  std::uint64_t hash = 14695981039346656037ull;
-  for (unsigned char c : text) {
-    hash ^= c;
-    hash *= 1099511628211ull;
-  }
-  return fmt::format("{:016x}", hash);
-}
-
-MaterialProfile parse_material_profile(const std::string& json_text, const std::string& source_name)
+/// A material profile from `read`, which parses the document (text or file).
+MaterialProfile read_material_profile(const std::function<json()>& read, const std::string& source_name)
 {
   return parse_profile<MaterialProfile>(
-      json_text, source_name, material_fields(), [](base::ObjectReader& r, MaterialProfile& profile) {
+      read, source_name, material_fields(), [](base::ObjectReader& r, MaterialProfile& profile) {
         // Written by `thermoform-sim calibrate`: where the fitted values came from.
         if (auto from = r.optional_object("calibrated_from")) {
           // The rest of the record (grid, residual) is for the reader; only the hash is checked.
@@ -215,20 +187,39 @@ MaterialProfile parse_material_profile(const std::string& json_text, const std::
       });
 }
 
-MachineProfile parse_machine_profile(const std::string& json_text, const std::string& source_name)
+}  // namespace
+
+std::string fnv1a64_hex(const std::string& text)
 {
-  return parse_profile<MachineProfile>(json_text, source_name, machine_fields(),
-                                       [](base::ObjectReader&, MachineProfile&) {});
+  std::uint64_t hash = 14695981039346656037ull;
+  for (unsigned char c : text) {
+    hash ^= c;
+    hash *= 1099511628211ull;
+  }
+  return fmt::format("{:016x}", hash);
+}
+
+MaterialProfile parse_material_profile(const std::string& json_text, const std::string& source_name)
+{
+  return read_material_profile([&] { return base::parse_json_text(json_text, source_name); }, source_name);
 }
 
 MaterialProfile load_material_profile(const fs::path& file)
 {
-  return parse_material_profile(read_text(file), file.string());
+  return read_material_profile([&] { return base::read_json_file(file); }, file.string());
+}
+
+MachineProfile parse_machine_profile(const std::string& json_text, const std::string& source_name)
+{
+  return parse_profile<MachineProfile>([&] { return base::parse_json_text(json_text, source_name); },
+                                       source_name, machine_fields(),
+                                       [](base::ObjectReader&, MachineProfile&) {});
 }
 
 MachineProfile load_machine_profile(const fs::path& file)
 {
-  return parse_machine_profile(read_text(file), file.string());
+  return parse_profile<MachineProfile>([&] { return base::read_json_file(file); }, file.string(),
+                                       machine_fields(), [](base::ObjectReader&, MachineProfile&) {});
 }
 
 MaterialProfile resolve_material(const std::string& name_or_path, const fs::path& config_dir)

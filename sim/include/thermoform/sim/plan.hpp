@@ -21,7 +21,6 @@ struct PlanRequest {
   std::filesystem::path out_dir;     ///< where summary.json and the other outputs go
   std::filesystem::path config_dir;  ///< empty: default_config_dir()
   PlanOptions options;
-  bool post_forming = true;  ///< false: only the simulation (summary.json and sheet_formed.ply)
 };
 
 /// Wall time of one pipeline stage.
@@ -56,7 +55,6 @@ struct PlanReport {
   Mold mold;
   MaterialProfile material;
   MachineProfile machine;
-  SimulationSettings settings;  ///< what request.options asked of the simulation
   int sheet_vertices = 0;
   int sheet_triangles = 0;
   int clamped_vertices = 0;
@@ -67,7 +65,7 @@ struct PlanReport {
   std::vector<std::string> warnings;   ///< Mold::notes, then the simulation's, then the later stages'
   std::filesystem::path summary_path;
   std::filesystem::path sheet_path;
-  std::optional<PostFormingSummary> post_forming;  ///< set when request.post_forming
+  std::optional<PostFormingSummary> post_forming;  ///< set once the stages after forming have run
 };
 
 /// The whole plan. Thread-safe for distinct requests; throws InputError on bad input (nothing is
