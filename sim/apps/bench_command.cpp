@@ -46,10 +46,23 @@ void add_bench_command(CLI::App& app, int& exit_code)
                   "Newton iterations per quasi-static step before it stops unconverged")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd->add_flag_function(
-      "--tension-field",
-      [options](std::int64_t) { options->settings.compression = CompressionModel::tension_field; },
-      "membrane without compressive stress (wrinkling below the mesh scale) instead of Eq. 2 in compression");
+  cmd->add_option_function<std::string>(
+         "--membrane",
+         [options](const std::string& name) {
+           options->settings.membrane = base::from_name<MembraneModel>(name).value();
+         },
+         "membrane model: relaxed (no compressive stress) or paper (Eq. 2 in compression too)")
+      ->check(CLI::IsMember({"relaxed", "paper"}))
+      ->default_str("relaxed");
+  cmd->add_option_function<std::string>(
+         "--linear-solve",
+         [options](const std::string& name) {
+           options->settings.linear_solve = base::from_name<LinearSolve>(name).value();
+         },
+         "Newton's linear solve: direct (a factorisation per iteration) or lagged_pcg (CG preconditioned "
+         "by the last factorisation)")
+      ->check(CLI::IsMember({"direct", "lagged_pcg"}))
+      ->default_str("direct");
   cmd->add_flag("--no-plan-stages", options->no_plan_stages,
                 "time the simulation only (no air pockets, vents, vented model or pattern)");
   cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")

@@ -37,11 +37,11 @@ std::string plan_error(nlohmann::json plan)
 }  // namespace
 
 // The job's plan object goes through the same option table as `thermoform-sim plan`'s command line,
-// so options the daemon used not to know (dpi, tension_field, vents, ...) are accepted and checked.
+// so options the daemon used not to know (dpi, membrane, vents, ...) are accepted and checked.
 TEST(SimPlanner, AcceptsEveryCommandLineOptionInTheJobsPlanObject)
 {
   EXPECT_EQ(plan_error({{"dpi", 150},
-                        {"tension_field", true},
+                        {"membrane", "paper"},
                         {"vents", false},
                         {"grid_texture", true},
                         {"color_compensation", false},
@@ -61,7 +61,9 @@ TEST(SimPlanner, NamesTheJobFieldOfABadPlanOption)
 {
   EXPECT_EQ(plan_error({{"dpi", 5}}), "job.plan.dpi: must be in [10, 2400], got 5");
   EXPECT_EQ(plan_error({{"up", "x"}}), "job.plan.up: must be one of z, y, got 'x'");
-  EXPECT_EQ(plan_error({{"tension_field", 1}}), "job.plan.tension_field: expected a boolean, got number");
+  EXPECT_EQ(plan_error({{"vents", 1}}), "job.plan.vents: expected a boolean, got number");
+  EXPECT_EQ(plan_error({{"membrane", "elastic"}}),
+            "job.plan.membrane: must be one of relaxed, paper, got 'elastic'");
   EXPECT_EQ(plan_error({{"pressure_ramp_steps", 2.5}}),
             "job.plan.pressure_ramp_steps: expected an integer, got number");
   EXPECT_EQ(plan_error({{"loading_step_mm", 0}}), "job.plan.loading_step_mm: must be > 0, got 0");

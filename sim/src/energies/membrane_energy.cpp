@@ -129,18 +129,18 @@ TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
 }
 
 Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio,
-                                CompressionModel model)
+                                MembraneModel model)
 {
   const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
   const TensionField field =
-      model == CompressionModel::tension_field ? tension_field(green, poisson_ratio) : TensionField{};
+      model == MembraneModel::relaxed ? tension_field(green, poisson_ratio) : TensionField{};
   return stress_in_state(green, field, stiffness, poisson_ratio);
 }
 
 double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
                          double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
                          Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian,
-                         CompressionModel model)
+                         MembraneModel model)
 {
   Matrix32d edges;
   edges.col(0) = corners.col(1) - corners.col(0);
@@ -150,7 +150,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   const double nu = poisson_ratio;
   const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
   TensionField field;  // taut unless the tension-field model says otherwise
-  if (model == CompressionModel::tension_field) {
+  if (model == MembraneModel::relaxed) {
     field = tension_field(green, nu);
     if (field.state == MembraneState::slack) {
       return 0.0;  // no stress, no stiffness: the sheet is loose
@@ -218,7 +218,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   // projection and the eigen-decomposition can be skipped. The tension field
   // never has a compressive S, so it never projects.
   const bool stress_psd =
-      model == CompressionModel::tension_field || (stress.trace() >= 0.0 && stress.determinant() >= 0.0);
+      model == MembraneModel::relaxed || (stress.trace() >= 0.0 && stress.determinant() >= 0.0);
   if (project_psd && !stress_psd) {
     project_through_corner_weights(a, dpsi, rest_volume_mm3, local);
   }
@@ -226,8 +226,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   return value;
 }
 
-MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material,
-                               CompressionModel model)
+MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material, MembraneModel model)
     : TriangleEnergy(sheet.triangles),
       model_(model),
       thickness_mm_(material.thickness_mm),

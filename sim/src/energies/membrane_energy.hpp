@@ -33,7 +33,7 @@ struct TensionField {
 /// sheet thickness h, i.e. a stress in Pa comparable with sigma0. With the
 /// tension field: Y g1 u1 u1^T when wrinkled, 0 when slack.
 [[nodiscard]] Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio,
-                                              CompressionModel model = CompressionModel::elastic);
+                                              MembraneModel model = MembraneModel::paper);
 
 /// Energy of one triangle (N mm) with current corners `corners` (columns 0..2,
 /// mm) and `elastic_map` = Dm^-1 F_p^-1, so that F_e = [x1-x0, x2-x0] elastic_map.
@@ -46,7 +46,7 @@ struct TensionField {
 double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
                          double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
                          Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian,
-                         CompressionModel model = CompressionModel::elastic);
+                         MembraneModel model = MembraneModel::paper);
 
 /// The sheet's membrane energy over all triangles.
 class MembraneEnergy : public TriangleEnergy {
@@ -54,7 +54,7 @@ class MembraneEnergy : public TriangleEnergy {
   /// Rest shape from the flat `sheet`; stiffness from `material` (Y, nu, h0).
   /// Throws InputError when a rest triangle is degenerate.
   MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material,
-                 CompressionModel model = CompressionModel::elastic);
+                 MembraneModel model = MembraneModel::paper);
 
   /// Per-triangle plastic deformation gradients F_p (2x2, rest frame); size must match.
   void set_plastic(const std::vector<Eigen::Matrix2d>& plastic);
@@ -70,7 +70,7 @@ class MembraneEnergy : public TriangleEnergy {
   [[nodiscard]] double stiffness_n_per_mm2() const { return stiffness_n_per_mm2_; }
 
  private:
-  CompressionModel model_;
+  MembraneModel model_;
   std::vector<Eigen::Matrix2d> rest_inverse_;
   std::vector<Eigen::Matrix2d> elastic_map_;
   std::vector<double> rest_area_mm2_;

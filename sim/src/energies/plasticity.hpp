@@ -17,7 +17,7 @@ struct PlasticityParameters {
   double relative_tolerance = 1e-9;  ///< bisection stops at |sigma_v - sigma_y| <= tol * sigma_y
   /// The stress the von Mises check sees: a wrinkled or slack triangle of the
   /// tension field carries no compressive stress and does not yield in compression.
-  CompressionModel compression = CompressionModel::elastic;
+  MembraneModel membrane = MembraneModel::paper;
 };
 
 /// Eq. 4: von Mises stress of a 2x2 membrane stress, sqrt(tr^2 - 3 det) (same unit as `stress`).

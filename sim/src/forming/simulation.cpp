@@ -144,12 +144,14 @@ struct Simulation::State {
         vertex_count(static_cast<int>(sheet.rest_mm.rows())),
         half_thickness_mm(0.5 * material.thickness_mm),
         cache(target, vertex_count, settings.threads),
-        membrane(sheet, material, settings.compression),
+        membrane(sheet, material, settings.membrane),
         pressure(sheet.triangles),
         contact(cache, material.repulsion_n_per_m3 * 1e-9, half_thickness_mm, vertex_count),
         friction(material.friction, settings.friction_smoothing_mm, vertex_count),
         solver(sheet.triangles, vertex_count,
-               NewtonSettings{settings.max_newton_iterations, 1e-8, 1e-4, 30, settings.threads})
+               NewtonSettings{.max_iterations = settings.max_newton_iterations,
+                              .threads = settings.threads,
+                              .linear_solve = settings.linear_solve})
   {
   }
 };
@@ -293,7 +295,7 @@ Simulation::Simulation(SheetMesh sheet, const CollisionTarget& target, MaterialP
   s.plasticity.stiffness_pa =
       s.material.youngs_modulus_pa / (1.0 - s.material.poisson_ratio * s.material.poisson_ratio);
   s.plasticity.poisson_ratio = s.material.poisson_ratio;
-  s.plasticity.compression = s.settings.compression;
+  s.plasticity.membrane = s.settings.membrane;
   s.plasticity.yield_stress_pa = s.material.yield_stress_pa;
   s.plasticity.hardening_pa = s.material.hardening_pa;
   double edges = 0.0;
@@ -389,6 +391,8 @@ void Simulation::State::record(StageStats& stats, const NewtonStats& newton)
   ++stats.steps;
   stats.newton_iterations += newton.iterations;
   stats.factorizations += newton.factorizations;
+  stats.krylov_iterations += newton.krylov_iterations;
+  stats.back_solves += newton.back_solves;
   stats.max_residual_n = std::max(stats.max_residual_n, newton.residual_n);
   stats.converged = stats.converged && newton.converged;
   last_residual_n = newton.residual_n;

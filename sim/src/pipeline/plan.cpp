@@ -60,7 +60,7 @@ SimulationSettings simulation_settings(const PlanOptions& options)
 {
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = options.bending_stiffness_n_mm;
-  settings.compression = options.tension_field ? CompressionModel::tension_field : CompressionModel::elastic;
+  settings.membrane = base::from_name<MembraneModel>(options.membrane).value();  // validated: a choice
   settings.loading_step_mm = options.loading_step_mm;
   settings.pressure_ramp_steps = options.pressure_ramp_steps;
   settings.max_hold_steps = options.max_hold_steps;
@@ -119,7 +119,7 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"machine", {{"name", report.machine.name}, {"hash", report.machine.content_hash}}},
       {"max_triangle_area_mm2", report.request.options.max_triangle_area_mm2},
       {"bending_stiffness_n_mm", settings.bending_stiffness_n_mm},
-      {"compression", base::name_of(settings.compression)}};
+      {"membrane", base::name_of(settings.membrane)}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};
   if (with_timings) {

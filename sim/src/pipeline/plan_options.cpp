@@ -21,6 +21,7 @@ namespace {
 constexpr double kUnbounded = 1e300;
 constexpr std::array<std::string_view, 4> kUnits{"mm", "cm", "m", "in"};
 constexpr std::array<std::string_view, 2> kUpAxes{"z", "y"};
+constexpr std::array<std::string_view, 2> kMembraneModels{"relaxed", "paper"};
 
 PlanOptionSpec make_row(std::string_view cli, std::string_view key, PlanOptionType type,
                         std::string_view help)
@@ -94,11 +95,10 @@ const std::vector<PlanOptionSpec>& table()
         "--bending-stiffness", "bending_stiffness_n_mm",
         "experimental: hinge bending stiffness in N mm (0: the paper's pure membrane; docs/sim.md)",
         &PlanOptions::bending_stiffness_n_mm, 0.0, kUnbounded));
-    r.push_back(flag_row(
-        "--tension-field", "tension_field",
-        "experimental: the membrane carries no compressive stress, compressed directions wrinkle below "
-        "the mesh scale (docs/sim.md)",
-        &PlanOptions::tension_field, true));
+    r.push_back(text_row("--membrane", "membrane",
+                         "membrane model: relaxed (no compressive stress, compressed directions wrinkle "
+                         "below the mesh scale) or paper (Eq. 2 in compression too); docs/sim.md",
+                         &PlanOptions::membrane, kMembraneModels));
     r.push_back(number_row("--loading-step", "loading_step_mm", "clip descent per loading step (mm)",
                            &PlanOptions::loading_step_mm, 0.0, kUnbounded, true));
     r.push_back(integer_row("--pressure-ramp-steps", "pressure_ramp_steps",

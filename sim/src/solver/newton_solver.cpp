@@ -184,7 +184,29 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     }
   }
   ldlt_.analyze(hessian_, settings_.threads);
+  factor_held_ = false;
   ++analyses_;
+}
+
+bool NewtonSolver::keeps_pattern(const std::vector<char>& fixed) const
+{
+  if (settings_.linear_solve != LinearSolve::lagged_pcg || !factor_held_ ||
+      pattern_fixed_.size() != fixed.size()) {
+    return false;
+  }
+  std::size_t free_in_pattern = 0;
+  std::size_t newly_fixed = 0;
+  for (std::size_t v = 0; v < fixed.size(); ++v) {
+    if (pattern_fixed_[v] != 0) {
+      if (fixed[v] == 0) {
+        return false;  // a vertex came free: the pattern has no row for it
+      }
+      continue;
+    }
+    ++free_in_pattern;
+    newly_fixed += fixed[v] != 0 ? 1 : 0;
+  }
+  return 10 * newly_fixed <= free_in_pattern;
 }
 
 double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixed, Derivatives what)
@@ -367,15 +389,67 @@ bool NewtonSolver::try_shift(const std::vector<char>& fixed, const Eigen::Vector
   std::copy(assembled_.begin(), assembled_.end(), hessian_.valuePtr());
   apply_fixed(fixed, shift);
   ++stats.factorizations;
+  factor_held_ = false;
   if (!ldlt_.factorize_positive(hessian_)) {
     return false;
   }
+  factor_held_ = true;
+  ++stats.back_solves;
   trial_step_ = ldlt_.solve(rhs);
   if (!trial_step_.allFinite() || !(trial_step_.dot(rhs) > 0.0)) {
     return false;
   }
   step_.swap(trial_step_);
   return true;
+}
+
+bool NewtonSolver::lagged_pcg(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double forcing,
+                              NewtonStats& stats)
+{
+  // The product uses the current Hessian with the rows of fixed vertices
+  // reduced to identity; the preconditioner is the held factor with those rows
+  // filtered out (Dirichlet filtering), so the iteration stays in the free
+  // subspace even when vertices were fixed after the factor was made.
+  std::copy(assembled_.begin(), assembled_.end(), hessian_.valuePtr());
+  apply_fixed(fixed, 0.0);
+  const Eigen::Index n = rhs.size();
+  const auto filter = [&](Eigen::VectorXd& v) {
+    for (Eigen::Index row = 0; row < n; ++row) {
+      if (fixed[static_cast<std::size_t>(row_vertex_[static_cast<std::size_t>(row)])] != 0) {
+        v[row] = 0.0;
+      }
+    }
+  };
+  pcg_r_ = rhs;
+  filter(pcg_r_);
+  const double target = forcing * pcg_r_.norm();
+  step_.setZero(n);
+  pcg_z_ = ldlt_.solve(pcg_r_);
+  ++stats.back_solves;
+  filter(pcg_z_);
+  pcg_p_ = pcg_z_;
+  double rz = pcg_r_.dot(pcg_z_);
+  for (int k = 0; k < settings_.max_krylov_iterations; ++k) {
+    pcg_q_.noalias() = hessian_ * pcg_p_;
+    ++stats.krylov_iterations;
+    const double curvature = pcg_p_.dot(pcg_q_);
+    if (!(curvature > 0.0) || !(rz > 0.0)) {
+      return false;
+    }
+    const double a = rz / curvature;
+    step_.noalias() += a * pcg_p_;
+    pcg_r_.noalias() -= a * pcg_q_;
+    if (pcg_r_.norm() <= target) {
+      return step_.allFinite() && step_.dot(rhs) > 0.0;
+    }
+    pcg_z_ = ldlt_.solve(pcg_r_);
+    ++stats.back_solves;
+    filter(pcg_z_);
+    const double rz_next = pcg_r_.dot(pcg_z_);
+    pcg_p_ = pcg_z_ + (rz_next / rz) * pcg_p_;
+    rz = rz_next;
+  }
+  return false;
 }
 
 std::optional<double> NewtonSolver::factorize_shifted(const std::vector<char>& fixed,
@@ -447,7 +521,7 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
   vertex_terms_ = &vertex_terms;
   NewtonStats stats;
   const int analyses_before = analyses_;
-  if (pattern_fixed_ != fixed) {
+  if (pattern_fixed_ != fixed && !keeps_pattern(fixed)) {
     rebuild(fixed);
   }
   const int dofs = static_cast<int>(hessian_.rows());
@@ -455,6 +529,8 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
   Positions3 direction = Positions3::Zero(vertex_count_, 3);
   Positions3 trial(vertex_count_, 3);
   double shift = 0.0;
+  double previous_gradient_norm = 0.0;
+  double forcing = settings_.max_forcing;
   for (;;) {
     const double energy = evaluate(x, fixed, Derivatives::hessian);
     stats.energy = energy;
@@ -488,12 +564,31 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     if (base < 1e-10 * mean_diagonal) {
       base = 0.0;
     }
-    const std::optional<double> accepted_shift =
-        factorize_shifted(fixed, rhs, base, mean_diagonal, stats.iterations == 0, stats);
-    if (!accepted_shift) {
-      break;
+    bool solved = false;
+    if (settings_.linear_solve == LinearSolve::lagged_pcg && factor_held_) {
+      // Eisenstat-Walker choice 2 (gamma 0.9, exponent 2) with its safeguard.
+      const double gradient_norm = rhs.norm();
+      if (previous_gradient_norm > 0.0) {
+        const double ratio = gradient_norm / previous_gradient_norm;
+        const double safeguard = 0.9 * forcing * forcing;
+        forcing =
+            std::min(settings_.max_forcing, std::max(0.9 * ratio * ratio, safeguard > 0.1 ? safeguard : 0.0));
+      }
+      previous_gradient_norm = gradient_norm;
+      solved = lagged_pcg(fixed, rhs, forcing, stats);
+      if (solved) {
+        shift = 0.0;
+      }
     }
-    shift = *accepted_shift;
+    if (!solved) {
+      const std::optional<double> accepted_shift =
+          factorize_shifted(fixed, rhs, base, mean_diagonal, stats.iterations == 0, stats);
+      if (!accepted_shift) {
+        break;
+      }
+      shift = *accepted_shift;
+      previous_gradient_norm = rhs.norm();
+    }
     direction.setZero();
     for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
       const int row = dof_index_[static_cast<std::size_t>(dof)];

@@ -8,6 +8,8 @@
 #include <optional>
 #include <vector>
 
+#include "thermoform/sim/simulation_settings.hpp"
+
 #include "energies/bending_energy.hpp"
 #include "energies/energy.hpp"
 #include "solver/positive_ldlt.hpp"
@@ -20,15 +22,20 @@ struct NewtonSettings {
   double armijo = 1e-4;
   int max_line_search = 30;
   int threads = 2;
+  LinearSolve linear_solve = LinearSolve::direct;
+  int max_krylov_iterations = 4;  ///< CG iterations before a lagged factor counts as stale
+  double max_forcing = 0.1;       ///< Eisenstat-Walker forcing term's upper bound
 };
 
 struct NewtonStats {
   bool converged = false;
-  int iterations = 0;       ///< Newton updates taken
-  int factorizations = 0;   ///< numeric LDL^T factorisations, including regularised retries
-  double residual_n = 0.0;  ///< max net force on a free vertex at exit (N)
-  double energy = 0.0;      ///< energy of the elements with a free corner at exit (N mm)
-  int analyses = 0;         ///< symbolic analyses in this solve (0 or 1: when the free set changed)
+  int iterations = 0;         ///< Newton updates taken
+  int factorizations = 0;     ///< numeric LDL^T factorisations, including regularised retries
+  double residual_n = 0.0;    ///< max net force on a free vertex at exit (N)
+  double energy = 0.0;        ///< energy of the elements with a free corner at exit (N mm)
+  int analyses = 0;           ///< symbolic analyses in this solve (0 or 1: when the free set changed)
+  int krylov_iterations = 0;  ///< CG iterations (each one Hessian product and one back-solve)
+  int back_solves = 0;        ///< solves with an existing factor (direct steps and CG preconditioning)
 };
 
 /// Bounds the step length along a search direction (e.g. so that no vertex can
@@ -76,6 +83,9 @@ class NewtonSolver {
  private:
   double evaluate(const Positions3& x, const std::vector<char>& fixed, Derivatives what);
   void rebuild(const std::vector<char>& fixed);
+  /// With lagged PCG, a pattern (and the factor held on it) stays while the
+  /// free set only shrinks a little: newly fixed rows become identity rows.
+  [[nodiscard]] bool keeps_pattern(const std::vector<char>& fixed) const;
   double max_residual(const std::vector<char>& fixed) const;
   void apply_fixed(const std::vector<char>& fixed, double shift);
   /// Factorises the assembled Hessian plus the smallest diagonal shift of the
@@ -86,6 +96,11 @@ class NewtonSolver {
                                           NewtonStats& stats);
   bool try_shift(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double shift,
                  NewtonStats& stats);
+  /// CG on the assembled Hessian (fixed rows filtered out) preconditioned by
+  /// the held factor, to |r| <= forcing |rhs|. Leaves the step in step_; false
+  /// when it needs more than max_krylov_iterations or meets negative curvature.
+  bool lagged_pcg(const std::vector<char>& fixed, const Eigen::VectorXd& rhs, double forcing,
+                  NewtonStats& stats);
 
   const Triangles& triangles_;
   int vertex_count_;
@@ -114,6 +129,8 @@ class NewtonSolver {
   int climb_hint_ = 0;  // shift index the last solve's first iteration needed
   Positions3 previous_;
   PositiveLdlt ldlt_;
+  bool factor_held_ = false;  // ldlt_ holds a positive factorisation of this pattern
+  Eigen::VectorXd pcg_r_, pcg_z_, pcg_p_, pcg_q_;
 
   std::vector<double> triangle_value_;
   std::vector<Vector9d> triangle_gradient_;

@@ -22,7 +22,7 @@ struct ConeRun {
 };
 
 ConeRun form_cone(double bending_n_mm, double yield_scale, int max_newton_iterations,
-                  CompressionModel compression = CompressionModel::elastic)
+                  MembraneModel membrane = MembraneModel::paper)
 {
   const auto config = default_config_dir();
   MaterialProfile material = resolve_material("pe-1mm", config);
@@ -33,7 +33,7 @@ ConeRun form_cone(double bending_n_mm, double yield_scale, int max_newton_iterat
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = bending_n_mm;
   settings.max_newton_iterations = max_newton_iterations;
-  settings.compression = compression;
+  settings.membrane = membrane;
   Simulation simulation(make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm, 4.0), distance,
                         material, machine, settings);
   ConeRun run;
@@ -83,8 +83,8 @@ TEST(RoundOff, MovesTheFormedConeWhenStepsStopFarFromEquilibrium)
 TEST(RoundOff, DoesNotMoveTheTensionFieldConeEvenAtTheOldCap)
 {
   constexpr double perturbation = 1e-12;
-  const ConeRun field = form_cone(0.0, 1.0, 50, CompressionModel::tension_field);
-  const ConeRun field_perturbed = form_cone(0.0, 1.0 + perturbation, 50, CompressionModel::tension_field);
+  const ConeRun field = form_cone(0.0, 1.0, 50, MembraneModel::relaxed);
+  const ConeRun field_perturbed = form_cone(0.0, 1.0 + perturbation, 50, MembraneModel::relaxed);
   const double move = max_displacement(field.positions, field_perturbed.positions);
   std::printf(
       "sigma0 x (1 + 1e-12) moves the tension-field cone by up to %.3g mm (cap 50); %d + %d Newton "

@@ -1,4 +1,4 @@
-// The tension-field membrane (CompressionModel::tension_field): which strain
+// The tension-field membrane (MembraneModel::relaxed): which strain
 // states are taut, wrinkled or slack, its energy against Eq. 2, finite-difference
 // checks of its gradient and Hessian, a Hessian that is PSD without projection,
 // and plasticity that sees no compressive stress.
@@ -53,7 +53,7 @@ Eigen::Matrix3d corners_for(const Matrix32d& fe, const Eigen::Matrix2d& elastic_
   return corners;
 }
 
-double energy(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map, CompressionModel model)
+double energy(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map, MembraneModel model)
 {
   Vector9d g;
   Matrix9d h;
@@ -91,9 +91,9 @@ TEST(TensionField, AnUnstrainedSheetHasTheStiffnessOfEquationTwo)
   Matrix9d relaxed = Matrix9d::Zero();
   Matrix9d elastic = Matrix9d::Zero();
   membrane_triangle(rest, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g, relaxed,
-                    CompressionModel::tension_field);
+                    MembraneModel::relaxed);
   membrane_triangle(rest, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g, elastic,
-                    CompressionModel::elastic);
+                    MembraneModel::paper);
   EXPECT_GT(relaxed.norm(), 0.0);
   EXPECT_LT((relaxed - elastic).norm(), 1e-12 * elastic.norm());
 }
@@ -102,23 +102,22 @@ TEST(TensionField, EqualsEquationTwoWhereTautAndIsBelowItElsewhere)
 {
   const Eigen::Matrix2d map = (Eigen::Matrix2d() << 1.1, 0.2, -0.1, 0.9).finished();
   const Eigen::Matrix3d taut = corners_for(stretched(1.2, 1.05, 0.4), map);
-  EXPECT_DOUBLE_EQ(energy(taut, map, CompressionModel::tension_field),
-                   energy(taut, map, CompressionModel::elastic));
+  EXPECT_DOUBLE_EQ(energy(taut, map, MembraneModel::relaxed), energy(taut, map, MembraneModel::paper));
   // Relaxation: wrinkling can only lower the energy; slack carries none.
   for (const auto& [major, minor] : {std::pair{1.2, 0.9}, std::pair{1.1, 0.5}, std::pair{0.9, 0.8}}) {
     const Eigen::Matrix3d c = corners_for(stretched(major, minor, 1.1), map);
-    EXPECT_LT(energy(c, map, CompressionModel::tension_field), energy(c, map, CompressionModel::elastic))
+    EXPECT_LT(energy(c, map, MembraneModel::relaxed), energy(c, map, MembraneModel::paper))
         << major << " " << minor;
   }
-  EXPECT_EQ(energy(corners_for(stretched(0.9, 0.8, 1.1), map), map, CompressionModel::tension_field), 0.0);
+  EXPECT_EQ(energy(corners_for(stretched(0.9, 0.8, 1.1), map), map, MembraneModel::relaxed), 0.0);
   // Wrinkled: the uniaxial energy Y/2 g1^2 per unit volume, i.e. Eq. 2 at the
   // natural contraction g2 = -nu g1, the minimum of Eq. 2 over the minor strain.
   const double g1 = 0.5 * (1.2 * 1.2 - 1.0);
   const double natural_minor = std::sqrt(1.0 - 2.0 * kNu * g1);
   const double expected =
-      energy(corners_for(stretched(1.2, natural_minor, 1.1), map), map, CompressionModel::elastic);
-  EXPECT_NEAR(energy(corners_for(stretched(1.2, 0.9, 1.1), map), map, CompressionModel::tension_field),
-              expected, 1e-12 * expected);
+      energy(corners_for(stretched(1.2, natural_minor, 1.1), map), map, MembraneModel::paper);
+  EXPECT_NEAR(energy(corners_for(stretched(1.2, 0.9, 1.1), map), map, MembraneModel::relaxed), expected,
+              1e-12 * expected);
   EXPECT_NEAR(expected, kVolume * 0.5 * kStiffness * (1.0 - kNu * kNu) * g1 * g1, 1e-12 * expected);
 }
 
@@ -131,12 +130,11 @@ TEST(TensionField, EnergyAndStressAreContinuousAcrossTheWrinkleBoundary)
   for (const double side : {-1.0, 1.0}) {
     const double g2 = -kNu * g1 + side * 1e-7;
     const Matrix32d fe = stretched(std::sqrt(1.0 + 2.0 * g1), std::sqrt(1.0 + 2.0 * g2), 0.7);
-    const Eigen::Matrix2d relaxed = membrane_stress(fe, kStiffness, kNu, CompressionModel::tension_field);
-    const Eigen::Matrix2d elastic = membrane_stress(fe, kStiffness, kNu, CompressionModel::elastic);
+    const Eigen::Matrix2d relaxed = membrane_stress(fe, kStiffness, kNu, MembraneModel::relaxed);
+    const Eigen::Matrix2d elastic = membrane_stress(fe, kStiffness, kNu, MembraneModel::paper);
     EXPECT_LT((relaxed - elastic).norm(), 1e-6 * elastic.norm()) << side;
     const Eigen::Matrix3d c = corners_for(fe, identity);
-    EXPECT_NEAR(energy(c, identity, CompressionModel::tension_field),
-                energy(c, identity, CompressionModel::elastic), 1e-9)
+    EXPECT_NEAR(energy(c, identity, MembraneModel::relaxed), energy(c, identity, MembraneModel::paper), 1e-9)
         << side;
   }
 }
@@ -145,20 +143,20 @@ void check_derivatives(const Matrix32d& fe, const Eigen::Matrix2d& map)
 {
   const Eigen::Matrix3d corners = corners_for(fe, map);
   const auto value = [&](const Eigen::VectorXd& x) {
-    return energy(Eigen::Map<const Eigen::Matrix3d>(x.data()), map, CompressionModel::tension_field);
+    return energy(Eigen::Map<const Eigen::Matrix3d>(x.data()), map, MembraneModel::relaxed);
   };
   const auto gradient = [&](const Eigen::VectorXd& x) {
     Vector9d g = Vector9d::Zero();
     Matrix9d h;
     membrane_triangle(Eigen::Map<const Eigen::Matrix3d>(x.data()), map, kVolume, kStiffness, kNu,
-                      Derivatives::gradient, false, g, h, CompressionModel::tension_field);
+                      Derivatives::gradient, false, g, h, MembraneModel::relaxed);
     return Eigen::VectorXd(g);
   };
   const Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(corners.data(), 9);
   Vector9d g = Vector9d::Zero();
   Matrix9d h = Matrix9d::Zero();
   membrane_triangle(corners, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g, h,
-                    CompressionModel::tension_field);
+                    MembraneModel::relaxed);
   EXPECT_LT(relative_error(g, fd_gradient(value, x, 1e-6)), 1e-6);
   EXPECT_LT(relative_error(h, fd_jacobian(gradient, x, 1e-6)), 1e-6);
   EXPECT_LT((h - h.transpose()).cwiseAbs().maxCoeff(), 1e-12 * (h.cwiseAbs().maxCoeff() + 1e-300));
@@ -170,7 +168,7 @@ void check_derivatives(const Matrix32d& fe, const Eigen::Matrix2d& map)
   Matrix9d projected = Matrix9d::Zero();
   Vector9d unused = Vector9d::Zero();
   membrane_triangle(corners, map, kVolume, kStiffness, kNu, Derivatives::hessian, true, unused, projected,
-                    CompressionModel::tension_field);
+                    MembraneModel::relaxed);
   EXPECT_EQ(projected, h);
 }
 
@@ -195,7 +193,7 @@ TEST(TensionField, StressIsUniaxialAlongTheMajorDirectionWhenWrinkled)
 {
   const double angle = 0.9;
   const Matrix32d fe = stretched(1.3, 0.8, angle);
-  const Eigen::Matrix2d s = membrane_stress(fe, kStiffness, kNu, CompressionModel::tension_field);
+  const Eigen::Matrix2d s = membrane_stress(fe, kStiffness, kNu, MembraneModel::relaxed);
   const Eigen::Vector2d u1(std::cos(angle), std::sin(angle));
   const Eigen::Vector2d u2(-u1.y(), u1.x());
   const double g1 = 0.5 * (1.3 * 1.3 - 1.0);
@@ -203,7 +201,7 @@ TEST(TensionField, StressIsUniaxialAlongTheMajorDirectionWhenWrinkled)
   EXPECT_NEAR(u2.dot(s * u2), 0.0, 1e-12);
   EXPECT_NEAR(u1.dot(s * u2), 0.0, 1e-12);
   // Eq. 2 would put a compressive stress across.
-  const Eigen::Matrix2d elastic = membrane_stress(fe, kStiffness, kNu, CompressionModel::elastic);
+  const Eigen::Matrix2d elastic = membrane_stress(fe, kStiffness, kNu, MembraneModel::paper);
   EXPECT_LT(u2.dot(elastic * u2), 0.0);
 }
 
@@ -213,7 +211,7 @@ TEST(TensionField, ACompressedTriangleDoesNotYield)
   // field leaves it slack (wrinkled below the mesh scale) and F_p unchanged.
   PlasticityParameters elastic;
   PlasticityParameters relaxed;
-  relaxed.compression = CompressionModel::tension_field;
+  relaxed.membrane = MembraneModel::relaxed;
   const Matrix32d fe = stretched(0.8, 0.8, 0.0);
   Eigen::Matrix2d fp_elastic = Eigen::Matrix2d::Identity();
   Eigen::Matrix2d fp_relaxed = Eigen::Matrix2d::Identity();
@@ -227,7 +225,7 @@ TEST(TensionField, ACompressedTriangleDoesNotYield)
   const PlasticStep step = update_plastic(pulled, fp, relaxed);
   ASSERT_TRUE(step.yielded);
   const double after = von_mises(membrane_stress(pulled * fp.inverse(), relaxed.stiffness_pa,
-                                                 relaxed.poisson_ratio, CompressionModel::tension_field));
+                                                 relaxed.poisson_ratio, MembraneModel::relaxed));
   EXPECT_NEAR(after, yield_stress_pa(fp, relaxed), 1e-6 * yield_stress_pa(fp, relaxed));
 }
 

@@ -32,8 +32,7 @@ struct ConeRun {
   double cell_mm = 0.0;
 };
 
-ConeRun run_cone(int triangles, double bending_stiffness_n_mm = 0.0,
-                 CompressionModel compression = CompressionModel::elastic)
+ConeRun run_cone(int triangles, double bending_stiffness_n_mm, MembraneModel membrane)
 {
   const std::filesystem::path config = std::filesystem::path(THERMOFORM_SOURCE_DIR) / "config";
   const MaterialProfile material = resolve_material("pe-1mm", config);
@@ -47,7 +46,7 @@ ConeRun run_cone(int triangles, double bending_stiffness_n_mm = 0.0,
   run.cell_mm = machine.working_area_x_mm / run.cells;
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = bending_stiffness_n_mm;
-  settings.compression = compression;
+  settings.membrane = membrane;
   Simulation simulation(std::move(sheet), distance, material, machine, settings);
   run.result = simulation.run();
   return run;
@@ -279,8 +278,8 @@ void check_convergence(const ConeRun& coarse_run, const ConeRun& fine_run, const
 // take most of the time.
 TEST(PaperCone, FormsTopAndLateralSurfaceSymmetricallyThinnestNearTheBaseAndConverges)
 {
-  const ConeRun coarse = run_cone(2592);  // 36 x 36 cells
-  const ConeRun fine = run_cone(10368);   // 72 x 72 cells
+  const ConeRun coarse = run_cone(2592, 0.0, MembraneModel::paper);  // 36 x 36 cells
+  const ConeRun fine = run_cone(10368, 0.0, MembraneModel::paper);   // 72 x 72 cells
   {
     SCOPED_TRACE("coverage");
     check_coverage({&coarse, &fine});
@@ -305,9 +304,9 @@ TEST(PaperCone, FormsTopAndLateralSurfaceSymmetricallyThinnestNearTheBaseAndConv
 // The finest mesh: 40k triangles against 10k and 2.5k, about 3 minutes here.
 TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndOutsideTheWebsWithinHalfAMillimetreOfTenThousand)
 {
-  const ConeRun coarsest = run_cone(2592);  // 36 x 36 cells
-  const ConeRun coarse = run_cone(10368);   // 72 x 72 cells
-  const ConeRun fine = run_cone(41472);     // 144 x 144 cells
+  const ConeRun coarsest = run_cone(2592, 0.0, MembraneModel::paper);  // 36 x 36 cells
+  const ConeRun coarse = run_cone(10368, 0.0, MembraneModel::paper);   // 72 x 72 cells
+  const ConeRun fine = run_cone(41472, 0.0, MembraneModel::paper);     // 144 x 144 cells
   {
     SCOPED_TRACE("coverage");
     check_coverage({&coarse, &fine});
@@ -331,8 +330,8 @@ TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndOutsideTheWebsWithinHalfAMi
 // under refinement where the paper's membrane does not (docs/sim.md).
 TEST(PaperCone, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfAMillimetre)
 {
-  const ConeRun coarse = run_cone(10368, 0.01);
-  const ConeRun fine = run_cone(41472, 0.01);
+  const ConeRun coarse = run_cone(10368, 0.01, MembraneModel::relaxed);
+  const ConeRun fine = run_cone(41472, 0.01, MembraneModel::relaxed);
   SCOPED_TRACE("mesh convergence with bending 0.01 N mm");
   // Measured: worst 0.361 mm outside the webs, 0.284 mm in them (132 of 4861 points).
   check_convergence(coarse, fine, {0.5, 0.5, 0.1});
@@ -344,9 +343,9 @@ TEST(PaperCone, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfAMill
 // membrane (docs/sim.md), the loose sheet at the foot is not symmetric at 40k.
 TEST(PaperCone, WithTheTensionFieldEveryStepConvergesAtTwoAndAHalfTenAndFortyThousandTriangles)
 {
-  const ConeRun coarse = run_cone(2592, 0.0, CompressionModel::tension_field);
-  const ConeRun middle = run_cone(10368, 0.0, CompressionModel::tension_field);
-  const ConeRun fine = run_cone(41472, 0.0, CompressionModel::tension_field);
+  const ConeRun coarse = run_cone(2592, 0.0, MembraneModel::relaxed);
+  const ConeRun middle = run_cone(10368, 0.0, MembraneModel::relaxed);
+  const ConeRun fine = run_cone(41472, 0.0, MembraneModel::relaxed);
   for (const ConeRun* run : {&coarse, &middle, &fine}) {
     EXPECT_TRUE(run->result.converged)
         << run->cells << " cells: max residual "

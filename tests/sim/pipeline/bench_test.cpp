@@ -44,9 +44,9 @@ TEST(BenchTable, PlanStageColumnsMatchTheirCells)
   const BenchOptions bench;
   const std::string header = bench_table_header(bench);
   const std::string row = bench_table_row(sample_row(), bench);
-  EXPECT_EQ(cells(line(header, 0)), 19);
-  EXPECT_EQ(cells(line(header, 1)), 19);
-  EXPECT_EQ(cells(row), 19);
+  EXPECT_EQ(cells(line(header, 0)), 21);
+  EXPECT_EQ(cells(line(header, 1)), 21);
+  EXPECT_EQ(cells(row), 21);
   EXPECT_NE(header.find("pattern 600 dpi s (px, passes)"), std::string::npos);
   EXPECT_NE(row.find("0.006 (0.37 %)"), std::string::npos) << row;
   EXPECT_NE(row.find("0.681 (2598, 2)"), std::string::npos) << row;
@@ -57,8 +57,8 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
   BenchOptions bench;
   bench.plan_stages = false;
   const std::string header = bench_table_header(bench);
-  EXPECT_EQ(cells(line(header, 0)), 10);
-  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 10);
+  EXPECT_EQ(cells(line(header, 0)), 12);
+  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 12);
   EXPECT_EQ(header.find("pattern"), std::string::npos);
 }
 

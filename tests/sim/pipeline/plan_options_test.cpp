@@ -89,7 +89,7 @@ TEST(PlanOptionTable, JsonSetsEveryKeyedOption)
                                {"up", "y"},
                                {"max_triangle_area_mm2", 3.5},
                                {"bending_stiffness_n_mm", 0.02},
-                               {"tension_field", true},
+                               {"membrane", "paper"},
                                {"loading_step_mm", 1.25},
                                {"pressure_ramp_steps", 7},
                                {"max_hold_steps", 11},
@@ -111,7 +111,7 @@ TEST(PlanOptionTable, JsonSetsEveryKeyedOption)
   EXPECT_EQ(o.up, "y");
   EXPECT_EQ(o.max_triangle_area_mm2, 3.5);
   EXPECT_EQ(o.bending_stiffness_n_mm, 0.02);
-  EXPECT_TRUE(o.tension_field);
+  EXPECT_EQ(o.membrane, "paper");
   EXPECT_EQ(o.loading_step_mm, 1.25);
   EXPECT_EQ(o.pressure_ramp_steps, 7);
   EXPECT_EQ(o.max_hold_steps, 11);

@@ -94,7 +94,7 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   EXPECT_EQ(j["inputs"]["machine"]["name"], "test-small");
   EXPECT_EQ(j["inputs"]["material"]["name"], "pe-1mm");
   EXPECT_EQ(j["inputs"]["material"]["hash"].get<std::string>().size(), 16u);
-  EXPECT_EQ(j["inputs"]["compression"], "elastic");
+  EXPECT_EQ(j["inputs"]["membrane"], "relaxed");
   EXPECT_EQ(j["sheet"]["triangles"], report.sheet_triangles);
   EXPECT_GE(j["sheet"]["min_angle_deg"].get<double>(), 30.0);
   EXPECT_GT(j["stages"]["loading"]["steps"].get<int>(), 0);
@@ -119,19 +119,19 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   EXPECT_NE(s.find("element face " + std::to_string(report.sheet_triangles)), std::string::npos);
 }
 
-TEST(Plan, TensionFieldFlagReachesTheSimulationAndTheSummary)
+TEST(Plan, PaperMembraneOptionReachesTheSimulationAndTheSummary)
 {
   const Fixture f;
   const fs::path out = f.dir.path() / "field";
   const Process p =
       run_cli("plan " + f.model.string() + " --machine test-small --config-dir " + f.config.string() +
-              " --max-triangle-area 4 --tension-field --out " + out.string());
+              " --max-triangle-area 4 --membrane paper --out " + out.string());
   ASSERT_EQ(p.exit_code, 0) << p.output;
   std::ifstream in(out / "summary.json");
   const nlohmann::json j = nlohmann::json::parse(in);
-  EXPECT_EQ(j["inputs"]["compression"], "tension_field");
+  EXPECT_EQ(j["inputs"]["membrane"], "paper");
   // A different membrane gives a different vacuum solve than the default's.
-  const PlanReport report = run_plan(f.request("elastic"));
+  const PlanReport report = run_plan(f.request("relaxed"));
   EXPECT_NE(j["stages"]["vacuum"]["newton_iterations"].get<int>(), report.result.vacuum.newton_iterations);
 }
 

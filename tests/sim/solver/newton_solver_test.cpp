@@ -19,7 +19,7 @@ struct Inflation {
 
 // A clamped circular membrane of radius `a`, elastic only, under pressure `p`.
 Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int threads,
-                  double bulge_mm = 0.2, int solves = 1)
+                  double bulge_mm = 0.2, int solves = 1, LinearSolve linear_solve = LinearSolve::direct)
 {
   SheetMesh sheet = make_sheet_mesh(2.0 * radius_mm + 4.0, 2.0 * radius_mm + 4.0, max_area_mm2);
   for (Eigen::Index v = 0; v < sheet.rest_mm.rows(); ++v) {
@@ -52,6 +52,7 @@ Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int
   NewtonSettings settings;
   settings.residual_tolerance_n = 1e-10;
   settings.threads = threads;
+  settings.linear_solve = linear_solve;
   NewtonSolver solver(sheet.triangles, static_cast<int>(x.rows()), settings);
   Inflation result;
   const Positions3 start = x;
@@ -96,6 +97,19 @@ TEST(NewtonSolver, StartingTheShiftClimbWhereTheLastSolveEndedChangesNothingButT
   EXPECT_EQ(again.stats.iterations, fresh.stats.iterations);
   EXPECT_EQ(again.stats.residual_n, fresh.stats.residual_n);
   EXPECT_LT(again.stats.factorizations, fresh.stats.factorizations);
+}
+
+TEST(NewtonSolver, LaggedFactorPcgReachesTheDirectSolutionWithFewerFactorisations)
+{
+  const Inflation direct = inflate(20.0, 50.0, 0.5, 2);
+  const Inflation pcg = inflate(20.0, 50.0, 0.5, 2, 0.2, 1, LinearSolve::lagged_pcg);
+  ASSERT_TRUE(pcg.stats.converged) << "residual " << pcg.stats.residual_n;
+  EXPECT_NEAR(pcg.centre_deflection_mm, direct.centre_deflection_mm, 1e-6 * direct.centre_deflection_mm);
+  EXPECT_GT(pcg.stats.krylov_iterations, 0);
+  EXPECT_LT(pcg.stats.factorizations, direct.stats.factorizations);
+  EXPECT_LT(pcg.stats.factorizations, pcg.stats.iterations);
+  EXPECT_EQ(direct.stats.krylov_iterations, 0);
+  EXPECT_GE(direct.stats.back_solves, direct.stats.iterations);
 }
 
 }  // namespace

@@ -21,8 +21,8 @@ struct PlanOptions {
   std::string up = "z";          ///< the model's up axis, "z" or "y"
   // The simulation.
   double max_triangle_area_mm2 = 2.0;
-  double bending_stiffness_n_mm = 0.0;  ///< experimental hinge bending, 0: the paper's membrane
-  bool tension_field = false;           ///< experimental membrane without compressive stress
+  double bending_stiffness_n_mm = 0.0;  ///< experimental hinge bending, 0: a pure membrane
+  std::string membrane = "relaxed";     ///< "relaxed" (no compressive stress) or "paper" (Eq. 2)
   double loading_step_mm = 2.0;
   int pressure_ramp_steps = 16;
   int max_hold_steps = 30;

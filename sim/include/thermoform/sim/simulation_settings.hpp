@@ -11,20 +11,38 @@
 
 namespace thermoform::sim {
 
-/// How the membrane answers compression.
-enum class CompressionModel {
+/// How the membrane answers compression (docs/sim.md, "The membrane model").
+enum class MembraneModel {
+  /// The relaxed membrane (tension-field theory, Pipkin's relaxed energy, the
+  /// membrane limit of a thin sheet: Le Dret-Raoult): no compressive stress. A
+  /// principal direction that would be compressed wrinkles at a scale below the
+  /// mesh instead; both: the sheet is slack. Equals Eq. 2 wherever both
+  /// principal stresses are tensile. The default.
+  relaxed,
   /// Eq. 2 as printed, in compression too: a compressed region can only give
-  /// way by buckling, which a membrane without bending does at the mesh scale.
-  elastic,
-  /// Tension-field theory (Pipkin's relaxed energy, the membrane limit of a
-  /// thin sheet): no compressive stress. A principal direction that would be
-  /// compressed wrinkles at a scale below the mesh instead; both: the sheet is
-  /// slack. Equals Eq. 2 wherever both principal stresses are tensile.
-  tension_field,
+  /// way by buckling, which a membrane without bending does at the mesh scale,
+  /// decided by round-off.
+  paper,
 };
-constexpr std::array<base::EnumName<CompressionModel>, 2> enum_names(CompressionModel)
+constexpr std::array<base::EnumName<MembraneModel>, 2> enum_names(MembraneModel)
 {
-  return {{{CompressionModel::elastic, "elastic"}, {CompressionModel::tension_field, "tension_field"}}};
+  return {{{MembraneModel::relaxed, "relaxed"}, {MembraneModel::paper, "paper"}}};
+}
+
+/// How a Newton step's linear system is solved.
+enum class LinearSolve {
+  /// A fresh LDL^T factorisation of every iteration's Hessian.
+  direct,
+  /// Conjugate gradients on the current Hessian, preconditioned by the last
+  /// factorisation (of an earlier iteration or step), to the Eisenstat-Walker
+  /// forcing; a fresh factorisation only when CG stalls or meets negative
+  /// curvature.
+  lagged_pcg,
+};
+
+constexpr std::array<base::EnumName<LinearSolve>, 2> enum_names(LinearSolve)
+{
+  return {{{LinearSolve::direct, "direct"}, {LinearSolve::lagged_pcg, "lagged_pcg"}}};
 }
 
 /// Thrown by Simulation::run() when the cancel flag was raised.
@@ -51,13 +69,14 @@ struct SimulationSettings {
   /// Hinge bending stiffness (N mm) that keeps hoop-compressed regions from
   /// wrinkling at the mesh scale; 0 is the paper's pure membrane.
   double bending_stiffness_n_mm = 0.0;
-  /// Eq. 2 in compression too (the paper), or the tension field: compressed
-  /// directions wrinkle below the mesh scale and carry no stress.
-  CompressionModel compression = CompressionModel::elastic;
+  /// The relaxed membrane (compressed directions wrinkle below the mesh scale
+  /// and carry no stress), or the paper's Eq. 2 in compression too.
+  MembraneModel membrane = MembraneModel::relaxed;
   /// After the first step at full pressure, a free vertex moving more than this
   /// many sheet thicknesses in one step means a region is blowing up: the hold
   /// stops and keeps the step before (a warning says where).
   double blowup_move_factor = 2.0;
+  LinearSolve linear_solve = LinearSolve::direct;
 };
 
 /// Per-stage counters for the plan summary and the benchmark.
@@ -65,6 +84,8 @@ struct StageStats {
   int steps = 0;
   int newton_iterations = 0;
   int factorizations = 0;
+  int krylov_iterations = 0;
+  int back_solves = 0;
   double seconds = 0.0;
   double max_residual_n = 0.0;  ///< largest final residual of any step
   bool converged = true;        ///< every step's Newton solve converged
