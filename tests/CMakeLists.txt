@@ -1,8 +1,11 @@
 # Every test binary is a GoogleTest executable; each case is registered with
 # gtest_discover_tests and carries one label: unit, hil (real processes and
-# sockets) or slow.
+# sockets), slow, or long: a slow binary's cases whose suite name ends in "Long"
+# take more than ten minutes alone and run only on request (`ctest --preset long`),
+# not in the suite the README's test command runs. RESOURCE_LOCK names a resource the cases hold while they run: ctest runs no
+# two cases holding the same one at the same time.
 function(thermoform_add_test name)
-  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS" ${ARGN})
   if(NOT ARG_LABEL)
     message(FATAL_ERROR "thermoform_add_test(${name}): LABEL unit|hil|slow is required")
   endif()
@@ -16,9 +19,22 @@ function(thermoform_add_test name)
     THERMOFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     THERMOFORM_BINARY_DIR="${PROJECT_BINARY_DIR}"
     THERMOFORM_PROJECT_VERSION="${PROJECT_VERSION}")
-  gtest_discover_tests(${name}
-    PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}
-    DISCOVERY_TIMEOUT 60)
+  set(lock)
+  if(ARG_RESOURCE_LOCK)
+    set(lock RESOURCE_LOCK ${ARG_RESOURCE_LOCK})
+  endif()
+  if(ARG_LABEL STREQUAL "slow")
+    gtest_discover_tests(${name} TEST_FILTER "-*Long.*"
+      PROPERTIES LABELS slow TIMEOUT ${ARG_TIMEOUT} ${lock}
+      DISCOVERY_TIMEOUT 60)
+    gtest_discover_tests(${name} TEST_FILTER "*Long.*"
+      PROPERTIES LABELS long TIMEOUT 3600 ${lock}
+      DISCOVERY_TIMEOUT 60)
+  else()
+    gtest_discover_tests(${name}
+      PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT} ${lock}
+      DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 include(component_tests.cmake)

@@ -21,6 +21,7 @@ struct BenchCommandOptions {
   SimulationSettings settings;
   thermoform::sim::BenchOptions bench;
   bool no_plan_stages = false;
+  bool compare = false;
 };
 
 }  // namespace
@@ -63,6 +64,9 @@ void add_bench_command(CLI::App& app, int& exit_code)
          "by the last factorisation)")
       ->check(CLI::IsMember({"direct", "lagged_pcg"}))
       ->default_str("direct");
+  cmd->add_flag("--compare", options->compare,
+                "form each size also with the tight reference (direct solve, tolerance / 100, no binding "
+                "iteration cap) and print how far the formed sheets are apart");
   cmd->add_flag("--no-plan-stages", options->no_plan_stages,
                 "time the simulation only (no air pockets, vents, vented model or pattern)");
   cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")
@@ -79,6 +83,19 @@ void add_bench_command(CLI::App& app, int& exit_code)
       }
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
+      if (options->compare) {
+        fmt::print("{}", solver_comparison_header());
+        std::fflush(stdout);
+        run_solver_comparison(
+            options->sizes, config,
+            [](const SolverComparisonRow& row) {
+              fmt::print("{}", solver_comparison_row(row));
+              std::fflush(stdout);
+            },
+            options->settings);
+        exit_code = 0;
+        return;
+      }
       fmt::print("{}", bench_table_header(bench));
       std::fflush(stdout);
       run_bench(

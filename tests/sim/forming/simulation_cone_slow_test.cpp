@@ -327,11 +327,12 @@ TEST(PaperCone, FortyThousandTrianglesAreSymmetricAndOutsideTheWebsWithinHalfAMi
 }
 
 // The experimental hinge bending term (off by default) makes the cone converge
-// under refinement where the paper's membrane does not (docs/sim.md).
-TEST(PaperCone, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfAMillimetre)
+// under refinement where the paper's membrane does not (docs/sim.md). 12-16
+// minutes alone on this machine: a long case, `ctest --preset long`.
+TEST(PaperConeLong, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfAMillimetre)
 {
-  const ConeRun coarse = run_cone(10368, 0.01, MembraneModel::relaxed);
-  const ConeRun fine = run_cone(41472, 0.01, MembraneModel::relaxed);
+  const ConeRun coarse = run_cone(10368, 0.01, MembraneModel::paper);
+  const ConeRun fine = run_cone(41472, 0.01, MembraneModel::paper);
   SCOPED_TRACE("mesh convergence with bending 0.01 N mm");
   // Measured: worst 0.361 mm outside the webs, 0.284 mm in them (132 of 4861 points).
   check_convergence(coarse, fine, {0.5, 0.5, 0.1});

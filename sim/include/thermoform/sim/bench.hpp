@@ -57,6 +57,51 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
                                 const std::function<void(const BenchRow&)>& on_row = {},
                                 const SimulationSettings& settings = {}, const BenchOptions& bench = {});
 
+/// Distances between the same vertices in two formings, over one region (mm).
+struct DistanceSummary {
+  int points = 0;
+  double max_mm = 0.0;
+  double p99_mm = 0.0;
+};
+
+/// One forming against a reference forming of the same sheet.
+struct FormingDifference {
+  DistanceSummary on_model;          ///< attached above the bed: where the pattern's colour lands
+  DistanceSummary on_bed;            ///< attached on the bed
+  DistanceSummary webs;              ///< compressed or free sheet
+  double thickness_p99_of_h0 = 0.0;  ///< p99 of |thickness difference| per triangle, as a fraction of h0
+  double attached_fraction = 0.0;    ///< of the forming under test
+  double reference_attached_fraction = 0.0;
+};
+
+/// One size of `bench --compare`: the settings under test against the reference.
+struct SolverComparisonRow {
+  int triangles = 0;
+  double seconds = 0.0;
+  double reference_seconds = 0.0;
+  int newton_iterations = 0;
+  int reference_newton_iterations = 0;
+  int factorizations = 0;
+  int reference_factorizations = 0;
+  bool converged = false;
+  bool reference_converged = false;
+  FormingDifference difference;
+};
+
+/// The tight reference for `settings`: a direct solve every iteration, a Newton tolerance 100 times
+/// tighter and an iteration cap that does not bind.
+[[nodiscard]] SimulationSettings reference_settings(SimulationSettings settings);
+
+/// Forms the bench cone at each size with `settings` and with reference_settings(settings) on the
+/// same sheet mesh and compares them (simulation only, no plan stages).
+std::vector<SolverComparisonRow> run_solver_comparison(
+    const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir,
+    const std::function<void(const SolverComparisonRow&)>& on_row = {},
+    const SimulationSettings& settings = {});
+
+[[nodiscard]] std::string solver_comparison_header();
+[[nodiscard]] std::string solver_comparison_row(const SolverComparisonRow& row);
+
 /// The table header and one line per row, aligned, for the terminal and the
 /// README; `bench` says which plan-stage columns follow the simulation's.
 [[nodiscard]] std::string bench_table_header(const BenchOptions& bench = {});

@@ -1,0 +1,162 @@
+#include "pipeline/solver_comparison.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+
+#include "thermoform/sim/profile_loader.hpp"
+
+#include "mesh/mold_shapes.hpp"
+#include "pipeline/plan_pipeline.hpp"
+
+namespace thermoform::sim {
+
+namespace {
+
+DistanceSummary summarise(std::vector<double> distances)
+{
+  DistanceSummary s;
+  s.points = static_cast<int>(distances.size());
+  if (distances.empty()) {
+    return s;
+  }
+  std::sort(distances.begin(), distances.end());
+  s.max_mm = distances.back();
+  s.p99_mm = distances[static_cast<std::size_t>(0.99 * static_cast<double>(distances.size() - 1))];
+  return s;
+}
+
+double attached_fraction(const FormedSheet& f)
+{
+  int free = 0;
+  int attached = 0;
+  for (std::size_t v = 0; v < f.attached_step.size(); ++v) {
+    if (f.sheet.clamped[v] == 0) {
+      ++free;
+      attached += f.attached_step[v] >= 0 ? 1 : 0;
+    }
+  }
+  return free > 0 ? static_cast<double>(attached) / free : 0.0;
+}
+
+}  // namespace
+
+FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet& reference,
+                                   double thickness_mm, double bed_height_mm)
+{
+  if (tested.positions_mm.rows() != reference.positions_mm.rows() ||
+      tested.sheet.triangles.rows() != reference.sheet.triangles.rows() ||
+      tested.sheet.triangles != reference.sheet.triangles) {
+    throw std::invalid_argument("compare_formings: the two formings are of different sheet meshes");
+  }
+  const Eigen::Index vertices = reference.positions_mm.rows();
+  std::vector<double> min_area_ratio(static_cast<std::size_t>(vertices), 1e300);
+  for (Eigen::Index t = 0; t < reference.sheet.triangles.rows(); ++t) {
+    for (int c = 0; c < 3; ++c) {
+      double& m = min_area_ratio[static_cast<std::size_t>(reference.sheet.triangles(t, c))];
+      m = std::min(m, reference.area_ratio[t]);
+    }
+  }
+  std::vector<double> model;
+  std::vector<double> bed;
+  std::vector<double> webs;
+  for (Eigen::Index v = 0; v < vertices; ++v) {
+    const auto k = static_cast<std::size_t>(v);
+    if (reference.sheet.clamped[k] != 0) {
+      continue;
+    }
+    const double d = (tested.positions_mm.row(v) - reference.positions_mm.row(v)).norm();
+    if (min_area_ratio[k] < 1.0 || reference.attached_step[k] < 0) {
+      webs.push_back(d);
+    } else if (reference.positions_mm(v, 2) < bed_height_mm) {
+      bed.push_back(d);
+    } else {
+      model.push_back(d);
+    }
+  }
+  std::vector<double> thickness(static_cast<std::size_t>(reference.thickness_mm.size()));
+  for (Eigen::Index t = 0; t < reference.thickness_mm.size(); ++t) {
+    thickness[static_cast<std::size_t>(t)] = std::abs(tested.thickness_mm[t] - reference.thickness_mm[t]);
+  }
+  FormingDifference out;
+  out.on_model = summarise(std::move(model));
+  out.on_bed = summarise(std::move(bed));
+  out.webs = summarise(std::move(webs));
+  out.thickness_p99_of_h0 = summarise(std::move(thickness)).p99_mm / thickness_mm;
+  out.attached_fraction = attached_fraction(tested);
+  out.reference_attached_fraction = attached_fraction(reference);
+  return out;
+}
+
+SimulationSettings reference_settings(SimulationSettings settings)
+{
+  settings.linear_solve = LinearSolve::direct;
+  settings.residual_relative /= 100.0;
+  settings.max_newton_iterations = 1000;
+  return settings;
+}
+
+std::vector<SolverComparisonRow> run_solver_comparison(
+    const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir,
+    const std::function<void(const SolverComparisonRow&)>& on_row, const SimulationSettings& settings)
+{
+  using Clock = std::chrono::steady_clock;
+  const MaterialProfile material = resolve_material("pe-1mm", config_dir);
+  const MachineProfile machine = resolve_machine("paper-former", config_dir);
+  std::vector<SolverComparisonRow> rows;
+  for (int target : triangle_targets) {
+    const auto setup = make_forming_setup(make_truncated_cone(30.0, 10.0, 20.0, 128, machine), machine,
+                                          bench_triangle_area_mm2(target, machine.working_area_x_mm));
+    SolverComparisonRow row;
+    row.triangles = static_cast<int>(setup->sheet.triangles.rows());
+    const auto form = [&](const SimulationSettings& s, double& seconds) {
+      const auto started = Clock::now();
+      SimulationResult result = PlanPipeline(setup, material, s).simulate();
+      seconds = std::chrono::duration<double>(Clock::now() - started).count();
+      return result;
+    };
+    const SimulationResult tested = form(settings, row.seconds);
+    const SimulationResult reference = form(reference_settings(settings), row.reference_seconds);
+    row.newton_iterations = tested.loading.newton_iterations + tested.vacuum.newton_iterations;
+    row.reference_newton_iterations =
+        reference.loading.newton_iterations + reference.vacuum.newton_iterations;
+    row.factorizations = tested.loading.factorizations + tested.vacuum.factorizations;
+    row.reference_factorizations = reference.loading.factorizations + reference.vacuum.factorizations;
+    row.converged = tested.converged;
+    row.reference_converged = reference.converged;
+    // The bed is the mold's base plane z = 0; attached sheet rests h0/2 above it.
+    row.difference =
+        compare_formings(tested.formed, reference.formed, material.thickness_mm, material.thickness_mm);
+    rows.push_back(row);
+    if (on_row) {
+      on_row(row);
+    }
+  }
+  return rows;
+}
+
+std::string solver_comparison_header()
+{
+  return "| triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on model "
+         "max / "
+         "p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | attached (ref.) |\n"
+         "|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|\n";
+}
+
+std::string solver_comparison_row(const SolverComparisonRow& r)
+{
+  const FormingDifference& d = r.difference;
+  return fmt::format(
+      "| {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.4f} / {:.4f} | {:.3f} / "
+      "{:.3f} "
+      "| {:.3f} | {:.4f} ({:.4f}) |\n",
+      r.triangles, r.seconds, r.reference_seconds, r.newton_iterations, r.reference_newton_iterations,
+      r.factorizations, r.reference_factorizations, r.converged ? "yes" : "no",
+      r.reference_converged ? "yes" : "no", d.on_model.max_mm, d.on_model.p99_mm, d.on_bed.max_mm,
+      d.on_bed.p99_mm, d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.attached_fraction,
+      d.reference_attached_fraction);
+}
+
+}  // namespace thermoform::sim

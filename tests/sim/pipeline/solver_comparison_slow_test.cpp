@@ -1,0 +1,44 @@
+// The accuracy gate on the small cases: the default solver against the tight reference
+// (direct solve every iteration, tolerance 100 times tighter, an uncapped Newton).
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "thermoform/sim/bench.hpp"
+#include "thermoform/sim/profile_loader.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+void expect_within_the_gate(const SolverComparisonRow& row)
+{
+  std::printf("%s", solver_comparison_row(row).c_str());
+  const FormingDifference& d = row.difference;
+  EXPECT_TRUE(row.converged);
+  EXPECT_TRUE(row.reference_converged);
+  ASSERT_GT(d.on_model.points, 0);
+  // A 300 dpi pixel is 0.085 mm.
+  EXPECT_LE(d.on_model.p99_mm, 0.02);
+  EXPECT_LE(d.on_model.max_mm, 0.1);
+  EXPECT_LE(d.thickness_p99_of_h0, 0.005);
+  EXPECT_NEAR(d.attached_fraction, d.reference_attached_fraction, 0.001);
+}
+
+TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSmallCone)
+{
+  const auto rows = run_solver_comparison({2500}, default_config_dir());
+  ASSERT_EQ(rows.size(), 1u);
+  expect_within_the_gate(rows.front());
+}
+
+TEST(SolverAccuracy, LaggedFactorPcgMatchesTheTightReferenceOnTheSmallCone)
+{
+  SimulationSettings settings;
+  settings.linear_solve = LinearSolve::lagged_pcg;
+  const auto rows = run_solver_comparison({2500}, default_config_dir(), {}, settings);
+  ASSERT_EQ(rows.size(), 1u);
+  expect_within_the_gate(rows.front());
+}
+
+}  // namespace
+}  // namespace thermoform::sim

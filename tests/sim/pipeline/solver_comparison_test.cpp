@@ -1,0 +1,95 @@
+// The accuracy gate's arithmetic: regions from the reference, distances per region, thickness, attachment.
+#include "pipeline/solver_comparison.hpp"
+
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "mesh/sheet_mesher.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+FormedSheet flat_forming()
+{
+  FormedSheet f;
+  f.sheet = make_sheet_mesh(10.0, 10.0, 2.0);
+  const Eigen::Index n = f.sheet.rest_mm.rows();
+  f.positions_mm = Positions3::Zero(n, 3);
+  f.positions_mm.leftCols<2>() = f.sheet.rest_mm;
+  f.attached_step.assign(static_cast<std::size_t>(n), 3);
+  f.area_ratio = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 1.5);
+  f.thickness_mm = Eigen::VectorXd::Constant(f.sheet.triangles.rows(), 0.6);
+  return f;
+}
+
+TEST(SolverComparison, SplitsByTheReferenceAndMeasuresEachRegion)
+{
+  FormedSheet reference = flat_forming();
+  // The right half stands on the model (z = 5); vertex `free_v` never attached.
+  for (Eigen::Index v = 0; v < reference.positions_mm.rows(); ++v) {
+    if (reference.positions_mm(v, 0) > 0.5) {
+      reference.positions_mm(v, 2) = 5.0;
+    }
+  }
+  int free_v = -1;
+  for (Eigen::Index v = 0; v < reference.positions_mm.rows() && free_v < 0; ++v) {
+    if (reference.sheet.clamped[static_cast<std::size_t>(v)] == 0 && reference.positions_mm(v, 0) < -0.5) {
+      free_v = static_cast<int>(v);
+    }
+  }
+  ASSERT_GE(free_v, 0);
+  reference.attached_step[static_cast<std::size_t>(free_v)] = -1;
+  FormedSheet tested = reference;
+  tested.positions_mm.col(2).array() += 0.01;                  // every vertex 0.01 mm higher
+  tested.positions_mm(free_v, 1) += 2.0;                       // the free vertex far off
+  tested.thickness_mm.array() += 0.006;                        // 1 % of h0 = 0.6 mm
+  tested.attached_step[static_cast<std::size_t>(free_v)] = 4;  // attached only in the tested forming
+  const FormingDifference d = compare_formings(tested, reference, 0.6, 0.6);
+  EXPECT_GT(d.on_model.points, 0);
+  EXPECT_GT(d.on_bed.points, 0);
+  EXPECT_EQ(d.webs.points, 1);
+  EXPECT_NEAR(d.on_model.max_mm, 0.01, 1e-12);
+  EXPECT_NEAR(d.on_bed.p99_mm, 0.01, 1e-12);
+  EXPECT_NEAR(d.webs.max_mm, std::hypot(2.0, 0.01), 1e-12);
+  EXPECT_NEAR(d.thickness_p99_of_h0, 0.01, 1e-9);
+  EXPECT_GT(d.attached_fraction, d.reference_attached_fraction);
+  EXPECT_EQ(d.attached_fraction, 1.0);
+}
+
+TEST(SolverComparison, CompressedSheetCountsAsWebEvenWhereAttached)
+{
+  FormedSheet reference = flat_forming();
+  reference.area_ratio[0] = 0.8;
+  const FormingDifference d = compare_formings(reference, reference, 0.6, 0.6);
+  int corners_free = 0;
+  for (int c = 0; c < 3; ++c) {
+    corners_free += reference.sheet.clamped[static_cast<std::size_t>(reference.sheet.triangles(0, c))] == 0;
+  }
+  EXPECT_EQ(d.webs.points, corners_free);
+  EXPECT_EQ(d.webs.max_mm, 0.0);
+  EXPECT_EQ(d.on_model.max_mm, 0.0);
+}
+
+TEST(SolverComparison, DifferentMeshesAreRefused)
+{
+  const FormedSheet a = flat_forming();
+  FormedSheet b = flat_forming();
+  b.sheet = make_sheet_mesh(10.0, 10.0, 1.0);
+  b.positions_mm = Positions3::Zero(b.sheet.rest_mm.rows(), 3);
+  EXPECT_THROW((void)compare_formings(a, b, 0.6, 0.6), std::invalid_argument);
+}
+
+TEST(SolverComparison, ReferenceIsDirectTighterAndUncapped)
+{
+  SimulationSettings fast;
+  fast.linear_solve = LinearSolve::lagged_pcg;
+  const SimulationSettings ref = reference_settings(fast);
+  EXPECT_EQ(ref.linear_solve, LinearSolve::direct);
+  EXPECT_DOUBLE_EQ(ref.residual_relative, fast.residual_relative / 100.0);
+  EXPECT_GE(ref.max_newton_iterations, 10 * fast.max_newton_iterations);
+  EXPECT_EQ(ref.membrane, fast.membrane);
+}
+
+}  // namespace
+}  // namespace thermoform::sim
