@@ -6,8 +6,10 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
+#include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
 #include "pipeline/plan_pipeline.hpp"
 
@@ -100,16 +102,17 @@ SimulationSettings reference_settings(SimulationSettings settings)
 
 std::vector<SolverComparisonRow> run_solver_comparison(
     const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir,
-    const std::function<void(const SolverComparisonRow&)>& on_row, const SimulationSettings& settings)
+    const std::function<void(const SolverComparisonRow&)>& on_row, const SimulationSettings& settings,
+    bool other_cases)
 {
   using Clock = std::chrono::steady_clock;
   const MaterialProfile material = resolve_material("pe-1mm", config_dir);
   const MachineProfile machine = resolve_machine("paper-former", config_dir);
   std::vector<SolverComparisonRow> rows;
-  for (int target : triangle_targets) {
-    const auto setup = make_forming_setup(make_truncated_cone(30.0, 10.0, 20.0, 128, machine), machine,
-                                          bench_triangle_area_mm2(target, machine.working_area_x_mm));
+  const auto compare = [&](const std::string& name, Mold mold, double max_triangle_area_mm2) {
+    const auto setup = make_forming_setup(std::move(mold), machine, max_triangle_area_mm2);
     SolverComparisonRow row;
+    row.case_name = name;
     row.triangles = static_cast<int>(setup->sheet.triangles.rows());
     const auto form = [&](const SimulationSettings& s, double& seconds) {
       const auto started = Clock::now();
@@ -133,27 +136,42 @@ std::vector<SolverComparisonRow> run_solver_comparison(
     if (on_row) {
       on_row(row);
     }
+  };
+  for (int target : triangle_targets) {
+    compare("cone", make_truncated_cone(30.0, 10.0, 20.0, 128, machine),
+            bench_triangle_area_mm2(target, machine.working_area_x_mm));
+  }
+  if (other_cases) {
+    const double plan_mesh_mm2 = PlanOptions{}.max_triangle_area_mm2;
+    compare("dent block", make_block_with_dents(40.0, 40.0, 15.0, {Dent{0.0, 0.0, 8.0, 2.0}}, machine),
+            plan_mesh_mm2);
+    const std::filesystem::path tile = config_dir / "examples" / "tile.obj";
+    if (std::filesystem::exists(tile)) {
+      compare("example tile", load_mold(tile, MoldLoadOptions{}, machine), plan_mesh_mm2);
+    }
   }
   return rows;
 }
 
 std::string solver_comparison_header()
 {
-  return "| triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on model "
+  return "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on "
+         "model "
          "max / "
          "p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | attached (ref.) |\n"
-         "|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|\n";
+         "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|\n";
 }
 
 std::string solver_comparison_row(const SolverComparisonRow& r)
 {
   const FormingDifference& d = r.difference;
   return fmt::format(
-      "| {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.4f} / {:.4f} | {:.3f} / "
+      "| {} | {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.4f} / {:.4f} | "
+      "{:.3f} / "
       "{:.3f} "
       "| {:.3f} | {:.4f} ({:.4f}) |\n",
-      r.triangles, r.seconds, r.reference_seconds, r.newton_iterations, r.reference_newton_iterations,
-      r.factorizations, r.reference_factorizations, r.converged ? "yes" : "no",
+      r.case_name, r.triangles, r.seconds, r.reference_seconds, r.newton_iterations,
+      r.reference_newton_iterations, r.factorizations, r.reference_factorizations, r.converged ? "yes" : "no",
       r.reference_converged ? "yes" : "no", d.on_model.max_mm, d.on_model.p99_mm, d.on_bed.max_mm,
       d.on_bed.p99_mm, d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.attached_fraction,
       d.reference_attached_fraction);

@@ -12,6 +12,7 @@ namespace {
 
 void expect_within_the_gate(const SolverComparisonRow& row)
 {
+  SCOPED_TRACE(row.case_name);
   std::printf("%s", solver_comparison_row(row).c_str());
   const FormingDifference& d = row.difference;
   EXPECT_TRUE(row.converged);
@@ -24,18 +25,20 @@ void expect_within_the_gate(const SolverComparisonRow& row)
   EXPECT_NEAR(d.attached_fraction, d.reference_attached_fraction, 0.001);
 }
 
-TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSmallCone)
+TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSmallConeTheDentBlockAndTheTile)
 {
   const auto rows = run_solver_comparison({2500}, default_config_dir());
-  ASSERT_EQ(rows.size(), 1u);
-  expect_within_the_gate(rows.front());
+  ASSERT_EQ(rows.size(), 3u);
+  for (const SolverComparisonRow& row : rows) {
+    expect_within_the_gate(row);
+  }
 }
 
 TEST(SolverAccuracy, LaggedFactorPcgMatchesTheTightReferenceOnTheSmallCone)
 {
   SimulationSettings settings;
   settings.linear_solve = LinearSolve::lagged_pcg;
-  const auto rows = run_solver_comparison({2500}, default_config_dir(), {}, settings);
+  const auto rows = run_solver_comparison({2500}, default_config_dir(), {}, settings, false);
   ASSERT_EQ(rows.size(), 1u);
   expect_within_the_gate(rows.front());
 }

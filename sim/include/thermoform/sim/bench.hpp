@@ -76,6 +76,7 @@ struct FormingDifference {
 
 /// One size of `bench --compare`: the settings under test against the reference.
 struct SolverComparisonRow {
+  std::string case_name;  ///< "cone", "dent block", "example tile"
   int triangles = 0;
   double seconds = 0.0;
   double reference_seconds = 0.0;
@@ -92,12 +93,14 @@ struct SolverComparisonRow {
 /// tighter and an iteration cap that does not bind.
 [[nodiscard]] SimulationSettings reference_settings(SimulationSettings settings);
 
-/// Forms the bench cone at each size with `settings` and with reference_settings(settings) on the
-/// same sheet mesh and compares them (simulation only, no plan stages).
+/// Forms each case with `settings` and with reference_settings(settings) on the same sheet mesh and
+/// compares them (simulation only, no plan stages): the bench cone at each size, then, with
+/// `other_cases`, a block with one 8 mm dent and the example tile (<config_dir>/examples/tile.obj,
+/// when there) at the plan's default mesh (2 mm^2).
 std::vector<SolverComparisonRow> run_solver_comparison(
     const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir,
     const std::function<void(const SolverComparisonRow&)>& on_row = {},
-    const SimulationSettings& settings = {});
+    const SimulationSettings& settings = {}, bool other_cases = true);
 
 [[nodiscard]] std::string solver_comparison_header();
 [[nodiscard]] std::string solver_comparison_row(const SolverComparisonRow& row);
