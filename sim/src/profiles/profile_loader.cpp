@@ -11,6 +11,8 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <system_error>
+#include <tuple>
+#include <utility>
 
 #include "thermoform/base/strict_json.hpp"
 #include "thermoform/sim/errors.hpp"
@@ -104,6 +106,61 @@ const std::vector<NumberField<MachineProfile>>& machine_fields()
       {"vent_flow_cm3_per_s", &M::vent_flow_cm3_per_s, just<M>(positive)},
   };
   return fields;
+}
+
+/// The optional "kit" object (Sec. 6.2, docs/kit.md). Absent: the paper's former (KitProfile's
+/// defaults), so profiles written before the kit existed read unchanged and keep their hash. Present:
+/// every key is required, as in the rest of the profile.
+void parse_machine_kit(base::ObjectReader& r, MachineProfile& machine)
+{
+  auto reader = r.optional_object("kit");
+  if (!reader) {
+    return;
+  }
+  KitProfile& kit = machine.kit;
+  const std::pair<const char*, double KitProfile::*> keys[] = {
+      {"container_x_mm", &KitProfile::container_x_mm},
+      {"container_y_mm", &KitProfile::container_y_mm},
+      {"plate_thickness_mm", &KitProfile::plate_thickness_mm},
+      {"pin_length_mm", &KitProfile::pin_length_mm},
+      {"fit_clearance_mm", &KitProfile::fit_clearance_mm},
+      {"spacer_height_mm", &KitProfile::spacer_height_mm}};
+  for (const auto& [key, member] : keys) {
+    kit.*member = reader->number(key);
+  }
+  // The plate must carry the whole hole grid the pockets were vented through (air_pockets.cpp: holes
+  // at i * pitch for |i| <= working area / 2 / pitch) with 1 mm of wall beyond the outermost holes.
+  auto grid_span = [&](double working_area_mm) {
+    const double holes = std::floor(working_area_mm / 2.0 / machine.plate_hole_pitch_mm);
+    return 2.0 * holes * machine.plate_hole_pitch_mm + machine.plate_hole_diameter_mm + 2.0;
+  };
+  const double clearance = kit.fit_clearance_mm;
+  if (!(clearance > 0.0 && clearance < machine.plate_hole_diameter_mm / 2.0)) {
+    reader->fail("fit_clearance_mm",
+                 fmt::format("must be > 0 and < plate_hole_diameter_mm / 2, got {}", clearance));
+  }
+  for (const auto& [key, size, area] :
+       {std::tuple{"container_x_mm", kit.container_x_mm, machine.working_area_x_mm},
+        std::tuple{"container_y_mm", kit.container_y_mm, machine.working_area_y_mm}}) {
+    const double needed = grid_span(area) + clearance;
+    if (!(size >= needed)) {
+      reader->fail(key, fmt::format("must hold the plate's hole grid and the clearance (>= {:g}), got {}",
+                                    needed, size));
+    }
+  }
+  if (!(kit.plate_thickness_mm > 0.0)) {
+    reader->fail("plate_thickness_mm", fmt::format("must be > 0, got {}", kit.plate_thickness_mm));
+  }
+  if (!(kit.pin_length_mm > 0.0 && kit.pin_length_mm <= kit.plate_thickness_mm)) {
+    reader->fail("pin_length_mm",
+                 fmt::format("must be > 0 and <= plate_thickness_mm, got {}", kit.pin_length_mm));
+  }
+  // The spacer carries the vent grooves (vent_channel_mm deep) in its bottom with 1 mm above them.
+  if (!(kit.spacer_height_mm >= machine.vent_channel_mm + 1.0)) {
+    reader->fail("spacer_height_mm",
+                 fmt::format("must be >= vent_channel_mm + 1, got {}", kit.spacer_height_mm));
+  }
+  reader->finish();
 }
 
 /// The common part: schema, name, every number field with its check, then the profile's own keys;
@@ -212,14 +269,13 @@ MaterialProfile load_material_profile(const fs::path& file)
 MachineProfile parse_machine_profile(const std::string& json_text, const std::string& source_name)
 {
   return parse_profile<MachineProfile>([&] { return base::parse_json_text(json_text, source_name); },
-                                       source_name, machine_fields(),
-                                       [](base::ObjectReader&, MachineProfile&) {});
+                                       source_name, machine_fields(), parse_machine_kit);
 }
 
 MachineProfile load_machine_profile(const fs::path& file)
 {
   return parse_profile<MachineProfile>([&] { return base::read_json_file(file); }, file.string(),
-                                       machine_fields(), [](base::ObjectReader&, MachineProfile&) {});
+                                       machine_fields(), parse_machine_kit);
 }
 
 MaterialProfile resolve_material(const std::string& name_or_path, const fs::path& config_dir)

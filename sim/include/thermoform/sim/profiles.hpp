@@ -32,6 +32,19 @@ struct MaterialProfile {
   std::string calibrated_from_measurement_hash;  ///< set in profiles written by `thermoform-sim calibrate`
 };
 
+/// The fabrication kit of Sec. 6.2 (docs/kit.md): the fixing plate that fits the mold container, the
+/// spacer under the model and the pins that register them. Defaults are the paper's former. The pin
+/// diameter is not a field: it is plate_hole_diameter_mm - fit_clearance_mm, so the plate's holes fit the
+/// pins by construction.
+struct KitProfile {
+  double container_x_mm = 120.0;  ///< inner size of the mold container the plate fits into
+  double container_y_mm = 120.0;
+  double plate_thickness_mm = 4.0;  ///< the fixing plate; its holes are the plate_hole_* grid
+  double pin_length_mm = 3.0;       ///< pins down into the plate and up into the model
+  double fit_clearance_mm = 0.2;    ///< the printer's fit: hole diameter minus pin (or plate) size
+  double spacer_height_mm = 5.0;    ///< the spacer's extrusion under the model
+};
+
 /// One vacuum former (SI units where not in mm).
 struct MachineProfile {
   std::string name;
@@ -48,6 +61,7 @@ struct MachineProfile {
   double vent_channel_mm = 3.0;        ///< wide channel diameter
   double vent_channel_depth_mm = 3.0;  ///< wide channel starts this far below the surface
   double vent_flow_cm3_per_s = 100.0;  ///< flow capacity per hole
+  KitProfile kit;                      ///< the profile's optional "kit" object
   std::string content_hash;
 };
 
