@@ -17,6 +17,11 @@ find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
 find_package(TIFF REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+# lib3mf 1.8 (lib3mf-dev) writes the fabrication kit's kit.3mf. Its headers go to the one source that
+# includes them (sim/CMakeLists.txt), not to every translation unit of sim. Found directly rather than
+# through lib3MF.pc, whose "-lzip -lz" are for static linking and would need libzip-dev as well.
+find_path(LIB3MF_INCLUDE_DIR Model/COM/NMR_DLLInterfaces.h PATH_SUFFIXES lib3mf REQUIRED)
+find_library(LIB3MF_LIBRARY NAMES 3MF REQUIRED)
 
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(GPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx)
