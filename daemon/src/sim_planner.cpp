@@ -69,7 +69,9 @@ PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path& 
        {std::pair{"pattern_pdf", "pattern.pdf"}, std::pair{"pattern_png", "pattern.png"},
         std::pair{"vented_model", "vented_model.stl"}, std::pair{"vents", "vents.json"},
         std::pair{"air_pockets", "air_pockets.json"}, std::pair{"stretch_map", "stretch_map.png"},
-        std::pair{"vents_preview", "vents_preview.png"}}) {
+        std::pair{"vents_preview", "vents_preview.png"}, std::pair{"kit_3mf", "kit/kit.3mf"},
+        std::pair{"kit_plate", "kit/plate.stl"}, std::pair{"kit_spacer", "kit/spacer.stl"},
+        std::pair{"kit_assembly", "kit/assembly.png"}}) {
     if (std::filesystem::exists(out_dir / name)) {
       outcome.outputs[key] = (out_dir / name).string();
     }

@@ -13,5 +13,7 @@ void add_bench_command(CLI::App& app, int& exit_code);
 void add_calibrate_command(CLI::App& app, int& exit_code);
 /// `calibration-mold`: write the printable truncated cone of Sec. 7.1.
 void add_calibration_mold_command(CLI::App& app, int& exit_code);
+/// `kit-plate`: write the fabrication kit's fixing plate for a machine.
+void add_kit_plate_command(CLI::App& app, int& exit_code);
 
 }  // namespace thermoform::sim::cli

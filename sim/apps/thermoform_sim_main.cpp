@@ -18,6 +18,7 @@ int main(int argc, char** argv)
   thermoform::sim::cli::add_bench_command(app, exit_code);
   thermoform::sim::cli::add_calibrate_command(app, exit_code);
   thermoform::sim::cli::add_calibration_mold_command(app, exit_code);
+  thermoform::sim::cli::add_kit_plate_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

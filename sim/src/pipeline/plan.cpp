@@ -82,6 +82,7 @@ PostFormingOptions post_forming_options(const PlanRequest& request, int threads)
   post.pattern.compensate = o.color_compensation;
   post.pattern.threads = threads;
   post.title = request.model_path.filename().string();
+  post.kit = o.kit;
   return post;
 }
 
@@ -231,7 +232,13 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
       }
     }
     for (const fs::path& name : written) {
+      if (fs::is_directory(tmp / name)) {
+        fs::remove_all(dir / name);  // a directory is not renamed over a non-empty one (DIR/kit/)
+      }
       fs::rename(tmp / name, dir / name);
+    }
+    if (report.post_forming && !(report.post_forming->kit && report.post_forming->kit->written)) {
+      fs::remove_all(dir / "kit");  // an earlier run's kit does not belong to this plan
     }
     if (report.post_forming) {
       // An earlier run with more passes left pattern_pass_N.tiff files this run did not replace.

@@ -119,6 +119,11 @@ const std::vector<PlanOptionSpec>& table()
     r.push_back(flag_row("--grid-texture", "grid_texture", "a calibration grid instead of a texture",
                          &PlanOptions::grid_texture, true));
     r.push_back(number_row("--dpi", "dpi", "pattern resolution", &PlanOptions::dpi, 10.0, 2400.0));
+    r.push_back(
+        flag_row("--no-kit", "kit",
+                 "no fabrication kit (DIR/kit/: plate, spacer, kit.3mf, assembly.png) and no pin holes "
+                 "in the vented model (docs/kit.md)",
+                 &PlanOptions::kit, false));
     r.push_back(flag_row("--no-color-compensation", "color_compensation",
                          "do not scale pigment density by the sheet's stretch",
                          &PlanOptions::color_compensation, false));

@@ -4,10 +4,12 @@
 
 #include <chrono>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "thermoform/sim/errors.hpp"
 
 #include "distance/mold_distance.hpp"
+#include "kit/kit.hpp"
 #include "mesh/mold_loader.hpp"
 #include "pattern/pattern_output.hpp"
 #include "pattern/previews.hpp"
@@ -29,6 +31,34 @@ class Stopwatch {
  private:
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
+
+/// The fabrication kit around `model` (as loaded) and `vented` (its channels cut) into DIR/kit/
+/// (docs/kit.md). Returns the vented model with its pin holes,
+/// or nothing when there is no kit for it (the reason in the summary and the warnings).
+std::optional<Mold> write_kit_stage(const std::filesystem::path& dir, const Mold& model, const Mold& vented,
+                                    const std::vector<Vent>& vents, const MachineProfile& machine,
+                                    const std::string& title, PostFormingResult& r)
+{
+  Stopwatch watch;
+  r.kit = KitSummary{};
+  try {
+    Kit kit = build_kit(model, vented, vents, machine, title);
+    write_kit_files(dir / "kit", kit, machine, title);
+    r.warnings.insert(r.warnings.end(), kit.warnings.begin(), kit.warnings.end());
+    kit.summary.files = {"kit/plate.stl", "kit/spacer.stl", "kit/kit.3mf", "kit/assembly.png"};
+    for (const std::string& file : kit.summary.files) {
+      r.files.push_back((dir / file).string());
+    }
+    r.kit = kit.summary;
+    r.kit_seconds = watch.lap();
+    return std::move(kit.model);
+  } catch (const InputError& e) {
+    r.kit->reason = e.what();
+    r.warnings.push_back(fmt::format("kit not written: {}", e.what()));
+    r.kit_seconds = watch.lap();
+    return std::nullopt;
+  }
+}
 
 }  // namespace
 
@@ -81,16 +111,28 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
   write_vents_json(vents_json.string(), r.vent_plan, machine);
   r.files.push_back(vents_json.string());
   r.vents_seconds = watch.lap();
+  const std::string kit_title = options_.title.empty() ? mold.source_path : options_.title;
 
   if (options_.vents) {
     const auto stl = dir / "vented_model.stl";
     try {
-      const VentedModel vented = cut_vent_channels(mold, r.vent_plan.vents, machine);
+      VentedModel vented = cut_vent_channels(mold, r.vent_plan.vents, machine);
       r.model_volume_mm3 = vented.model_volume_mm3;
       r.vented_model_volume_mm3 = vented.vented_volume_mm3;
+      if (options_.kit) {
+        if (auto with_pin_holes =
+                write_kit_stage(dir, mold, vented.mold, r.vent_plan.vents, machine, kit_title, r)) {
+          vented.mold = std::move(*with_pin_holes);
+        }
+      }
       write_stl(vented.mold, stl, true);
       r.files.push_back(stl.string());
     } catch (const InputError& e) {
+      if (options_.kit && !r.kit) {
+        r.kit = KitSummary{};
+        r.kit->reason = e.what();
+        r.warnings.push_back(fmt::format("kit not written: {}", e.what()));
+      }
       // The pattern is still right for such a model; only the boolean needs a clean solid.
       if (r.vent_plan.vents.empty()) {
         write_stl(mold, stl, true);
@@ -103,7 +145,11 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
                         e.what(), r.vent_plan.vents.size()));
       }
     }
-    r.vented_model_seconds = watch.lap();
+    r.vented_model_seconds = watch.lap() - r.kit_seconds;
+  } else if (options_.kit) {
+    // Without vents there is no vented_model.stl: the model with its pin holes is in kit/kit.3mf only.
+    (void)write_kit_stage(dir, mold, mold, {}, machine, kit_title, r);
+    (void)watch.lap();
   }
 
   const Pattern pattern = compute_pattern(formed, mold, target, tex, options_.pattern);
@@ -150,14 +196,64 @@ nlohmann::json post_forming_summary_json(const PostFormingSummary& r, bool with_
         {"height_px", r.pattern_height_px},
         {"dpi", r.pattern_dpi},
         {"passes", r.pattern_passes}}}};
+  if (r.kit) {
+    j["kit"] = kit_summary_json(*r.kit);
+  }
   if (with_timings) {
     j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},
                           {"vents", r.vents_seconds},
                           {"vented_model", r.vented_model_seconds},
                           {"pattern", r.pattern_seconds},
                           {"pattern_outputs", r.outputs_seconds}};
+    if (r.kit) {
+      j["stage_seconds"]["kit"] = r.kit_seconds;
+    }
   }
   return j;
+}
+
+nlohmann::json kit_summary_json(const KitSummary& kit)
+{
+  if (!kit.written) {
+    return {{"written", false}, {"reason", kit.reason}};
+  }
+  auto xyz = [](const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); };
+  nlohmann::json pins = nlohmann::json::array();
+  for (const KitPin& pin : kit.pins) {
+    pins.push_back({{"plate_hole", {pin.hole_i, pin.hole_j}},
+                    {"machine_mm", xyz(pin.machine_mm)},
+                    {"model", xyz(pin.model)}});
+  }
+  nlohmann::json drains = nlohmann::json::array();
+  for (const KitVentDrain& drain : kit.drains) {
+    nlohmann::json d = {{"pocket_id", drain.pocket_id},
+                        {"exit_mm", {drain.exit_mm.x(), drain.exit_mm.y()}},
+                        {"route", drain.route}};
+    if (drain.route == "over_hole" || drain.route == "groove") {
+      d["plate_hole"] = {drain.hole_i, drain.hole_j};
+      d["groove_length_mm"] = drain.groove_length_mm;
+    }
+    drains.push_back(d);
+  }
+  return {{"written", true},
+          {"files", kit.files},
+          {"spacer_height_mm", kit.spacer_height_mm},
+          {"plate",
+           {{"x_mm", kit.plate_x_mm}, {"y_mm", kit.plate_y_mm}, {"thickness_mm", kit.plate_thickness_mm}}},
+          {"clearances",
+           {{"fit_clearance_mm", kit.fit_clearance_mm},
+            {"pin_diameter_mm", kit.pin_diameter_mm},
+            {"plate_hole_diameter_mm", kit.plate_hole_diameter_mm},
+            {"model_hole_diameter_mm", kit.model_hole_diameter_mm},
+            {"model_hole_depth_mm", kit.model_hole_depth_mm},
+            {"pin_length_mm", kit.pin_length_mm}}},
+          {"footprint",
+           {{"area_mm2", kit.footprint_area_mm2},
+            {"diameter_mm", kit.footprint_diameter_mm},
+            {"flat", kit.footprint_flat}}},
+          {"pin_distance_mm", kit.pin_distance_mm},
+          {"pins", pins},
+          {"vent_drains", drains}};
 }
 
 }  // namespace thermoform::sim

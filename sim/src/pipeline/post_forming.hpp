@@ -29,6 +29,7 @@ struct PostFormingOptions {
   PatternOptions pattern;
   VentOptions vent;
   std::string title;  ///< printed on the PDF
+  bool kit = false;   ///< DIR/kit/ and the pin holes (plan's default is on; the benchmark leaves it off)
 };
 
 /// The stages' summary plus the pockets and vents themselves.
@@ -71,5 +72,9 @@ class PostFormingStages {
 /// summary.json's part for these stages:
 /// {"air_pockets": {...}, "vents": {...}, "pattern": {...}[, "stage_seconds": {...}]}.
 [[nodiscard]] nlohmann::json post_forming_summary_json(const PostFormingSummary& summary, bool with_timings);
+
+/// summary.json's "kit": {"written": false, "reason"} or the pins (plate hole, machine and model
+/// frames), the vents' drains, the spacer height, the plate and the clearances (docs/kit.md).
+[[nodiscard]] nlohmann::json kit_summary_json(const KitSummary& kit);
 
 }  // namespace thermoform::sim

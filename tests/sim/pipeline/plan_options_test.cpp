@@ -98,7 +98,8 @@ TEST(PlanOptionTable, JsonSetsEveryKeyedOption)
                                {"color", "#102030"},
                                {"grid_texture", true},
                                {"dpi", 600},
-                               {"color_compensation", false}};
+                               {"color_compensation", false},
+                               {"kit", false}};
   int keyed = 0;
   for (const PlanOptionSpec& row : plan_option_table()) {
     keyed += row.json_key.empty() ? 0 : 1;
@@ -121,6 +122,7 @@ TEST(PlanOptionTable, JsonSetsEveryKeyedOption)
   EXPECT_TRUE(o.grid_texture);
   EXPECT_EQ(o.dpi, 600.0);
   EXPECT_FALSE(o.color_compensation);
+  EXPECT_FALSE(o.kit);
   EXPECT_EQ(o.material, "pe-1mm") << "a plan object does not touch the job's own fields";
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "thermoform/sim/geometry.hpp"
+#include "thermoform/sim/kit.hpp"
 #include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profiles.hpp"
 #include "thermoform/sim/simulation_settings.hpp"
@@ -45,7 +46,9 @@ struct PostFormingSummary {
   double vents_seconds = 0.0;
   double vented_model_seconds = 0.0;
   double pattern_seconds = 0.0;
-  double outputs_seconds = 0.0;  ///< PNG, TIFF, PDF and pictures
+  double outputs_seconds = 0.0;   ///< PNG, TIFF, PDF and pictures
+  double kit_seconds = 0.0;       ///< the fabrication kit (plate, spacer, pin holes, kit.3mf, assembly.png)
+  std::optional<KitSummary> kit;  ///< set when the kit was asked for (written or not, with the reason)
   std::vector<std::string> files;
   std::vector<std::string> warnings;
 };

@@ -34,6 +34,7 @@ struct PlanOptions {
   bool grid_texture = false;
   double dpi = 300.0;
   bool color_compensation = true;
+  bool kit = true;  ///< the fabrication kit in DIR/kit/ and the pin holes in the vented model (docs/kit.md)
 };
 
 /// How a value is written: on the command line a flag takes no value and its presence sets the
