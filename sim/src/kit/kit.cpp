@@ -147,14 +147,24 @@ bool region_contains(const PlanarRegion& region, const Eigen::Vector2d& p)
   return false;
 }
 
-double distance_to_boundary(const PlanarRegion& region, const Eigen::Vector2d& p)
+namespace {
+
+double distance_to_edges(const PlanarRegion& region, const std::vector<std::pair<int, int>>& edges,
+                         const Eigen::Vector2d& p)
 {
   double d = std::numeric_limits<double>::infinity();
-  for (const auto& [a, b] : boundary_edges(region)) {
+  for (const auto& [a, b] : edges) {
     d = std::min(d,
                  segment_distance(p, region.vertices.row(a).transpose(), region.vertices.row(b).transpose()));
   }
   return d;
+}
+
+}  // namespace
+
+double distance_to_boundary(const PlanarRegion& region, const Eigen::Vector2d& p)
+{
+  return distance_to_edges(region, boundary_edges(region), p);
 }
 
 Footprint model_footprint(const Mold& mold, const std::string& name)
@@ -309,6 +319,10 @@ Kit build_kit(const Mold& model, const Mold& vented, const std::vector<Vent>& ve
   }
   kit.footprint = model_footprint(model, name);
   const Footprint& fp = kit.footprint;
+  const std::vector<std::pair<int, int>> outline = boundary_edges(fp.region);  // once, not per query
+  auto inside_by = [&](const Eigen::Vector2d& q, double margin) {
+    return region_contains(fp.region, q) && distance_to_edges(fp.region, outline, q) >= margin;
+  };
   if (!fp.note.empty()) {
     kit.warnings.push_back(fp.note);
   }
@@ -363,12 +377,11 @@ Kit build_kit(const Mold& model, const Mold& vented, const std::vector<Vent>& ve
     } else {
       for (const PlateHole* hole : by_distance) {
         const Eigen::Vector2d h = hole->centre_mm;
-        bool ok =
-            region_contains(fp.region, h) && distance_to_boundary(fp.region, h) >= groove_w / 2.0 + kWallMm;
+        bool ok = inside_by(h, groove_w / 2.0 + kWallMm);
         const int samples = std::max(2, static_cast<int>((h - exit).norm() / 0.5));
         for (int s = 0; ok && s <= samples; ++s) {
           const Eigen::Vector2d q = exit + (h - exit) * (static_cast<double>(s) / samples);
-          ok = region_contains(fp.region, q) && distance_to_boundary(fp.region, q) >= groove_w / 2.0 + 0.5;
+          ok = inside_by(q, groove_w / 2.0 + 0.5);
         }
         if (ok) {
           chosen = hole;
@@ -418,7 +431,7 @@ Kit build_kit(const Mold& model, const Mold& vented, const std::vector<Vent>& ve
   std::vector<const PlateHole*> candidates;
   for (const PlateHole& hole : holes) {
     const Eigen::Vector2d h = hole.centre_mm;
-    if (!region_contains(fp.region, h) || distance_to_boundary(fp.region, h) < hole_r + kWallMm) {
+    if (!inside_by(h, hole_r + kWallMm)) {
       continue;
     }
     bool clear = true;
