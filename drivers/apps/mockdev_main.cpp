@@ -125,7 +125,23 @@ int read_u16(const std::uint8_t* p)
   return (p[0] << 8) | p[1];
 }
 
-/// Answers one Modbus indication from the former (through the libmodbus mapping for the reply).
+/// The Modbus exception for a request's quantity and address range, before anything is read or
+/// written (Modbus Application Protocol 1.1b3, 6.1-6.12): 3 for a quantity outside the function's
+/// limits, 2 for a range that leaves the table. 0 when the request may be served.
+int check_range(int address, int count, int max_count, int table_size)
+{
+  if (count < 1 || count > max_count) {
+    return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+  }
+  if (address + count > table_size) {
+    return MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS;
+  }
+  return 0;
+}
+
+/// Answers one Modbus indication from the former's state at this moment. The former fills the part
+/// of the libmodbus mapping the request names (tab + address), which modbus_reply then sends; every
+/// read therefore answers the state at the request, for any start address and count.
 void serve(modbus_t* ctx, modbus_mapping_t* map, td::SimulatedFormer& former, const std::uint8_t* query,
            int length)
 {
@@ -136,16 +152,28 @@ void serve(modbus_t* ctx, modbus_mapping_t* map, td::SimulatedFormer& former, co
   int rc = 0;
   switch (function) {
     case MODBUS_FC_READ_COILS:
-      rc = former.read_coils(address, count, map->tab_bits);
+      rc = check_range(address, count, MODBUS_MAX_READ_BITS, mm::coil_count);
+      if (rc == 0) {
+        rc = former.read_coils(address, count, map->tab_bits + address);
+      }
       break;
     case MODBUS_FC_READ_DISCRETE_INPUTS:
-      rc = former.read_discrete_inputs(address, count, map->tab_input_bits);
+      rc = check_range(address, count, MODBUS_MAX_READ_BITS, mm::discrete_input_count);
+      if (rc == 0) {
+        rc = former.read_discrete_inputs(address, count, map->tab_input_bits + address);
+      }
       break;
     case MODBUS_FC_READ_HOLDING_REGISTERS:
-      rc = former.read_holding_registers(address, count, map->tab_registers);
+      rc = check_range(address, count, MODBUS_MAX_READ_REGISTERS, mm::holding_register_count);
+      if (rc == 0) {
+        rc = former.read_holding_registers(address, count, map->tab_registers + address);
+      }
       break;
     case MODBUS_FC_READ_INPUT_REGISTERS:
-      rc = former.read_input_registers(address, count, map->tab_input_registers);
+      rc = check_range(address, count, MODBUS_MAX_READ_REGISTERS, mm::input_register_count);
+      if (rc == 0) {
+        rc = former.read_input_registers(address, count, map->tab_input_registers + address);
+      }
       break;
     case MODBUS_FC_WRITE_SINGLE_COIL:
       if (count != 0xFF00 && count != 0) {
@@ -158,12 +186,21 @@ void serve(modbus_t* ctx, modbus_mapping_t* map, td::SimulatedFormer& former, co
       rc = former.write_register(address, static_cast<std::uint16_t>(count));
       break;
     case MODBUS_FC_WRITE_MULTIPLE_COILS:
+      // All or nothing: the range is checked before the first coil is written.
+      rc = check_range(address, count, MODBUS_MAX_WRITE_BITS, mm::coil_count);
+      if (rc == 0 && query[offset + 5] != (count + 7) / 8) {
+        rc = MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+      }
       for (int i = 0; i < count && rc == 0; ++i) {
         bool on = ((query[offset + 6 + i / 8] >> (i % 8)) & 1) != 0;
         rc = former.write_coil(address + i, on);
       }
       break;
     case MODBUS_FC_WRITE_MULTIPLE_REGISTERS:
+      rc = check_range(address, count, MODBUS_MAX_WRITE_REGISTERS, mm::holding_register_count);
+      if (rc == 0 && query[offset + 5] != 2 * count) {
+        rc = MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+      }
       for (int i = 0; i < count && rc == 0; ++i) {
         rc = former.write_register(address + i,
                                    static_cast<std::uint16_t>(read_u16(query + offset + 6 + 2 * i)));
@@ -176,8 +213,7 @@ void serve(modbus_t* ctx, modbus_mapping_t* map, td::SimulatedFormer& former, co
     modbus_reply_exception(ctx, query, static_cast<unsigned>(rc));
     return;
   }
-  // The mapping already holds what the former returned for reads; for writes modbus_reply only echoes
-  // (its copy of the write is overwritten by the next read).
+  // For writes modbus_reply only echoes (its copy of the write is overwritten by the next read).
   modbus_reply(ctx, query, length, map);
 }
 
