@@ -22,12 +22,31 @@ Result<std::optional<double>> BoundMachine::read(Signal signal) const
   return devices_.at(b->device)->value(*b);
 }
 
+void BoundMachine::set_scan_interrupt(const std::atomic<bool>* flag)
+{
+  interrupt_ = flag;
+  for (auto& [name, dev] : devices_) {
+    dev->set_scan_interrupt(flag);
+  }
+}
+
 Result<InputSnapshot> BoundMachine::scan()
 {
-  // Every device is refreshed even if an earlier one failed, so all watchdogs stay fed.
+  // Every device is refreshed even if an earlier one failed, so all watchdogs stay fed; only the
+  // interrupt stops the round (the e-stop behind it drives everything off next).
   std::optional<Error> first;
+  bool first_device = true;
   for (auto& [name, dev] : devices_) {
-    if (auto s = dev->refresh(); !s && !first) {
+    if (!first_device && interrupt_ != nullptr && interrupt_->load()) {
+      return Error::make(dev->describe(), "", ErrorCode::interrupted,
+                         "scan given up between two devices: a more urgent request is waiting");
+    }
+    first_device = false;
+    auto s = dev->refresh();
+    if (!s && s.error().code == ErrorCode::interrupted) {
+      return s.error();
+    }
+    if (!s && !first) {
       first = s.error();
     }
   }

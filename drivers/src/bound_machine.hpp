@@ -24,6 +24,7 @@ class BoundMachine final : public MachineIo {
   [[nodiscard]] bool has(Signal signal) const override { return config_.binding(signal) != nullptr; }
   [[nodiscard]] bool has_device_safety() const override;
   [[nodiscard]] ClipGeometry clip_geometry() const override { return config_.clip; }
+  void set_scan_interrupt(const std::atomic<bool>* flag) override;
   Device& device(const std::string& name) { return *devices_.at(name); }
 
  private:
@@ -40,6 +41,7 @@ class BoundMachine final : public MachineIo {
   std::optional<base::Duration> host_pulse_limit_;
   bool host_pulse_limit_reached_ = false;
   InputSnapshot last_{};
+  const std::atomic<bool>* interrupt_ = nullptr;
 };
 
 }  // namespace thermoform::drivers::detail

@@ -44,6 +44,9 @@ class Device {
     return Error::make(describe(), "", ErrorCode::unsupported, "no device-side heater pulse limit");
   }
   virtual Status clear_latches() { return {}; }
+  /// MachineIo::set_scan_interrupt for this device's refresh(); only devices with several
+  /// transactions per refresh need it.
+  virtual void set_scan_interrupt(const std::atomic<bool>* flag) { (void)flag; }
   [[nodiscard]] virtual ConnectionState connection() const = 0;
 };
 

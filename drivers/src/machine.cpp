@@ -42,6 +42,7 @@ class MockMachineImpl final : public MockMachine {
   [[nodiscard]] bool has(Signal signal) const override { return machine_->has(signal); }
   [[nodiscard]] bool has_device_safety() const override { return true; }
   [[nodiscard]] ClipGeometry clip_geometry() const override { return machine_->clip_geometry(); }
+  void set_scan_interrupt(const std::atomic<bool>* flag) override { machine_->set_scan_interrupt(flag); }
   SimulatedFormer& former() override { return *former_; }
   void drop_link() override { transport_->set_link(false); }
   void restore_link() override { transport_->set_link(true); }

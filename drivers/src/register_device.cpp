@@ -134,6 +134,15 @@ Status RegisterDevice::ensure_connected()
   return {};
 }
 
+std::optional<Error> RegisterDevice::interrupted() const
+{
+  if (interrupt_ == nullptr || !interrupt_->load()) {
+    return std::nullopt;
+  }
+  return Error::make(description_, "", ErrorCode::interrupted,
+                     "scan given up between two transactions: a more urgent request is waiting");
+}
+
 Status RegisterDevice::refresh()
 {
   if (auto s = ensure_connected(); !s) {
@@ -145,12 +154,18 @@ Status RegisterDevice::refresh()
       return fail(fmt::format("coils {}..{}", coils_.first, coils_.last), *e);
     }
   }
+  if (auto e = interrupted()) {
+    return *e;
+  }
   if (inputs_.count() > 0) {
     input_values_.resize(static_cast<std::size_t>(inputs_.count()));
     if (auto e = transport_->read_bits(Table::discrete_inputs, inputs_.first, inputs_.count(),
                                        input_values_.data())) {
       return fail(fmt::format("discrete inputs {}..{}", inputs_.first, inputs_.last), *e);
     }
+  }
+  if (auto e = interrupted()) {
+    return *e;
   }
   register_values_.resize(static_cast<std::size_t>(registers_.count()));
   if (auto e = transport_->read_words(Table::input_registers, registers_.first, registers_.count(),

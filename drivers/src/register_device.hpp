@@ -24,6 +24,7 @@ class RegisterDevice final : public Device {
   Status arm_pulse_limit(base::Duration limit) override;
   Status clear_latches() override;
   [[nodiscard]] ConnectionState connection() const override { return state_; }
+  void set_scan_interrupt(const std::atomic<bool>* flag) override { interrupt_ = flag; }
   RegisterTransport& transport() { return *transport_; }
 
  private:
@@ -39,6 +40,8 @@ class RegisterDevice final : public Device {
   Status ensure_connected();
   Error fail(const std::string& address, const TransferError& e);
   Status write_holding(int address, std::uint16_t value, const std::string& label);
+  /// The error a refresh gives up with when the interrupt flag is set, nullopt to go on.
+  [[nodiscard]] std::optional<Error> interrupted() const;
 
   DeviceSpec spec_;
   std::unique_ptr<RegisterTransport> transport_;
@@ -54,6 +57,7 @@ class RegisterDevice final : public Device {
   std::vector<std::uint8_t> coil_values_, input_values_;
   std::vector<std::uint16_t> register_values_;
   std::optional<DeviceSafety> safety_;
+  const std::atomic<bool>* interrupt_ = nullptr;
 };
 
 }  // namespace thermoform::drivers::detail

@@ -33,14 +33,16 @@ TEST(ErrorCode, JsonRpcCodesKeepTheirWireIntegers)
 
 TEST(ErrorCode, DriverKindsSitInTheServerRangeAfterTheApplicationCodes)
 {
-  for (auto code : {ErrorCode::timeout, ErrorCode::disconnected, ErrorCode::device_exception,
-                    ErrorCode::bad_reply, ErrorCode::io_error, ErrorCode::unsupported,
-                    ErrorCode::invalid_argument, ErrorCode::output_mismatch, ErrorCode::stale}) {
+  for (auto code :
+       {ErrorCode::timeout, ErrorCode::disconnected, ErrorCode::device_exception, ErrorCode::bad_reply,
+        ErrorCode::io_error, ErrorCode::unsupported, ErrorCode::invalid_argument, ErrorCode::output_mismatch,
+        ErrorCode::stale, ErrorCode::interrupted}) {
     EXPECT_LE(wire(code), -32020) << name_of(code);
     EXPECT_GE(wire(code), -32099) << name_of(code);
   }
   EXPECT_EQ(wire(ErrorCode::timeout), -32020);
   EXPECT_EQ(wire(ErrorCode::stale), -32028);
+  EXPECT_EQ(wire(ErrorCode::interrupted), -32029);
 }
 
 TEST(ErrorCode, EveryValueHasOneNameThatReadsBack)

@@ -12,7 +12,7 @@ namespace thermoform::base {
 /// codes of the JSON-RPC 2.0 spec and thermoformd's application codes in -32001..-32019, part of the
 /// range -32000..-32099 the spec reserves for servers.
 ///
-/// The driver failure kinds (-32020..-32028, same range) say what a driver call met, so that its caller
+/// The driver failure kinds (-32020..-32029, same range) say what a driver call met, so that its caller
 /// can decide (retry, stop the job, latch off); drivers::Error carries them. The daemon does not send
 /// them: it answers a device failure with its own codes (a fault latch gives machine_faulted, a failed
 /// preflight invalid_state).
@@ -45,11 +45,12 @@ enum class ErrorCode : int {
   invalid_argument = -32026,  ///< the caller asked for something impossible (negative duration, ...)
   output_mismatch = -32027,   ///< an output reads back on while commanded off (stuck relay): stop the machine
   stale = -32028,             ///< a streaming sensor has sent no valid reading within its staleness limit
+  interrupted = -32029,  ///< a scan given up between two bus transactions for the e-stop waiting behind it
 };
 
 /// The symbolic names ("invalid_params", "timeout"), for logs and the CLI's --json output; read them
 /// with base::name_of / base::from_name.
-constexpr std::array<EnumName<ErrorCode>, 23> enum_names(ErrorCode)
+constexpr std::array<EnumName<ErrorCode>, 24> enum_names(ErrorCode)
 {
   using enum ErrorCode;
   return {{
@@ -76,6 +77,7 @@ constexpr std::array<EnumName<ErrorCode>, 23> enum_names(ErrorCode)
       {invalid_argument, "invalid_argument"},
       {output_mismatch, "output_mismatch"},
       {stale, "stale"},
+      {interrupted, "interrupted"},
   }};
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -89,6 +90,11 @@ class MachineIo {
   [[nodiscard]] virtual bool has_device_safety() const = 0;
   /// Clip geometry of this machine (from the config).
   [[nodiscard]] virtual ClipGeometry clip_geometry() const = 0;
+  /// While `*flag` is true (checked before every bus transaction of a scan but the first), scan() gives
+  /// up with ErrorCode::interrupted: the caller has something more urgent for the bus (the e-stop), so
+  /// it waits for at most one transaction. Nothing is latched or closed; the next scan reads everything.
+  /// nullptr turns it off; the flag must outlive its use. Devices without a bus ignore it.
+  virtual void set_scan_interrupt(const std::atomic<bool>* flag) { (void)flag; }
 };
 
 /// Opens the machine a validated config describes, connecting lazily: the first scan() connects.
