@@ -59,22 +59,65 @@ void ClientSession::handle_line(std::string_view line)
   try {
     const auto request = protocol::parse_request(line);
     id = request.id;
+    current_id_ = id;
+    deferred_ = false;
     Json result = handler_(*this, request);
-    if (id) {
+    if (id && !deferred_) {
       send(protocol::make_result(*id, result));
     }
   } catch (const RpcError& e) {
-    Json reply_id =
-        id ? *id : (e.data().is_object() && e.data().contains("id") ? e.data()["id"] : Json(nullptr));
     if (id || e.code() == ErrorCode::parse_error || e.code() == ErrorCode::invalid_request) {
-      Json data = e.data().is_object() && e.data().contains("field") ? e.data() : Json(nullptr);
-      send(protocol::make_error(reply_id, e.code(), e.what(), data));
+      send_error(id, e);
     }
   } catch (const std::exception& e) {
     spdlog::error("internal error answering a request: {}", e.what());
     if (id) {
       send(protocol::make_error(*id, ErrorCode::internal_error, e.what()));
     }
+  }
+  current_id_.reset();
+}
+
+void ClientSession::send_error(const std::optional<Json>& id, const RpcError& e)
+{
+  Json reply_id =
+      id ? *id : (e.data().is_object() && e.data().contains("id") ? e.data()["id"] : Json(nullptr));
+  Json data = e.data().is_object() && e.data().contains("field") ? e.data() : Json(nullptr);
+  send(protocol::make_error(reply_id, e.code(), e.what(), data));
+}
+
+DeferredReply ClientSession::defer()
+{
+  deferred_ = true;
+  return DeferredReply(weak_from_this(), current_id_);
+}
+
+DeferredReply::DeferredReply(std::weak_ptr<ClientSession> session, std::optional<Json> id)
+    : session_(std::move(session)), id_(std::move(id)), sent_(std::make_shared<bool>(false))
+{
+}
+
+void DeferredReply::result(const Json& value) const
+{
+  if (!sent_ || *sent_) {
+    return;
+  }
+  *sent_ = true;
+  auto session = session_.lock();
+  if (session && id_) {
+    session->send(protocol::make_result(*id_, value));
+  }
+}
+
+void DeferredReply::error(const RpcError& error) const
+{
+  if (!sent_ || *sent_) {
+    return;
+  }
+  *sent_ = true;
+  auto session = session_.lock();
+  if (session && id_) {
+    session->send_error(id_, error);
   }
 }
 

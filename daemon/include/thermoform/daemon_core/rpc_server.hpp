@@ -18,6 +18,25 @@
 
 namespace thermoform::daemon_core {
 
+class ClientSession;
+
+/// The reply to one request, sent later from the event loop (a command the machine thread answers).
+/// Copyable; the first result() or error() sends, later calls do nothing. A client that has gone
+/// meanwhile gets nothing, and a notification (no id) never gets a reply.
+class DeferredReply {
+ public:
+  DeferredReply() = default;
+  void result(const protocol::Json& value) const;
+  void error(const protocol::RpcError& error) const;
+
+ private:
+  friend class ClientSession;
+  DeferredReply(std::weak_ptr<ClientSession> session, std::optional<protocol::Json> id);
+  std::weak_ptr<ClientSession> session_;
+  std::optional<protocol::Json> id_;
+  std::shared_ptr<bool> sent_;
+};
+
 /// One connected client. Lives as long as its socket is open.
 class ClientSession : public std::enable_shared_from_this<ClientSession> {
  public:
@@ -31,6 +50,11 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   void send(std::string line);
   /// Closes the connection (idempotent).
   void close();
+  /// Inside a handler: the request being answered gets its reply through the returned object, not
+  /// from the handler's return value. Event loop only.
+  [[nodiscard]] DeferredReply defer();
+  /// Queues the error reply for `id` (null when unknown), as a handler's RpcError would be.
+  void send_error(const std::optional<protocol::Json>& id, const protocol::RpcError& error);
 
   /// Notification topics this client subscribed to ("job", "machine", "prompt"); empty = none.
   std::set<std::string> topics;
@@ -54,6 +78,8 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   std::size_t queued_bytes_ = 0;
   bool writing_ = false;
   bool closed_ = false;
+  std::optional<protocol::Json> current_id_;  ///< the request being handled
+  bool deferred_ = false;                     ///< its handler called defer()
 };
 
 struct SocketOptions {
