@@ -126,13 +126,19 @@ int main(int argc, char** argv)
     io.stop();
   });
 
-  // WATCHDOG=1 from the event loop itself: if the loop hangs, systemd restarts us.
+  // WATCHDOG=1 from the event loop itself, and only while the machine thread keeps scanning: if
+  // either loop hangs, systemd restarts us.
   asio::steady_timer watchdog(io);
   std::uint64_t watchdog_usec = 0;
+  std::uint64_t scans_at_last_pet = 0;
   std::function<void()> pet;
   if (::sd_watchdog_enabled(0, &watchdog_usec) > 0 && watchdog_usec > 0) {
     pet = [&] {
-      ::sd_notify(0, "WATCHDOG=1");
+      const auto scans = daemon->machine().snapshot()->scans;
+      if (scans != scans_at_last_pet) {
+        scans_at_last_pet = scans;
+        ::sd_notify(0, "WATCHDOG=1");
+      }
       watchdog.expires_after(std::chrono::microseconds(watchdog_usec / 2));
       watchdog.async_wait([&](const std::error_code& ec) {
         if (!ec) {

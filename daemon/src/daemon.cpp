@@ -29,75 +29,135 @@ Daemon::Daemon(asio::io_context& io, DaemonConfig config, MachinePort& port, con
                PlanningBackend& planner)
     : io_(io),
       config_(std::move(config)),
-      port_(port),
       clock_(clock),
       planner_(planner),
-      controller_(port_, clock_, config_.clip, forming_events(), config_.prompt_timeout_seconds),
+      backend_(port.describe()),
+      simulated_(port.is_simulated()),
+      machine_(
+          port, clock_, config_.clip, forming_events(), config_.prompt_timeout_seconds,
+          config_.scan_period_ms, [this](std::function<void()> fn) { post_to_loop(std::move(fn)); },
+          [this](FormingController& controller) { after_scan(controller); }),
       server_(io_, config_.socket,
-              [this](ClientSession& s, const protocol::Request& r) { return handle(s, r); }),
-      tick_timer_(io_)
+              [this](ClientSession& s, const protocol::Request& r) { return handle(s, r); })
 {
-  if (clock_.scale() != 1.0 && !port_.is_simulated()) {
+  if (clock_.scale() != 1.0 && !simulated_) {
     throw std::runtime_error(fmt::format(
         "time_scale {}: an accelerated clock is allowed only on a simulated backend; {} runs in real time",
-        clock_.scale(), port_.describe()));
+        clock_.scale(), backend_));
   }
 }
 
 Daemon::~Daemon()
 {
   stop();
+  std::lock_guard lock(outbox_->mutex);
+  outbox_->closed = true;
+  outbox_->pending.clear();
 }
 
+void Daemon::post_to_loop(std::function<void()> fn)
+{
+  bool post = false;
+  {
+    std::lock_guard lock(outbox_->mutex);
+    if (outbox_->closed) {
+      return;
+    }
+    outbox_->pending.push_back(std::move(fn));
+    post = !outbox_->drain_posted;
+    outbox_->drain_posted = true;
+  }
+  if (post) {
+    asio::post(io_, [this, outbox = outbox_] {
+      {
+        std::lock_guard lock(outbox->mutex);
+        if (outbox->closed) {
+          return;
+        }
+      }
+      drain_outbox();
+    });
+  }
+}
+
+void Daemon::drain_outbox()
+{
+  std::vector<std::function<void()>> pending;
+  {
+    std::lock_guard lock(outbox_->mutex);
+    pending.swap(outbox_->pending);
+    outbox_->drain_posted = false;
+  }
+  for (const auto& fn : pending) {
+    try {
+      fn();
+    } catch (const std::exception& e) {
+      spdlog::error("handling a machine event: {}", e.what());
+    }
+  }
+}
+
+// The events run on the machine thread: they only stage work for the event loop, which logs, writes
+// SQLite and notifies (none of that may hold up a scan).
 FormingEvents Daemon::forming_events()
 {
   FormingEvents e;
   e.output_changed = [this](const std::string& output, bool on, base::TimePoint at) {
-    spdlog::info("{} {}{}", output, on ? "on" : "off",
-                 controller_.job_id().empty() ? "" : fmt::format(" (job {})", controller_.job_id()));
-    if (store_) {
-      try {
-        store_->audit({at.time_since_epoch().count(), unix_ms_now(), output, on, controller_.job_id()});
-      } catch (const std::exception& ex) {
-        spdlog::error("audit log: {}", ex.what());
+    machine_.then_on_loop([this, output, on, at, job = machine_job_, unix_ms = unix_ms_now()] {
+      spdlog::info("{} {}{}", output, on ? "on" : "off", job.empty() ? "" : fmt::format(" (job {})", job));
+      if (store_) {
+        try {
+          store_->audit({at.time_since_epoch().count(), unix_ms, output, on, job});
+        } catch (const std::exception& ex) {
+          spdlog::error("audit log: {}", ex.what());
+        }
       }
-    }
-    notify_machine();
+      notify_machine();
+    });
   };
-  e.step_changed = [this](const std::string&, FormingStep step) {
-    if (step == FormingStep::idle) {
-      prompt_ = nullptr;
-    }
+  e.step_changed = [this](const std::string& job, FormingStep step) {
+    machine_job_ = step == FormingStep::idle ? std::string() : job;
     last_remaining_whole_seconds_ = -1;
-    notify_machine();
+    machine_.then_on_loop([this] { notify_machine(); });
   };
   e.prompt = [this](const std::string& job, const std::string& step, const std::string& text,
                     std::optional<base::TimePoint> deadline) {
-    prompt_ = Json{{"id", job}, {"step", step}, {"text", text}, {"deadline_seconds", nullptr}};
-    if (deadline) {
-      const double seconds = std::chrono::duration<double>(*deadline - clock_.now()).count();
-      prompt_["deadline_seconds"] = seconds;
-      prompt_["deadline_unix_ms"] =
-          unix_ms_now() + static_cast<std::int64_t>(seconds * 1000.0 / clock_.scale());
-    }
-    spdlog::info("job {}: operator prompt {}: {}", job, step, text);
-    server_.notify("prompt", "operator.prompt", prompt_, job);
+    machine_.then_on_loop([this, prompt = MachinePrompt{job, step, text, deadline}] {
+      spdlog::info("job {}: operator prompt {}: {}", prompt.job_id, prompt.step, prompt.text);
+      server_.notify("prompt", "operator.prompt", prompt_json(prompt), prompt.job_id);
+    });
   };
   e.finished = [this](const std::string& job, FormingEnd end, const std::string& reason) {
     const JobState state = end == FormingEnd::done
                                ? JobState::done
                                : (end == FormingEnd::cancelled ? JobState::cancelled : JobState::failed);
-    set_job_state(job, state, reason);
+    machine_.then_on_loop([this, job, state, reason] { set_job_state(job, state, reason); });
   };
   e.latch_changed = [this](bool faulted, const std::string& reason) {
-    if (faulted) {
-      spdlog::error("machine faulted: {}", reason);
-    } else {
-      spdlog::info("fault latch cleared");
-    }
-    notify_machine();
+    machine_.then_on_loop([this, faulted, reason] {
+      if (faulted) {
+        spdlog::error("machine faulted: {}", reason);
+      } else {
+        spdlog::info("fault latch cleared");
+      }
+      notify_machine();
+    });
   };
   return e;
+}
+
+void Daemon::after_scan(FormingController& controller)
+{
+  if (auto remaining = controller.remaining_seconds()) {
+    const int whole = static_cast<int>(std::ceil(*remaining));
+    if (whole != last_remaining_whole_seconds_) {
+      last_remaining_whole_seconds_ = whole;
+      machine_.then_on_loop([this, job = controller.job_id(), step = controller.step(), r = *remaining] {
+        server_.notify("job", "job.progress",
+                       Json{{"id", job}, {"phase", base::name_of(step)}, {"remaining_seconds", r}}, job);
+      });
+    }
+  }
 }
 
 void Daemon::start()
@@ -106,22 +166,24 @@ void Daemon::start()
   // device contact is that all-off, followed at once by scanning (which feeds the device watchdog).
   std::filesystem::create_directories(config_.state_dir);
   store_ = std::make_unique<JobStore>(config_.state_dir / "jobs.db");
-  controller_.drive_safe();
-  controller_.tick();
-  const auto recovery = store_->recover();
-  for (const auto& id : recovery.interrupted) {
-    spdlog::warn("job {} was forming when the daemon stopped: interrupted, discard its sheet", id);
+  machine_.start();
+  try {
+    const auto recovery = store_->recover();
+    for (const auto& id : recovery.interrupted) {
+      spdlog::warn("job {} was forming when the daemon stopped: interrupted, discard its sheet", id);
+    }
+    server_.listen();
+    running_ = true;
+    worker_ = std::thread([this] { planning_loop(); });
+    for (const auto& id : recovery.requeued) {
+      enqueue_plan(id);
+    }
+  } catch (...) {
+    machine_.stop("daemon start-up failed");
+    throw;
   }
-  server_.listen();
-  running_ = true;
-  worker_ = std::thread([this] { planning_loop(); });
-  for (const auto& id : recovery.requeued) {
-    enqueue_plan(id);
-  }
-  controller_.tick();
-  schedule_tick();
-  spdlog::info("listening on {} ({}, time scale {})", config_.socket.path.string(), port_.describe(),
-               clock_.scale());
+  spdlog::info("listening on {} ({}, time scale {}, machine thread scanning every {} ms)",
+               config_.socket.path.string(), backend_, clock_.scale(), config_.scan_period_ms);
 }
 
 void Daemon::stop(const std::string& reason)
@@ -129,12 +191,11 @@ void Daemon::stop(const std::string& reason)
   if (!running_) {
     return;
   }
+  // The machine first: once its thread is joined the outputs are off, and what it handed over
+  // (the audit records of that, the job failed) is written before the socket closes.
+  machine_.stop(reason);
+  drain_outbox();
   running_ = false;
-  if (controller_.step() != FormingStep::idle) {
-    controller_.fault(reason);
-  }
-  controller_.drive_safe();
-  tick_timer_.cancel();
   server_.stop();
   {
     std::lock_guard lock(mutex_);
@@ -145,48 +206,6 @@ void Daemon::stop(const std::string& reason)
   if (worker_.joinable()) {
     worker_.join();
   }
-}
-
-void Daemon::schedule_tick()
-{
-  auto wait = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-      std::chrono::duration<double, std::milli>(config_.scan_period_ms));
-  if (auto deadline = controller_.next_deadline()) {
-    // Wake exactly at the end of a timed step, so heat time does not depend on the scan phase.
-    const auto clock_left = *deadline - clock_.now();
-    const auto real_left = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double, std::nano>(static_cast<double>(clock_left.count()) / clock_.scale()));
-    wait = std::max(std::chrono::steady_clock::duration::zero(), std::min(wait, real_left));
-  }
-  tick_timer_.expires_after(wait);
-  tick_timer_.async_wait([this](const std::error_code& ec) {
-    if (!ec && running_) {
-      on_tick();
-    }
-  });
-}
-
-void Daemon::on_tick()
-{
-  try {
-    controller_.tick();
-    if (auto remaining = controller_.remaining_seconds()) {
-      const int whole = static_cast<int>(std::ceil(*remaining));
-      if (whole != last_remaining_whole_seconds_) {
-        last_remaining_whole_seconds_ = whole;
-        server_.notify("job", "job.progress",
-                       Json{{"id", controller_.job_id()},
-                            {"phase", base::name_of(controller_.step())},
-                            {"remaining_seconds", *remaining}},
-                       controller_.job_id());
-      }
-    }
-  } catch (const std::exception& e) {
-    // An unexpected error stops the machine safely (Klipper's invoke_shutdown).
-    spdlog::critical("internal error in the machine loop: {}", e.what());
-    controller_.fault(fmt::format("internal error: {}", e.what()));
-  }
-  schedule_tick();
 }
 
 void Daemon::notify_machine()
@@ -232,8 +251,8 @@ Json Daemon::server_info() const
   return Json{{"name", "thermoformd"},
               {"version", std::string(version())},
               {"banner", version_banner()},
-              {"backend", port_.describe()},
-              {"simulated", port_.is_simulated()},
+              {"backend", backend_},
+              {"simulated", simulated_},
               {"time_scale", clock_.scale()},
               {"scan_period_ms", config_.scan_period_ms},
               {"socket", config_.socket.path.string()},
@@ -241,16 +260,29 @@ Json Daemon::server_info() const
               {"methods", method_list()}};
 }
 
+Json Daemon::prompt_json(const MachinePrompt& prompt) const
+{
+  Json out{
+      {"id", prompt.job_id}, {"step", prompt.step}, {"text", prompt.text}, {"deadline_seconds", nullptr}};
+  if (prompt.deadline) {
+    const double seconds = base::to_seconds(*prompt.deadline - clock_.now());
+    out["deadline_seconds"] = seconds;
+    out["deadline_unix_ms"] = unix_ms_now() + static_cast<std::int64_t>(seconds * 1000.0 / clock_.scale());
+  }
+  return out;
+}
+
 Json Daemon::machine_status() const
 {
-  const auto& in = controller_.last_inputs();
-  Json status{{"faulted", controller_.faulted()},
-              {"fault_reason", controller_.fault_reason()},
-              {"step", base::name_of(controller_.step())},
-              {"job", controller_.job_id().empty() ? Json(nullptr) : Json(controller_.job_id())},
-              {"heater", controller_.heater_commanded()},
-              {"pump", controller_.pump_commanded()},
-              {"heater_cap_seconds", controller_.supervisor().cap_seconds()},
+  const auto snapshot = machine_.snapshot();
+  const auto& in = snapshot->inputs;
+  Json status{{"faulted", snapshot->faulted},
+              {"fault_reason", snapshot->fault_reason},
+              {"step", base::name_of(snapshot->step)},
+              {"job", snapshot->job_id.empty() ? Json(nullptr) : Json(snapshot->job_id)},
+              {"heater", snapshot->heater_commanded},
+              {"pump", snapshot->pump_commanded},
+              {"heater_cap_seconds", snapshot->heater_cap_seconds},
               {"inputs",
                {{"connected", in.connected},
                 {"clip_height_mm", in.clip_height_mm},
@@ -259,9 +291,9 @@ Json Daemon::machine_status() const
                 {"heater_on", in.heater_on},
                 {"pump_on", in.pump_on},
                 {"error", in.error}}},
-              {"prompt", prompt_}};
-  if (auto remaining = controller_.remaining_seconds()) {
-    status["remaining_seconds"] = *remaining;
+              {"prompt", snapshot->prompt ? prompt_json(*snapshot->prompt) : Json(nullptr)}};
+  if (snapshot->timed_step_end) {
+    status["remaining_seconds"] = std::max(0.0, base::to_seconds(*snapshot->timed_step_end - clock_.now()));
   } else {
     status["remaining_seconds"] = nullptr;
   }
@@ -411,7 +443,7 @@ void Daemon::planning_loop()
   }
 }
 
-Json Daemon::job_form(const std::string& id)
+Json Daemon::job_form(ClientSession& session, const std::string& id)
 {
   auto job = store_->get(id);
   if (!job) {
@@ -434,27 +466,47 @@ Json Daemon::job_form(const std::string& id)
                     "the pattern was computed for other parameters; submit the job again",
                     job->spec.material, id, job->material_hash, material.content_hash));
   }
-  if (controller_.faulted()) {
+  const auto snapshot = machine_.snapshot();
+  if (snapshot->faulted) {
     throw RpcError(ErrorCode::machine_faulted,
-                   fmt::format("machine is faulted ({}): machine.reset first", controller_.fault_reason()));
+                   fmt::format("machine is faulted ({}): machine.reset first", snapshot->fault_reason));
   }
-  if (controller_.step() != FormingStep::idle) {
-    throw RpcError(ErrorCode::machine_busy,
-                   fmt::format("machine is busy forming job {}", controller_.job_id()));
+  if (snapshot->step != FormingStep::idle) {
+    throw RpcError(ErrorCode::machine_busy, fmt::format("machine is busy forming job {}", snapshot->job_id));
   }
+  // Forming in the store before the machine starts it, so a second job.form of it is refused here.
   set_job_state(id, JobState::forming);
-  if (auto why = controller_.start(id, material.recipe)) {
-    set_job_state(id, JobState::planned, "forming refused: " + *why);
-    throw RpcError(ErrorCode::invalid_state, *why);
-  }
-  return Json{{"id", id},
-              {"state", "forming"},
-              {"heat_seconds", material.recipe.heat_seconds},
-              {"transfer_limit_seconds", material.recipe.transfer_limit_seconds},
-              {"vacuum_hold_seconds", material.recipe.vacuum_hold_seconds}};
+  const HeatRecipe recipe = material.recipe;
+  machine_.submit([this, reply = session.defer(), id, recipe](FormingController& controller) {
+    // The snapshot may be a scan old: the machine thread decides.
+    std::optional<RpcError> refused;
+    if (controller.faulted()) {
+      refused =
+          RpcError(ErrorCode::machine_faulted,
+                   fmt::format("machine is faulted ({}): machine.reset first", controller.fault_reason()));
+    } else if (controller.step() != FormingStep::idle) {
+      refused = RpcError(ErrorCode::machine_busy,
+                         fmt::format("machine is busy forming job {}", controller.job_id()));
+    } else if (auto why = controller.start(id, recipe)) {
+      refused = RpcError(ErrorCode::invalid_state, *why);
+    }
+    machine_.then_on_loop([this, reply, id, recipe, refused] {
+      if (refused) {
+        set_job_state(id, JobState::planned, fmt::format("forming refused: {}", refused->what()));
+        reply.error(*refused);
+        return;
+      }
+      reply.result(Json{{"id", id},
+                        {"state", "forming"},
+                        {"heat_seconds", recipe.heat_seconds},
+                        {"transfer_limit_seconds", recipe.transfer_limit_seconds},
+                        {"vacuum_hold_seconds", recipe.vacuum_hold_seconds}});
+    });
+  });
+  return nullptr;
 }
 
-Json Daemon::job_cancel(const std::string& id)
+Json Daemon::job_cancel(ClientSession& session, const std::string& id)
 {
   auto job = store_->get(id);
   if (!job) {
@@ -465,10 +517,17 @@ Json Daemon::job_cancel(const std::string& id)
                    fmt::format("job {} is already {}", id, base::name_of(job->state)));
   }
   if (job->state == JobState::forming) {
-    if (auto why = controller_.cancel(id)) {
-      throw RpcError(ErrorCode::invalid_state, *why);
-    }
-    return Json{{"id", id}, {"state", "cancelled"}};
+    machine_.submit([this, reply = session.defer(), id](FormingController& controller) {
+      auto why = controller.cancel(id);
+      machine_.then_on_loop([reply, id, why] {
+        if (why) {
+          reply.error(RpcError(ErrorCode::invalid_state, *why));
+        } else {
+          reply.result(Json{{"id", id}, {"state", "cancelled"}});
+        }
+      });
+    });
+    return nullptr;
   }
   {
     std::lock_guard lock(mutex_);

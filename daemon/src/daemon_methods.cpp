@@ -89,18 +89,30 @@ Json Daemon::on_machine_status(ClientSession& /*session*/, ObjectReader& /*param
   return machine_status();
 }
 
-Json Daemon::on_machine_estop(ClientSession& /*session*/, ObjectReader& /*params*/)
+// The machine commands are answered from the machine thread: the handler queues them and defers its
+// reply, which the event loop sends once the machine has acted and published its snapshot.
+
+Json Daemon::on_machine_estop(ClientSession& session, ObjectReader& /*params*/)
 {
-  controller_.fault("e-stop requested by an operator");
-  return machine_status();
+  machine_.estop("e-stop requested by an operator", [this, reply = session.defer()](FormingController&) {
+    machine_.then_on_loop([this, reply] { reply.result(machine_status()); });
+  });
+  return nullptr;
 }
 
-Json Daemon::on_machine_reset(ClientSession& /*session*/, ObjectReader& /*params*/)
+Json Daemon::on_machine_reset(ClientSession& session, ObjectReader& /*params*/)
 {
-  if (auto why = controller_.reset()) {
-    throw RpcError(ErrorCode::unsafe_inputs, "reset refused: " + *why);
-  }
-  return machine_status();
+  machine_.submit([this, reply = session.defer()](FormingController& controller) {
+    auto why = controller.reset();
+    machine_.then_on_loop([this, reply, why] {
+      if (why) {
+        reply.error(RpcError(ErrorCode::unsafe_inputs, "reset refused: " + *why));
+      } else {
+        reply.result(machine_status());
+      }
+    });
+  });
+  return nullptr;
 }
 
 Json Daemon::on_job_submit(ClientSession& /*session*/, ObjectReader& params)
@@ -138,27 +150,35 @@ Json Daemon::on_job_get(ClientSession& /*session*/, ObjectReader& params)
   return job_json(*job, true);
 }
 
-Json Daemon::on_job_cancel(ClientSession& /*session*/, ObjectReader& params)
+Json Daemon::on_job_cancel(ClientSession& session, ObjectReader& params)
 {
-  return job_cancel(params.string("id"));
+  return job_cancel(session, params.string("id"));
 }
 
-Json Daemon::on_job_form(ClientSession& /*session*/, ObjectReader& params)
+Json Daemon::on_job_form(ClientSession& session, ObjectReader& params)
 {
-  return job_form(params.string("id"));
+  return job_form(session, params.string("id"));
 }
 
-Json Daemon::on_operator_confirm(ClientSession& /*session*/, ObjectReader& params)
+Json Daemon::on_operator_confirm(ClientSession& session, ObjectReader& params)
 {
   const auto id = params.string("id");
   const auto step = params.string("step");
   if (!store_->get(id)) {
     throw RpcError(ErrorCode::job_not_found, fmt::format("no job {}", id));
   }
-  if (auto why = controller_.confirm(id, step)) {
-    throw RpcError(controller_.faulted() ? ErrorCode::machine_faulted : ErrorCode::invalid_state, *why);
-  }
-  return Json{{"id", id}, {"step", step}, {"accepted", true}};
+  machine_.submit([this, reply = session.defer(), id, step](FormingController& controller) {
+    auto why = controller.confirm(id, step);
+    const bool faulted = controller.faulted();
+    machine_.then_on_loop([reply, id, step, why, faulted] {
+      if (why) {
+        reply.error(RpcError(faulted ? ErrorCode::machine_faulted : ErrorCode::invalid_state, *why));
+      } else {
+        reply.result(Json{{"id", id}, {"step", step}, {"accepted", true}});
+      }
+    });
+  });
+  return nullptr;
 }
 
 Json Daemon::on_events_subscribe(ClientSession& session, ObjectReader& params)

@@ -15,6 +15,7 @@ MachineInputs DriversMachinePort::scan()
   auto snapshot = io_->scan();
   if (!snapshot) {
     in.connected = false;
+    in.interrupted = snapshot.error().code == drivers::ErrorCode::interrupted;
     in.error = snapshot.error().message;
     return in;
   }

@@ -137,7 +137,11 @@ std::optional<std::string> FormingController::reset()
   if (!faulted_) {
     return std::nullopt;
   }
-  inputs_ = port_.scan();
+  auto in = port_.scan();
+  if (in.interrupted) {
+    return std::string("interrupted by an e-stop: try again");
+  }
+  inputs_ = in;
   scanned_ = true;
   if (!inputs_.connected) {
     return fmt::format("device not connected ({})", inputs_.error);
@@ -289,7 +293,11 @@ std::optional<base::TimePoint> FormingController::next_deadline() const
 
 void FormingController::tick()
 {
-  inputs_ = port_.scan();
+  auto in = port_.scan();
+  if (in.interrupted) {
+    return;  // given up for the e-stop waiting behind it: the last full scan stands until the next
+  }
+  inputs_ = in;
   scanned_ = true;
   const auto now = clock_.now();
   if (auto why = supervisor_.check(inputs_.heater_on || heater_cmd_, now)) {

@@ -161,9 +161,9 @@ TEST(DaemonApi, SubmitPlanFormThroughTheSocketWithTheRecipeEnforced)
   // The simulated operator: raise the clip, load the container, lower the clip.
   std::this_thread::sleep_for(400ms);
   EXPECT_EQ(c->call("machine.status")["step"], "transfer");
-  f.on_loop([&] { f.machine.inputs.clip_height_mm = 60.0; });
+  f.on_machine([&] { f.machine.inputs.clip_height_mm = 60.0; });
   std::this_thread::sleep_for(20ms);
-  f.on_loop([&] {
+  f.on_machine([&] {
     f.machine.inputs.container_present = true;
     f.machine.inputs.clip_height_mm = 0.5;
   });
@@ -258,17 +258,17 @@ TEST(DaemonApi, CancelWhilePlanningAndEstopWhileHeating)
   }
   (void)c->call("job.form", {{"id", b}});
   (void)c->call("operator.confirm", {{"id", b}, {"step", "sheet_loaded"}});
-  EXPECT_TRUE(f.on_loop([&] { return f.machine.heater; }));
+  EXPECT_TRUE(f.on_machine([&] { return f.machine.heater; }));
   auto status = c->call("machine.estop");
   EXPECT_EQ(status["faulted"], true);
-  EXPECT_FALSE(f.on_loop([&] { return f.machine.heater; }));
+  EXPECT_FALSE(f.on_machine([&] { return f.machine.heater; }));
   auto job = c->call("job.get", {{"id", b}});
   EXPECT_EQ(job["state"], "failed");
   EXPECT_NE(job["reason"].get<std::string>().find("e-stop"), std::string::npos);
   EXPECT_EQ(call_error(*c, "job.form", {{"id", b}}), -32002);
-  f.on_loop([&] { f.machine.inputs.estop_pressed = true; });
+  f.on_machine([&] { f.machine.inputs.estop_pressed = true; });
   EXPECT_EQ(call_error(*c, "machine.reset", Json::object()), -32006);
-  f.on_loop([&] { f.machine.inputs.estop_pressed = false; });
+  f.on_machine([&] { f.machine.inputs.estop_pressed = false; });
   EXPECT_EQ(c->call("machine.reset")["faulted"], false);
 }
 
@@ -293,6 +293,6 @@ TEST(DaemonApi, RestartReportsAFormingJobInterruptedAndKeepsTheRest)
   auto j1 = c->call("job.get", {{"id", "j1"}});
   EXPECT_EQ(j1["state"], "interrupted");
   EXPECT_EQ(c->call("job.get", {{"id", "j2"}})["state"], "planned");
-  EXPECT_FALSE(f.on_loop([&] { return f.machine.heater || f.machine.pump; }));
+  EXPECT_FALSE(f.on_machine([&] { return f.machine.heater || f.machine.pump; }));
   EXPECT_GE(f.machine.all_off_calls, 1) << "outputs driven safe at start-up";
 }

@@ -91,13 +91,23 @@ class DaemonFixture {
     });
   }
 
-  /// Runs fn on the event loop and waits for it (the fake machine belongs to that thread).
+  /// Runs fn on the event loop and waits for it (the store and the server belong to that thread).
   template <typename F>
   auto on_loop(F fn) -> decltype(fn())
   {
     std::packaged_task<decltype(fn())()> task(std::move(fn));
     auto future = task.get_future();
     asio::post(io, [&task] { task(); });
+    return future.get();
+  }
+
+  /// Runs fn on the machine thread between scans and waits for it (the fake machine belongs to it).
+  template <typename F>
+  auto on_machine(F fn) -> decltype(fn())
+  {
+    std::packaged_task<decltype(fn())()> task(std::move(fn));
+    auto future = task.get_future();
+    daemon->machine().submit([&task](FormingController&) { task(); });
     return future.get();
   }
 

@@ -1,9 +1,11 @@
 #pragma once
 // A scripted MachinePort for the sequencer's unit tests: inputs set by the test, outputs read back.
 
+#include <atomic>
 #include <chrono>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "thermoform/daemon_core/machine_port.hpp"
@@ -22,9 +24,24 @@ class FakeMachine final : public MachinePort {
   bool fail_outputs = false;
   std::chrono::milliseconds pulse_limit{0};
   int all_off_calls = 0;
+  /// Real time a scan holds the "bus" (a slow RTU line): `transactions` slices, and between two of them
+  /// the scan gives up when the interrupt flag is set, as the Modbus driver does.
+  std::chrono::milliseconds scan_delay{0};
+  int transactions = 3;
+  const std::atomic<bool>* interrupt = nullptr;
+  int interrupted_scans = 0;
 
   MachineInputs scan() override
   {
+    for (int t = 0; scan_delay.count() > 0 && t < transactions; ++t) {
+      if (t > 0 && interrupt != nullptr && interrupt->load()) {
+        ++interrupted_scans;
+        MachineInputs given_up;
+        given_up.interrupted = true;
+        return given_up;
+      }
+      std::this_thread::sleep_for(scan_delay / transactions);
+    }
     MachineInputs in = inputs;
     in.heater_on = in.connected && heater;
     in.pump_on = in.connected && pump;
@@ -51,6 +68,7 @@ class FakeMachine final : public MachinePort {
     heater = false;
     pump = false;
   }
+  void set_scan_interrupt(const std::atomic<bool>* flag) override { interrupt = flag; }
   [[nodiscard]] std::string describe() const override { return "fake"; }
   [[nodiscard]] bool is_simulated() const override { return true; }
 };

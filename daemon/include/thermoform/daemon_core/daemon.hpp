@@ -1,9 +1,9 @@
 #pragma once
-// thermoformd's core: the job service behind the socket. Owns the store, the forming
-// controller, the planning worker and the RPC server, all driven by one injected io_context.
+// thermoformd's core: the job service behind the socket. The event loop (one injected io_context)
+// runs the RPC server and the store; the machine loop (scan, sequencer, supervisor, outputs) runs on
+// its own thread, and planning on a third.
 
 #include <asio/io_context.hpp>
-#include <asio/steady_timer.hpp>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -22,6 +22,7 @@
 #include "thermoform/daemon_core/config.hpp"
 #include "thermoform/daemon_core/forming.hpp"
 #include "thermoform/daemon_core/job_store.hpp"
+#include "thermoform/daemon_core/machine_loop.hpp"
 #include "thermoform/daemon_core/machine_port.hpp"
 #include "thermoform/daemon_core/rpc_server.hpp"
 
@@ -75,17 +76,19 @@ class Daemon {
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  /// Drives outputs safe, recovers the store, listens, starts scanning and planning.
+  /// Drives outputs safe, recovers the store, listens, starts the machine thread and planning.
   /// Throws std::runtime_error (socket, store) with a one-line message.
   void start();
-  /// Outputs safe, the forming job failed with `reason`, socket closed, worker joined. Idempotent.
+  /// Machine thread joined, the forming job failed with `reason`, outputs safe and in the audit log,
+  /// socket closed, worker joined. Event loop only. Idempotent.
   void stop(const std::string& reason = "daemon shutting down");
 
   /// Answers one request through methods() (exposed for in-process tests). Throws protocol::RpcError:
   /// method_not_found for a name not in the table, invalid_params naming the field.
   protocol::Json handle(ClientSession& session, const protocol::Request& request);
 
-  [[nodiscard]] const FormingController& controller() const noexcept { return controller_; }
+  /// The machine thread: its snapshot, its scan timing, and submit() for commands.
+  [[nodiscard]] MachineLoop& machine() noexcept { return machine_; }
   [[nodiscard]] JobStore& store() noexcept { return *store_; }
   [[nodiscard]] RpcServer& server() noexcept { return server_; }
   /// Submits a validated job (spool and job.submit). Returns the new job's record.
@@ -112,28 +115,42 @@ class Daemon {
   protocol::Json server_info() const;
   protocol::Json machine_status() const;
   protocol::Json job_json(const JobRecord& job, bool with_history) const;
-  protocol::Json job_form(const std::string& id);
-  protocol::Json job_cancel(const std::string& id);
+  protocol::Json job_form(ClientSession& session, const std::string& id);
+  protocol::Json prompt_json(const MachinePrompt& prompt) const;
+  protocol::Json job_cancel(ClientSession& session, const std::string& id);
   void set_job_state(const std::string& id, JobState state, const std::string& reason = "");
-  void schedule_tick();
-  void on_tick();
+  void after_scan(FormingController& controller);
   void notify_machine();
   void enqueue_plan(const std::string& id);
   void planning_loop();
   FormingEvents forming_events();
+  /// Machine thread -> event loop, in order (thread-safe).
+  void post_to_loop(std::function<void()> fn);
+  /// Runs what the machine thread handed over (event loop, and stop() after the join).
+  void drain_outbox();
+
+  /// Closures from the machine thread waiting for the event loop. Shared with the posted drain so a
+  /// drain that runs after the daemon is gone finds it closed.
+  struct Outbox {
+    std::mutex mutex;
+    std::vector<std::function<void()>> pending;
+    bool drain_posted = false;
+    bool closed = false;
+  };
 
   asio::io_context& io_;
   DaemonConfig config_;
-  MachinePort& port_;
   const base::Clock& clock_;
   PlanningBackend& planner_;
+  std::string backend_;  ///< port.describe(), read once: the port belongs to the machine thread
+  bool simulated_;
   std::unique_ptr<JobStore> store_;
-  FormingController controller_;
+  std::shared_ptr<Outbox> outbox_ = std::make_shared<Outbox>();
+  int last_remaining_whole_seconds_ = -1;  ///< machine thread only
+  std::string machine_job_;                ///< machine thread only: the job the outputs serve
+  MachineLoop machine_;
   RpcServer server_;
-  asio::steady_timer tick_timer_;
   bool running_ = false;
-  int last_remaining_whole_seconds_ = -1;
-  protocol::Json prompt_ = nullptr;  ///< the prompt waiting for the operator, or null
 
   // Planning worker: the queue is shared with the worker thread under mutex_.
   std::mutex mutex_;

@@ -22,6 +22,7 @@ class DriversMachinePort final : public MachinePort {
   void arm_heater_pulse_limit(std::chrono::milliseconds limit) override;
   void all_off() noexcept override;
   void clear_device_faults() override;
+  void set_scan_interrupt(const std::atomic<bool>* flag) override { io_->set_scan_interrupt(flag); }
   [[nodiscard]] std::string describe() const override { return io_->describe(); }
   [[nodiscard]] bool is_simulated() const override { return mock_ != nullptr; }
 

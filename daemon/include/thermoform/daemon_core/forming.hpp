@@ -78,7 +78,7 @@ class SafetySupervisor {
 };
 
 /// Drives one machine: the fault latch, the sequencer of the forming steps, the supervisor.
-/// Single-threaded: call everything from the event loop.
+/// Single-threaded: call everything from one thread (thermoformd's machine thread, MachineLoop).
 class FormingController {
  public:
   FormingController(MachinePort& port, const base::Clock& clock, ClipLimits clip, FormingEvents events,
@@ -87,7 +87,8 @@ class FormingController {
   /// Drives outputs safe (start-up, shutdown). Never throws.
   void drive_safe() noexcept;
 
-  /// One scan: read inputs, run the supervisor, advance the sequence. Never throws.
+  /// One scan: read inputs, run the supervisor, advance the sequence. A scan the port gave up
+  /// (MachineInputs::interrupted, for an e-stop) changes nothing. Never throws.
   void tick();
 
   /// Starts forming job_id: checks the preflight on the last scan, then prompts sheet_loaded.

@@ -3,6 +3,7 @@
 // and a clock (base::Clock, shared with the drivers so the mock backend runs on the sequencer's
 // time line). drivers_port.hpp adapts thermoform::drivers::MachineIo to it.
 
+#include <atomic>
 #include <chrono>
 #include <string>
 
@@ -18,6 +19,7 @@ struct MachineInputs {
   bool pump_on = false;      ///< readback of the pump output
   std::string error;         ///< why the scan failed, when !connected
   std::string device_fault;  ///< a latched device-side cut (watchdog, pulse limit), "" if none
+  bool interrupted = false;  ///< the scan was given up for the e-stop behind it: no reading at all
 };
 
 /// The outputs and the device-side heater cut-off. Implementations throw std::runtime_error when
@@ -37,6 +39,9 @@ class MachinePort {
   virtual void all_off() noexcept = 0;
   /// Clears the device's latched cut-offs (watchdog, pulse limit) on reset. Throws on a device error.
   virtual void clear_device_faults() {}
+  /// While `*flag` is true, scan() may give up between two bus transactions and return
+  /// `interrupted` (drivers::MachineIo::set_scan_interrupt). nullptr: off.
+  virtual void set_scan_interrupt(const std::atomic<bool>* flag) { (void)flag; }
   /// One line naming the backend ("mock", "modbus-tcp 127.0.0.1:1502").
   [[nodiscard]] virtual std::string describe() const = 0;
   /// True for simulated backends: only they may run on an accelerated clock.
