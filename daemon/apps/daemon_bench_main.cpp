@@ -1,7 +1,9 @@
-// thermoform-daemon-bench: the daemon's two speed goals, measured (not tests).
-//   status: machine.status round trip over the socket with N concurrent clients (goal p99 < 1 ms)
-//   estop:  e-stop pressed at the (in-process mock) device -> the daemon commands the heater off,
-//           at the default scan period (goal p99 < 50 ms)
+// thermoform-daemon-bench: the daemon's speed goals, measured (not tests), on the in-process mock or on
+// any device config (--device: Modbus TCP to a running thermoform-mockdev, Modbus RTU over a pty).
+//   status: machine.status round trip over the socket with N clients, while the machine thread scans
+//   estop:  machine.estop over the socket -> the outputs-off command acknowledged by the device
+//   estop-input: e-stop pressed at the (in-process mock) device -> the machine loop commands the heater off
+// Each prints the machine thread's scan period deviation and scan duration over the run.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -9,9 +11,10 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <asio/io_context.hpp>
+#include <asio/post.hpp>
 #include <atomic>
 #include <filesystem>
-#include <mutex>
+#include <future>
 #include <random>
 #include <thread>
 #include <vector>
@@ -19,7 +22,9 @@
 #include "thermoform/daemon_core/daemon.hpp"
 #include "thermoform/daemon_core/drivers_port.hpp"
 #include "thermoform/daemon_core/forming.hpp"
+#include "thermoform/daemon_core/machine_loop.hpp"
 #include "thermoform/daemon_core/rpc_client.hpp"
+#include "thermoform/drivers/device_config.hpp"
 
 namespace td = thermoform::daemon_core;
 namespace tb = thermoform::base;
@@ -41,34 +46,118 @@ class NoPlanner final : public td::PlanningBackend {
 
 void print_stats(const std::string& what, std::vector<double> us)
 {
+  if (us.empty()) {
+    fmt::print("{}: no samples\n", what);
+    return;
+  }
   std::sort(us.begin(), us.end());
   auto pct = [&](double p) { return us[std::min(us.size() - 1, static_cast<std::size_t>(p * us.size()))]; };
   fmt::print("{}: n={} p50={:.1f} us p90={:.1f} us p99={:.1f} us max={:.1f} us\n", what, us.size(), pct(0.5),
              pct(0.9), pct(0.99), us.back());
 }
 
-int bench_status(int clients, int calls, double interval_ms)
+void print_scan_timing(const td::MachineLoop& machine)
 {
-  const auto dir = std::filesystem::temp_directory_path() / ("tf_bench_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const auto t = machine.scan_timing();
+  fmt::print(
+      "machine thread: {} scans at {} ms; start deviation from the period p50 {:.3f} ms p99 {:.3f} ms max "
+      "{:.3f} "
+      "ms; scan p99 {:.3f} ms max {:.3f} ms (last {} scans)\n",
+      t.scans, t.period_ms, t.p50_deviation_ms, t.p99_deviation_ms, t.max_deviation_ms, t.p99_scan_ms,
+      t.max_scan_ms, t.window);
+}
+
+/// The machine port of the run, with the instant the device acknowledged "all off" (the e-stop's end).
+class TimedPort final : public td::MachinePort {
+ public:
+  explicit TimedPort(td::MachinePort& inner) : inner_(inner) {}
+  td::MachineInputs scan() override { return inner_.scan(); }
+  void set_heater(bool on) override
+  {
+    inner_.set_heater(on);
+    if (!on) {
+      heater_off_ns = Clock::now().time_since_epoch().count();
+    }
+  }
+  void set_pump(bool on) override { inner_.set_pump(on); }
+  void arm_heater_pulse_limit(std::chrono::milliseconds limit) override
+  {
+    inner_.arm_heater_pulse_limit(limit);
+  }
+  void all_off() noexcept override
+  {
+    if (off_started_ns == 0) {
+      off_started_ns = Clock::now().time_since_epoch().count();
+    }
+    inner_.all_off();
+    heater_off_ns = Clock::now().time_since_epoch().count();
+  }
+  void clear_device_faults() override { inner_.clear_device_faults(); }
+  void set_scan_interrupt(const std::atomic<bool>* flag) override { inner_.set_scan_interrupt(flag); }
+  [[nodiscard]] std::string describe() const override { return inner_.describe(); }
+  [[nodiscard]] bool is_simulated() const override { return inner_.is_simulated(); }
+
+  std::atomic<std::int64_t> heater_off_ns{0};   ///< the heater-off write acknowledged
+  std::atomic<std::int64_t> off_started_ns{0};  ///< the machine thread had the bus for the outputs-off
+
+ private:
+  td::MachinePort& inner_;
+};
+
+/// thermoformd in-process on its own socket, over the mock or the device config `device_path`.
+struct BenchDaemon {
+  std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("tf_bench_" + std::to_string(::getpid()));
   tb::SteadyClock clock;
-  td::DriversMachinePort port(drv::open_default_mock_machine(clock));
+  std::unique_ptr<td::DriversMachinePort> drivers_port;
+  std::unique_ptr<TimedPort> port;
   NoPlanner planner;
   td::DaemonConfig config;
-  config.socket.path = dir / "d.sock";
-  config.state_dir = dir / "state";
-  config.output_dir = dir / "out";
-  config.clip = port.clip_limits(1.0);
   asio::io_context io;
-  td::Daemon daemon(io, config, port, clock, planner);
-  daemon.start();
-  std::thread loop([&] { io.run(); });
-  std::vector<std::vector<double>> samples(clients);
+  std::unique_ptr<td::Daemon> daemon;
+  std::thread loop;
+
+  BenchDaemon(const std::string& device_path, double scan_period_ms)
+  {
+    std::filesystem::create_directories(dir);
+    drivers_port = std::make_unique<td::DriversMachinePort>(
+        device_path.empty() ? drv::open_default_mock_machine(clock)
+                            : drv::open_machine(drv::load_device_config(device_path), clock));
+    port = std::make_unique<TimedPort>(*drivers_port);
+    config.socket.path = dir / "d.sock";
+    config.state_dir = dir / "state";
+    config.output_dir = dir / "out";
+    config.scan_period_ms = scan_period_ms;
+    config.clip = drivers_port->clip_limits(1.0);
+    daemon = std::make_unique<td::Daemon>(io, config, *port, clock, planner);
+    daemon->start();
+    loop = std::thread([this] { io.run(); });
+    fmt::print("{}, scan period {} ms\n", port->describe(), scan_period_ms);
+  }
+  ~BenchDaemon()
+  {
+    asio::post(io, [this] { daemon->stop(); });
+    loop.join();
+    daemon.reset();
+    std::filesystem::remove_all(dir);
+  }
+};
+
+/// Calls per client left out of the statistics.
+constexpr int warmup_calls = 10;
+
+/// `clients` threads polling machine.status every `interval_ms` (0: back to back) until `stop`, or
+/// `calls` times each when calls > 0. Returns the round trips in us, without each client's first
+/// warmup_calls.
+std::vector<double> poll_status(const std::filesystem::path& socket, int clients, int calls,
+                                double interval_ms, const std::atomic<bool>& stop)
+{
+  std::vector<std::vector<double>> samples(static_cast<std::size_t>(clients));
   std::vector<std::thread> threads;
   std::atomic<int> ready{0};
   for (int c = 0; c < clients; ++c) {
     threads.emplace_back([&, c] {
-      td::RpcClient client(config.socket.path);
+      td::RpcClient client(socket);
       ++ready;
       while (ready < clients) {
         std::this_thread::yield();
@@ -78,14 +167,17 @@ int bench_status(int clients, int calls, double interval_ms)
       const auto interval =
           std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(interval_ms));
       auto next = Clock::now() + interval * c / std::max(clients, 1);
-      for (int i = 0; i < calls; ++i) {
+      for (int i = 0; (calls > 0 && i < calls + warmup_calls) || (calls == 0 && !stop); ++i) {
         if (interval_ms > 0) {
           std::this_thread::sleep_until(next);
           next += interval;
         }
         const auto t0 = Clock::now();
         (void)client.call("machine.status");
-        samples[c].push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        if (i >= warmup_calls) {  // the first calls meet 63 other connections being accepted
+          samples[static_cast<std::size_t>(c)].push_back(
+              std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        }
       }
     });
   }
@@ -96,78 +188,118 @@ int bench_status(int clients, int calls, double interval_ms)
   for (const auto& s : samples) {
     all.insert(all.end(), s.begin(), s.end());
   }
+  return all;
+}
+
+int bench_status(const std::string& device, double scan_period_ms, int clients, int calls, double interval_ms)
+{
+  BenchDaemon bench(device, scan_period_ms);
+  std::atomic<bool> stop{false};
+  auto all = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop);
   print_stats(interval_ms > 0
                   ? fmt::format("machine.status round trip, {} clients each polling every {} ms", clients,
                                 interval_ms)
                   : fmt::format("machine.status round trip, {} concurrent clients back to back", clients),
               all);
-  asio::post(io, [&] { daemon.stop(); });
-  loop.join();
-  std::filesystem::remove_all(dir);
+  print_scan_timing(bench.daemon->machine());
   return 0;
 }
 
-int bench_estop(int runs, double scan_period_ms)
+int bench_estop(const std::string& device, double scan_period_ms, int runs, int clients, double interval_ms)
+{
+  BenchDaemon bench(device, scan_period_ms);
+  std::atomic<bool> stop{false};
+  std::vector<double> status_us;
+  std::thread pollers;
+  if (clients > 0) {
+    pollers = std::thread(
+        [&] { status_us = poll_status(bench.config.socket.path, clients, 0, interval_ms, stop); });
+  }
+  td::RpcClient client(bench.config.socket.path);
+  std::mt19937 random(42);
+  std::uniform_int_distribution<int> phase_us(0, static_cast<int>(scan_period_ms * 1000));
+  std::vector<double> to_device;
+  std::vector<double> to_bus;
+  std::vector<double> to_reply;
+  for (int r = 0; r < runs; ++r) {
+    (void)client.call("machine.reset");
+    std::this_thread::sleep_for(std::chrono::milliseconds(10) + std::chrono::microseconds(phase_us(random)));
+    bench.port->heater_off_ns = 0;
+    bench.port->off_started_ns = 0;
+    const auto sent = Clock::now();
+    (void)client.call("machine.estop");
+    const auto replied = Clock::now();
+    while (bench.port->heater_off_ns == 0) {
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+    to_device.push_back(static_cast<double>(bench.port->heater_off_ns - sent.time_since_epoch().count()) /
+                        1000.0);
+    to_bus.push_back(static_cast<double>(bench.port->off_started_ns - sent.time_since_epoch().count()) /
+                     1000.0);
+    to_reply.push_back(std::chrono::duration<double, std::micro>(replied - sent).count());
+  }
+  stop = true;
+  if (pollers.joinable()) {
+    pollers.join();
+  }
+  const std::string load =
+      clients > 0 ? fmt::format(", {} clients polling every {} ms", clients, interval_ms) : "";
+  print_stats("machine.estop sent -> the machine thread writes the outputs off (the bus is free)" + load,
+              to_bus);
+  print_stats("machine.estop sent -> outputs off acknowledged by the device" + load, to_device);
+  print_stats("machine.estop round trip (the reply follows the outputs off)" + load, to_reply);
+  if (clients > 0) {
+    print_stats("machine.status round trip meanwhile", status_us);
+  }
+  print_scan_timing(bench.daemon->machine());
+  return 0;
+}
+
+int bench_estop_input(int runs, double scan_period_ms)
 {
   tb::SteadyClock clock;
-  td::DriversMachinePort port(drv::open_default_mock_machine(clock));
-  std::mutex mutex;
-  std::atomic<std::int64_t> heater_off_ns{0};
-  td::FormingEvents events;
-  events.output_changed = [&](const std::string& output, bool on, tb::TimePoint) {
-    if (output == "heater" && !on) {
-      heater_off_ns = Clock::now().time_since_epoch().count();
-    }
-  };
-  td::FormingController controller(port, clock, port.clip_limits(1.0), events);
-  controller.drive_safe();
-  controller.tick();
-  std::atomic<bool> running{true};
-  // The daemon's scan loop: a fixed period, as thermoformd's timer.
-  std::thread loop([&] {
-    auto next = Clock::now();
-    while (running) {
-      {
-        std::lock_guard lock(mutex);
-        controller.tick();
-      }
-      next += std::chrono::duration_cast<Clock::duration>(
-          std::chrono::duration<double, std::milli>(scan_period_ms));
-      std::this_thread::sleep_until(next);
-    }
-  });
+  td::DriversMachinePort drivers_port(drv::open_default_mock_machine(clock));
+  TimedPort port(drivers_port);
+  // The daemon's machine loop with nothing behind it: its hand-overs run in place.
+  td::MachineLoop machine(port, clock, drivers_port.clip_limits(1.0), {}, 600.0, scan_period_ms,
+                          [](const std::function<void()>& fn) { fn(); });
+  machine.start();
   std::mt19937 random(42);
   std::uniform_int_distribution<int> jitter_us(0, static_cast<int>(scan_period_ms * 1000));
   std::vector<double> latencies;
-  auto& former = port.mock()->former();
+  auto& former = drivers_port.mock()->former();
   for (int r = 0; r < runs; ++r) {
-    {
-      std::lock_guard lock(mutex);
+    std::promise<std::optional<std::string>> started;
+    auto result = started.get_future();
+    machine.submit([&](td::FormingController& controller) {
       (void)controller.reset();
-      if (auto why = controller.start("bench", td::HeatRecipe{600.0, 20.0, 30.0})) {
-        fmt::print(stderr, "start refused: {}\n", *why);
-        running = false;
-        loop.join();
-        return 1;
+      auto why = controller.start("bench", td::HeatRecipe{600.0, 20.0, 30.0});
+      if (!why) {
+        why = controller.confirm("bench", "sheet_loaded");
       }
-      (void)controller.confirm("bench", "sheet_loaded");
-      heater_off_ns = 0;
+      port.heater_off_ns = 0;
+      started.set_value(why);
+    });
+    if (auto why = result.get()) {
+      fmt::print(stderr, "start refused: {}\n", *why);
+      return 1;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20) + std::chrono::microseconds(jitter_us(random)));
     const auto pressed = Clock::now();
     former.set_estop(true);
-    while (heater_off_ns == 0) {
+    while (port.heater_off_ns == 0) {
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
-    latencies.push_back(static_cast<double>(heater_off_ns - pressed.time_since_epoch().count()) / 1000.0);
+    latencies.push_back(static_cast<double>(port.heater_off_ns - pressed.time_since_epoch().count()) /
+                        1000.0);
     former.set_estop(false);
     std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(2 * scan_period_ms)));
   }
-  running = false;
-  loop.join();
-  print_stats(
-      fmt::format("e-stop at the device -> daemon commands heater off, scan period {} ms", scan_period_ms),
-      latencies);
+  print_stats(fmt::format("e-stop at the device -> machine loop commands heater off, scan period {} ms",
+                          scan_period_ms),
+              latencies);
+  print_scan_timing(machine);
+  machine.stop("bench done");
   return 0;
 }
 
@@ -179,23 +311,40 @@ int main(int argc, char** argv)
   int clients = 64;
   int calls = 200;
   int runs = 200;
+  double interval_ms = 0.0;
   double scan_period_ms = td::DaemonConfig{}.scan_period_ms;
+  std::string device;
   app.require_subcommand(1);
+  app.add_option("--device", device, "a device config (docs/drivers.md); default: the in-process mock");
+  app.add_option("--scan-period-ms", scan_period_ms)->capture_default_str();
   auto* status = app.add_subcommand("status", "machine.status round trip with concurrent clients");
   status->add_option("--clients", clients)->capture_default_str();
   status->add_option("--calls", calls, "calls per client")->capture_default_str();
-  double interval_ms = 0.0;
   status
       ->add_option("--interval-ms", interval_ms,
                    "each client polls at this interval (0: back to back, which measures saturation)")
       ->capture_default_str();
-  auto* estop = app.add_subcommand("estop", "e-stop input -> heater off command latency");
+  auto* estop = app.add_subcommand("estop", "machine.estop over the socket -> outputs off at the device");
+  int estop_clients = 0;
+  double estop_interval_ms = 10.0;
   estop->add_option("--runs", runs)->capture_default_str();
-  estop->add_option("--scan-period-ms", scan_period_ms)->capture_default_str();
+  estop->add_option("--clients", estop_clients, "clients polling machine.status meanwhile")
+      ->capture_default_str();
+  estop->add_option("--interval-ms", estop_interval_ms, "their polling interval")->capture_default_str();
+  auto* estop_input = app.add_subcommand("estop-input", "e-stop input at the mock -> heater off command");
+  estop_input->add_option("--runs", runs)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
-  if (status->parsed()) {
-    return bench_status(clients, calls, interval_ms);
+  try {
+    if (status->parsed()) {
+      return bench_status(device, scan_period_ms, clients, calls, interval_ms);
+    }
+    if (estop->parsed()) {
+      return bench_estop(device, scan_period_ms, runs, estop_clients, estop_interval_ms);
+    }
+    return bench_estop_input(runs, scan_period_ms);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "thermoform-daemon-bench: {}\n", e.what());
+    return 1;
   }
-  return bench_estop(runs, scan_period_ms);
 }
