@@ -76,11 +76,15 @@ class Conformance : public ::testing::TestWithParam<bool> {
   /// Reads `count` values of `table` from the 0-based `address` in one request.
   Poll read(Table table, int address, int count) { return call(table, address, count, {}); }
   /// Writes `values` from `address` (one value: FC 05 / 06, several: FC 15 / 16).
-  Poll write(Table table, int address, const std::vector<int>& values) { return call(table, address, 0, values); }
+  Poll write(Table table, int address, const std::vector<int>& values)
+  {
+    return call(table, address, 0, values);
+  }
 
   Poll call(Table table, int address, int count, const std::vector<int>& values)
   {
-    std::string command = "mbpoll -1 -0 -a 1 -o 1 -t " + mbpoll_type(table) + " -r " + std::to_string(address);
+    std::string command =
+        "mbpoll -1 -0 -a 1 -o 1 -t " + mbpoll_type(table) + " -r " + std::to_string(address);
     if (values.empty()) {
       command += " -c " + std::to_string(count);
     }
@@ -174,8 +178,8 @@ TEST_P(Conformance, EveryAddressSinglyAndInBlocksAtTheBoundaries)
         auto block = read(table, first, count);
         ASSERT_EQ(block.status, 0) << block.output;
         for (int a = first; a < first + count; ++a) {
-          EXPECT_EQ(block.values[a], whole.values[a]) << "address " << a << " in a read of " << count
-                                                      << " from " << first;
+          EXPECT_EQ(block.values[a], whole.values[a])
+              << "address " << a << " in a read of " << count << " from " << first;
         }
       }
       expect_exception(read(table, first, size - first + 1), "Illegal data address");
@@ -225,7 +229,9 @@ TEST_P(Conformance, WritesSinglyAndInBlocksWithTheirExceptions)
 }
 
 INSTANTIATE_TEST_SUITE_P(Mockdev, Conformance, ::testing::Values(false, true),
-                         [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "Rtu" : "Tcp"; });
+                         [](const ::testing::TestParamInfo<bool>& info) {
+                           return info.param ? "Rtu" : "Tcp";
+                         });
 
 /// Hand-built Modbus TCP frames (no libmodbus on this side): what mbpoll cannot send.
 class RawTcp : public ::testing::Test {
@@ -254,13 +260,9 @@ class RawTcp : public ::testing::Test {
   {
     ++transaction_;
     const auto length = static_cast<std::uint16_t>(pdu.size() + 1);
-    std::vector<std::uint8_t> adu{static_cast<std::uint8_t>(transaction_ >> 8U),
-                                  static_cast<std::uint8_t>(transaction_ & 0xFFU),
-                                  0,
-                                  0,
-                                  static_cast<std::uint8_t>(length >> 8U),
-                                  static_cast<std::uint8_t>(length & 0xFFU),
-                                  1};
+    std::vector<std::uint8_t> adu{
+        static_cast<std::uint8_t>(transaction_ >> 8U), static_cast<std::uint8_t>(transaction_ & 0xFFU), 0, 0,
+        static_cast<std::uint8_t>(length >> 8U),       static_cast<std::uint8_t>(length & 0xFFU),       1};
     adu.insert(adu.end(), pdu.begin(), pdu.end());
     EXPECT_EQ(::send(fd_, adu.data(), adu.size(), 0), static_cast<ssize_t>(adu.size()));
     std::array<std::uint8_t, 260> reply{};
