@@ -329,6 +329,14 @@ void FormingController::tick()
   advance();
 }
 
+void FormingController::act_on_deadline()
+{
+  if ((step_ == FormingStep::heating || step_ == FormingStep::vacuum) && step_deadline_ &&
+      clock_.now() >= *step_deadline_) {
+    advance();
+  }
+}
+
 void FormingController::advance()
 {
   const auto now = clock_.now();

@@ -208,6 +208,8 @@ void MachineLoop::scan()
 {
   const auto started = clock_.now();
   try {
+    // A heat or hold that ends now ends before the scan, not after its wire time.
+    controller_.act_on_deadline();
     controller_.tick();
     if (after_scan_) {
       after_scan_(controller_);

@@ -33,8 +33,9 @@ struct LoopRig {
   std::vector<std::pair<bool, base::TimePoint>> heater;  ///< heater changes, under mutex
   std::unique_ptr<MachineLoop> loop;
 
-  explicit LoopRig(double scan_period_ms)
+  explicit LoopRig(double scan_period_ms, std::chrono::milliseconds scan_delay = 0ms)
   {
+    machine.scan_delay = scan_delay;
     FormingEvents events;
     events.output_changed = [this](const std::string& output, bool on, base::TimePoint at) {
       if (output == "heater") {
@@ -63,14 +64,16 @@ struct LoopRig {
 
 TEST(MachineLoop, HeaterOffAtTheDeadlineNotAtTheNextScan)
 {
-  LoopRig rig(500.0);  // scans 0.5 s apart: only the deadline wake can end a 0.3 s heat on time
+  // Scans 0.5 s apart that hold the bus for 0.15 s each: only a wake at the deadline that switches the
+  // heater off before scanning ends a 0.3 s heat on time.
+  LoopRig rig(500.0, 150ms);
   ASSERT_EQ(rig.on_machine([](FormingController& c) {
     return c.start("j1", HeatRecipe{0.3, 20.0, 1.0});
   }),
             std::nullopt);
   ASSERT_EQ(rig.on_machine([](FormingController& c) { return c.confirm("j1", "sheet_loaded"); }),
             std::nullopt);
-  std::this_thread::sleep_for(600ms);
+  std::this_thread::sleep_for(700ms);
   std::lock_guard lock(rig.mutex);
   std::optional<base::TimePoint> on;
   std::optional<double> heat_s;

@@ -91,6 +91,11 @@ class FormingController {
   /// (MachineInputs::interrupted, for an e-stop) changes nothing. Never throws.
   void tick();
 
+  /// At the end of heating or of the vacuum hold: switches the output off now, on the last scan's
+  /// inputs, instead of after a fresh scan (on a slow bus a scan would add its wire time to the heat).
+  /// Does nothing in any other step or before the deadline. Never throws.
+  void act_on_deadline();
+
   /// Starts forming job_id: checks the preflight on the last scan, then prompts sheet_loaded.
   /// Returns an error text (and starts nothing) when the machine is faulted, busy or not ready.
   [[nodiscard]] std::optional<std::string> start(const std::string& job_id, const HeatRecipe& recipe);
