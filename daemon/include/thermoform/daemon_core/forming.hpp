@@ -78,7 +78,7 @@ class SafetySupervisor {
 };
 
 /// Drives one machine: the fault latch, the sequencer of the forming steps, the supervisor.
-/// Single-threaded: call everything from the event loop.
+/// Single-threaded: call everything from one thread (thermoformd's machine thread, MachineLoop).
 class FormingController {
  public:
   FormingController(MachinePort& port, const base::Clock& clock, ClipLimits clip, FormingEvents events,
@@ -87,8 +87,14 @@ class FormingController {
   /// Drives outputs safe (start-up, shutdown). Never throws.
   void drive_safe() noexcept;
 
-  /// One scan: read inputs, run the supervisor, advance the sequence. Never throws.
+  /// One scan: read inputs, run the supervisor, advance the sequence. A scan the port gave up
+  /// (MachineInputs::interrupted, for an e-stop) changes nothing. Never throws.
   void tick();
+
+  /// At the end of heating or of the vacuum hold: switches the output off now, on the last scan's
+  /// inputs, instead of after a fresh scan (on a slow bus a scan would add its wire time to the heat).
+  /// Does nothing in any other step or before the deadline. Never throws.
+  void act_on_deadline();
 
   /// Starts forming job_id: checks the preflight on the last scan, then prompts sheet_loaded.
   /// Returns an error text (and starts nothing) when the machine is faulted, busy or not ready.
