@@ -628,13 +628,14 @@ Mold build_mold(MeshSoup soup, const MoldLoadOptions& options, const MachineProf
   const Eigen::Vector3d size_mm = placement.scale * extent;
   const std::string machine_label =
       machine.name.empty() ? std::string() : fmt::format(" of machine {}", machine.name);
-  if (size_mm.x() > machine.working_area_x_mm || size_mm.y() > machine.working_area_y_mm) {
+  if (options.check_machine_fit &&
+      (size_mm.x() > machine.working_area_x_mm || size_mm.y() > machine.working_area_y_mm)) {
     throw InputError(fmt::format(
         "{}: footprint {:.1f} x {:.1f} mm is larger than the working area {:g} x {:g} mm{} (use --units "
         "or --fit-mm)",
         name, size_mm.x(), size_mm.y(), machine.working_area_x_mm, machine.working_area_y_mm, machine_label));
   }
-  if (size_mm.z() > machine.max_draw_depth_mm) {
+  if (options.check_machine_fit && size_mm.z() > machine.max_draw_depth_mm) {
     throw InputError(
         fmt::format("{}: height {:.1f} mm exceeds the maximum draw depth {:g} mm{} (use --units or --fit-mm)",
                     name, size_mm.z(), machine.max_draw_depth_mm, machine_label));

@@ -17,6 +17,9 @@ struct MoldLoadOptions {
   std::string units = "mm";      ///< unit of the file's coordinates: mm, cm, m or in
   std::optional<double> fit_mm;  ///< if set: uniform scale so the larger horizontal extent is this many mm
   char up = 'z';                 ///< the model's up axis: 'z' or 'y' (y up is rotated to z up)
+  /// false: a footprint larger than the working area or a height beyond the draw depth is not an error
+  /// (`thermoform-sim check` reports them as findings instead).
+  bool check_machine_fit = true;
 };
 
 /// Millimetres per unit for "mm", "cm", "m", "in"; throws InputError naming `units` otherwise.

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -163,6 +164,34 @@ void parse_machine_kit(base::ObjectReader& r, MachineProfile& machine)
   reader->finish();
 }
 
+/// The optional "formability" object (docs/formability.md). Absent: FormabilityRules' defaults, so older
+/// profiles read unchanged and keep their hash. Present: every key is required.
+void parse_machine_formability(base::ObjectReader& r, MachineProfile& machine)
+{
+  auto reader = r.optional_object("formability");
+  if (!reader) {
+    return;
+  }
+  FormabilityRules& rules = machine.formability;
+  rules.min_draft_deg = reader->number("min_draft_deg");
+  rules.clamp_margin_mm = reader->number("clamp_margin_mm");
+  if (!(rules.min_draft_deg >= 0.0 && rules.min_draft_deg < 90.0)) {
+    reader->fail("min_draft_deg", fmt::format("must be in [0, 90), got {}", rules.min_draft_deg));
+  }
+  const double half_area = std::min(machine.working_area_x_mm, machine.working_area_y_mm) / 2.0;
+  if (!(rules.clamp_margin_mm >= 0.0 && rules.clamp_margin_mm < half_area)) {
+    reader->fail("clamp_margin_mm", fmt::format("must be >= 0 and < half the working area ({:g}), got {}",
+                                                half_area, rules.clamp_margin_mm));
+  }
+  reader->finish();
+}
+
+void parse_machine_extras(base::ObjectReader& r, MachineProfile& machine)
+{
+  parse_machine_kit(r, machine);
+  parse_machine_formability(r, machine);
+}
+
 /// The common part: schema, name, every number field with its check, then the profile's own keys;
 /// every other key is an error. Read with base's strict reader, reported as InputError.
 template <typename Profile>
@@ -269,13 +298,13 @@ MaterialProfile load_material_profile(const fs::path& file)
 MachineProfile parse_machine_profile(const std::string& json_text, const std::string& source_name)
 {
   return parse_profile<MachineProfile>([&] { return base::parse_json_text(json_text, source_name); },
-                                       source_name, machine_fields(), parse_machine_kit);
+                                       source_name, machine_fields(), parse_machine_extras);
 }
 
 MachineProfile load_machine_profile(const fs::path& file)
 {
   return parse_profile<MachineProfile>([&] { return base::read_json_file(file); }, file.string(),
-                                       machine_fields(), parse_machine_kit);
+                                       machine_fields(), parse_machine_extras);
 }
 
 MaterialProfile resolve_material(const std::string& name_or_path, const fs::path& config_dir)

@@ -45,6 +45,13 @@ struct KitProfile {
   double spacer_height_mm = 5.0;    ///< the spacer's extrusion under the model
 };
 
+/// The geometric formability rules of a machine (docs/formability.md), the profile's optional
+/// "formability" object. Absent: these defaults, so older profiles read unchanged and keep their hash.
+struct FormabilityRules {
+  double min_draft_deg = 3.0;    ///< walls steeper than 90 - this (draft below it) are marked
+  double clamp_margin_mm = 5.0;  ///< free sheet wanted between the part's footprint and the clamp frame
+};
+
 /// One vacuum former (SI units where not in mm).
 struct MachineProfile {
   std::string name;
@@ -62,6 +69,7 @@ struct MachineProfile {
   double vent_channel_depth_mm = 3.0;  ///< wide channel starts this far below the surface
   double vent_flow_cm3_per_s = 100.0;  ///< flow capacity per hole
   KitProfile kit;                      ///< the profile's optional "kit" object
+  FormabilityRules formability;        ///< the profile's optional "formability" object
   std::string content_hash;
 };
 
