@@ -1,7 +1,8 @@
 #pragma once
 // Each thermoform-sim subcommand lives in its own file and registers itself
 // on the CLI here; main() only collects them. The callback stores the exit
-// code in `exit_code` (0 ok, 2 bad input, 1 internal error).
+// code in `exit_code` (0 ok, 2 bad input, 1 internal error or, for
+// check and plan, an error finding).
 
 #include <CLI/CLI.hpp>
 
@@ -9,6 +10,8 @@ namespace thermoform::sim::cli {
 
 void add_plan_command(CLI::App& app, int& exit_code);
 void add_bench_command(CLI::App& app, int& exit_code);
+/// `check`: the geometric formability checks alone, DIR/formability.json (exit 1 on an error finding).
+void add_check_command(CLI::App& app, int& exit_code);
 /// `calibrate`: fit sigma0 and K from a forming over the truncated cone.
 void add_calibrate_command(CLI::App& app, int& exit_code);
 /// `calibration-mold`: write the printable truncated cone of Sec. 7.1.

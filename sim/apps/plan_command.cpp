@@ -5,6 +5,7 @@
 #include <string>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/formability.hpp"
 #include "thermoform/sim/plan.hpp"
 #include "thermoform/sim/plan_options.hpp"
 
@@ -40,6 +41,10 @@ int run(const PlanCommand& c)
       }
     }
     return 0;
+  } catch (const FormabilityError& e) {
+    // An error finding (DIR/formability.json has them all): the same exit as `check`.
+    fmt::print(stderr, "{}\n", e.what());
+    return 1;
   } catch (const InputError& e) {
     fmt::print(stderr, "{}\n", e.what());
     return 2;

@@ -15,6 +15,7 @@ int main(int argc, char** argv)
   app.require_subcommand(0, 1);
   int exit_code = 0;
   thermoform::sim::cli::add_plan_command(app, exit_code);
+  thermoform::sim::cli::add_check_command(app, exit_code);
   thermoform::sim::cli::add_bench_command(app, exit_code);
   thermoform::sim::cli::add_calibrate_command(app, exit_code);
   thermoform::sim::cli::add_calibration_mold_command(app, exit_code);

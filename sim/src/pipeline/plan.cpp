@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <stdexcept>
 #include <system_error>
 
 #include "thermoform/sim/errors.hpp"
@@ -15,6 +16,7 @@
 
 #include "mesh/mold_loader.hpp"
 #include "mesh/sheet_mesher.hpp"
+#include "output/output_file.hpp"
 #include "pattern/pattern_output.hpp"
 #include "pattern/texture.hpp"
 #include "pipeline/plan_pipeline.hpp"
@@ -193,8 +195,26 @@ void write_formed_sheet_ply(const FormedSheet& formed, const fs::path& path)
   }
 }
 
-/// DIR/summary.json, sheet_formed.ply and the stages' files, written into a fresh DIR/.tmp-*
-/// directory and renamed into place so DIR never holds half a result. Throws InputError when DIR
+/// DIR/formability.json alone, for a plan its error findings stop before the simulation.
+void write_formability_json(PlanReport& report)
+{
+  const fs::path dir = report.request.out_dir;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    throw InputError(dir.string() + ": cannot create the output directory (" + ec.message() + ")");
+  }
+  report.formability_path = dir / "formability.json";
+  try {
+    detail::write_text_file(report.formability_path,
+                            formability_json(report.mold, report.machine, report.formability));
+  } catch (const std::runtime_error& e) {
+    throw InputError(e.what());
+  }
+}
+
+/// DIR/summary.json, formability.json, sheet_formed.ply and the stages' files, written into a fresh
+/// DIR/.tmp-* directory and renamed into place so DIR never holds half a result. Throws InputError when DIR
 /// cannot be created or written.
 void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const SimulationResult& result)
 {
@@ -212,6 +232,8 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
     throw InputError(tmp.string() + ": cannot create (" + ec.message() + ")");
   }
   try {
+    detail::write_text_file(tmp / "formability.json",
+                            formability_json(report.mold, report.machine, report.formability));
     write_formed_sheet_ply(result.formed, tmp / "sheet_formed.ply");
     report.stage_times.push_back({"write", seconds_since(started)});
     PostFormingResult post = pipeline.write_post_forming(tmp, result);
@@ -254,6 +276,7 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
     throw;
   }
   report.summary_path = dir / "summary.json";
+  report.formability_path = dir / "formability.json";
   report.sheet_path = dir / "sheet_formed.ply";
 }
 
@@ -269,8 +292,15 @@ PlanReport run_plan(const PlanRequest& request, const ProgressCallback& progress
   const fs::path config = request.config_dir.empty() ? default_config_dir() : request.config_dir;
   report.material = resolve_material(request.options.material, config);
   report.machine = resolve_machine(request.options.machine, config);
-  report.mold = load_mold(request.model_path, mold_load_options(request.options), report.machine);
+  MoldLoadOptions load = mold_load_options(request.options);
+  load.check_machine_fit = false;  // the formability checks report the fit, with the same message
+  report.mold = load_mold(request.model_path, load, report.machine);
   report.warnings.insert(report.warnings.end(), report.mold.notes.begin(), report.mold.notes.end());
+  report.formability = check_formability(report.mold, report.machine);
+  if (const FormabilityFinding* worst = first_error(report.formability)) {
+    write_formability_json(report);
+    throw FormabilityError(worst->message);
+  }
   report.stage_times.push_back({"load", seconds_since(started)});
 
   started = Clock::now();

@@ -86,6 +86,8 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   const PlanReport report = run_plan(f.request("out"));
   ASSERT_TRUE(fs::exists(f.dir.path() / "out" / "summary.json"));
   ASSERT_TRUE(fs::exists(f.dir.path() / "out" / "sheet_formed.ply"));
+  EXPECT_TRUE(fs::exists(f.dir.path() / "out" / "formability.json"));  // the checks ran first
+  EXPECT_EQ(report.formability_path, f.dir.path() / "out" / "formability.json");
   for (const auto& entry : fs::directory_iterator(f.dir.path() / "out")) {
     EXPECT_NE(entry.path().filename().string().rfind(".tmp-", 0), 0u) << "left behind: " << entry.path();
   }

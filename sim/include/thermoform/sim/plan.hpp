@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/sim/formability.hpp"
 #include "thermoform/sim/geometry.hpp"
 #include "thermoform/sim/kit.hpp"
 #include "thermoform/sim/plan_options.hpp"
@@ -69,10 +70,14 @@ struct PlanReport {
   std::filesystem::path summary_path;
   std::filesystem::path sheet_path;
   std::optional<PostFormingSummary> post_forming;  ///< set once the stages after forming have run
+  std::vector<FormabilityFinding> formability;     ///< the geometric checks, run before the simulation
+  std::filesystem::path formability_path;          ///< DIR/formability.json
 };
 
 /// The whole plan. Thread-safe for distinct requests; throws InputError on bad input (nothing is
 /// written then) and Cancelled when *cancel turns true. Options are checked before any long work.
+/// The geometric formability checks run right after loading: an error finding throws FormabilityError
+/// naming it, after DIR/formability.json was written (the only output then); warnings do not stop it.
 [[nodiscard]] PlanReport run_plan(const PlanRequest& request, const ProgressCallback& progress = {},
                                   const std::atomic<bool>* cancel = nullptr);
 
