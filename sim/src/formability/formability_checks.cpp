@@ -10,9 +10,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <string_view>
 #include <utility>
 
 #include "thermoform/sim/formability.hpp"
@@ -107,6 +109,34 @@ class VerticalRayGrid {
     return best;
   }
 
+  /// The highest point of the mold on the vertical line through (x, y), or 0 (the bed) where the line
+  /// misses it. Corners count as inside, so a line through a shared edge does not fall between faces.
+  [[nodiscard]] double top_height(double x, double y) const
+  {
+    const int i = std::clamp(static_cast<int>((x - low_.x()) / cell_.x()), 0, nx_ - 1);
+    const int j = std::clamp(static_cast<int>((y - low_.y()) / cell_.y()), 0, ny_ - 1);
+    const std::size_t c = static_cast<std::size_t>(j) * nx_ + i;
+    double best = 0.0;
+    for (int e = start_[c]; e < start_[c + 1]; ++e) {
+      const int f = entries_[static_cast<std::size_t>(e)];
+      const Eigen::Vector3d a = mold_.vertices_mm.row(mold_.faces(f, 0)).transpose();
+      const Eigen::Vector3d b = mold_.vertices_mm.row(mold_.faces(f, 1)).transpose();
+      const Eigen::Vector3d cc = mold_.vertices_mm.row(mold_.faces(f, 2)).transpose();
+      const double det = (b.x() - a.x()) * (cc.y() - a.y()) - (cc.x() - a.x()) * (b.y() - a.y());
+      if (det == 0.0) {
+        continue;
+      }
+      const double u = ((x - a.x()) * (cc.y() - a.y()) - (cc.x() - a.x()) * (y - a.y())) / det;
+      const double v = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / det;
+      constexpr double slack = 1e-9;
+      if (u < -slack || v < -slack || u + v > 1.0 + slack) {
+        continue;
+      }
+      best = std::max(best, a.z() + u * (b.z() - a.z()) + v * (cc.z() - a.z()));
+    }
+    return best;
+  }
+
  private:
   std::array<int, 4> cell_range(int f) const
   {
@@ -185,14 +215,10 @@ std::string format_position(const Eigen::Vector3d& p)
 
 int kind_order(const std::string& kind)
 {
-  static const char* const order[] = {"working_area", "draw_depth", "clamp_margin",
-                                      "undercut",     "shadowed",   "draft"};
-  for (int i = 0; i < 6; ++i) {
-    if (kind == order[i]) {
-      return i;
-    }
-  }
-  return 6;
+  static const std::array<std::string_view, 7> order = {
+      "working_area", "draw_depth", "clamp_margin", "undercut", "shadowed", "narrow_gap", "draft"};
+  const auto found = std::find(order.begin(), order.end(), kind);
+  return static_cast<int>(found - order.begin());
 }
 
 void add_fit_findings(const Mold& mold, const MachineProfile& machine, std::vector<FormabilityFinding>& out)
@@ -255,6 +281,132 @@ void add_fit_findings(const Mold& mold, const MachineProfile& machine, std::vect
   }
 }
 
+/// Gaps narrower than they are deep, seen from above: the mold's top height sampled on a grid, and along
+/// every row and column the "trapped" depth of each sample below the lower of the highest points on
+/// either side of it (the water a row would hold). A run of trapped samples is a gap of the run's width;
+/// when its deepest point is deeper than the run is wide, the sheet spanning it risks a web (between
+/// posts) or tearing (a narrow well). Runs of one sample are left out: below the grid's resolution.
+void add_gap_findings(const Mold& mold, const VerticalRayGrid& grid, std::vector<FormabilityFinding>& out)
+{
+  const Eigen::Vector2d low = mold.vertices_mm.leftCols<2>().colwise().minCoeff().transpose();
+  const Eigen::Vector2d high = mold.vertices_mm.leftCols<2>().colwise().maxCoeff().transpose();
+  const Eigen::Vector2d size = high - low;
+  const double cell = std::max(0.25, std::max(size.x(), size.y()) / 400.0);
+  const int nx = std::max(1, static_cast<int>(std::ceil(size.x() / cell)));
+  const int ny = std::max(1, static_cast<int>(std::ceil(size.y() / cell)));
+  // Off the half-cell centres by an odd fraction, so samples do not sit on a generated mold's grid lines.
+  const double jitter = 0.0618 * cell;
+  std::vector<double> height(static_cast<std::size_t>(nx) * ny);
+  auto at = [&](int i, int j) -> std::size_t { return static_cast<std::size_t>(j) * nx + i; };
+  auto x_of = [&](int i) { return low.x() + (i + 0.5) * cell + jitter; };
+  auto y_of = [&](int j) { return low.y() + (j + 0.5) * cell + jitter; };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      height[at(i, j)] = grid.top_height(x_of(i), y_of(j));
+    }
+  }
+  const double tolerance =
+      1e-3 * std::max(1.0, height.empty() ? 1.0 : *std::max_element(height.begin(), height.end()));
+  // Per sample: the worst gap through it (depth over width), its width and depth.
+  std::vector<double> ratio(height.size(), 0.0);
+  std::vector<double> gap_width(height.size(), 0.0);
+  std::vector<double> gap_depth(height.size(), 0.0);
+  auto scan = [&](int count, const std::function<std::size_t(int)>& index) {
+    std::vector<double> left(static_cast<std::size_t>(count));
+    std::vector<double> right(static_cast<std::size_t>(count));
+    double m = 0.0;
+    for (int k = 0; k < count; ++k) {
+      m = std::max(m, height[index(k)]);
+      left[static_cast<std::size_t>(k)] = m;
+    }
+    m = 0.0;
+    for (int k = count - 1; k >= 0; --k) {
+      m = std::max(m, height[index(k)]);
+      right[static_cast<std::size_t>(k)] = m;
+    }
+    for (int k = 0; k < count;) {
+      auto trapped = [&](int q) {
+        return std::min(left[static_cast<std::size_t>(q)], right[static_cast<std::size_t>(q)]) -
+               height[index(q)];
+      };
+      if (trapped(k) <= tolerance) {
+        ++k;
+        continue;
+      }
+      int end = k;
+      double depth = 0.0;
+      while (end < count && trapped(end) > tolerance) {
+        depth = std::max(depth, trapped(end));
+        ++end;
+      }
+      const double width = (end - k) * cell;
+      if (end - k >= 2 && depth > width) {
+        for (int q = k; q < end; ++q) {
+          const std::size_t c = index(q);
+          if (depth / width > ratio[c]) {
+            ratio[c] = depth / width;
+            gap_width[c] = width;
+            gap_depth[c] = depth;
+          }
+        }
+      }
+      k = end;
+    }
+  };
+  for (int j = 0; j < ny; ++j) {
+    scan(nx, [&](int k) { return at(k, j); });
+  }
+  for (int i = 0; i < nx; ++i) {
+    scan(ny, [&](int k) { return at(i, k); });
+  }
+  // Flagged samples joined by 4-neighbourhood: one finding per gap.
+  std::vector<char> seen(height.size(), 0);
+  for (int j0 = 0; j0 < ny; ++j0) {
+    for (int i0 = 0; i0 < nx; ++i0) {
+      if (ratio[at(i0, j0)] <= 0.0 || seen[at(i0, j0)] != 0) {
+        continue;
+      }
+      std::vector<std::pair<int, int>> stack = {{i0, j0}};
+      seen[at(i0, j0)] = 1;
+      std::size_t worst = at(i0, j0);
+      std::pair<int, int> worst_ij = {i0, j0};
+      int samples = 0;
+      while (!stack.empty()) {
+        const auto [i, j] = stack.back();
+        stack.pop_back();
+        ++samples;
+        if (ratio[at(i, j)] > ratio[worst]) {
+          worst = at(i, j);
+          worst_ij = {i, j};
+        }
+        const std::pair<int, int> next[] = {{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}};
+        for (const auto& [a, b] : next) {
+          if (a >= 0 && b >= 0 && a < nx && b < ny && ratio[at(a, b)] > 0.0 && seen[at(a, b)] == 0) {
+            seen[at(a, b)] = 1;
+            stack.emplace_back(a, b);
+          }
+        }
+      }
+      FormabilityFinding f;
+      f.kind = "narrow_gap";
+      f.severity = FindingSeverity::warning;
+      f.position_mm = Eigen::Vector3d(x_of(worst_ij.first), y_of(worst_ij.second), height[worst]);
+      f.position_model = mold.placement.to_model(f.position_mm);
+      f.measured = gap_width[worst];
+      f.threshold = gap_depth[worst];
+      f.unit = "mm";
+      f.rule = "a gap between parts or features must be at least as wide as it is deep";
+      f.area_mm2 = samples * cell * cell;
+      f.message = fmt::format(
+          "narrow_gap: {:.1f} mm wide and {:.1f} mm deep: web or thinning risk ({:.1f} mm2 seen from above, "
+          "at "
+          "model {})",
+          f.measured, f.threshold, f.area_mm2, format_position(f.position_model));
+      out.push_back(std::move(f));
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<FormabilityFinding> check_formability(const Mold& mold, const MachineProfile& machine)
@@ -314,6 +466,8 @@ std::vector<FormabilityFinding> check_formability(const Mold& mold, const Machin
       measured[f] = draft_deg;
     }
   }
+
+  add_gap_findings(mold, grid, findings);
 
   const std::vector<int> region = regions_by_rule(mold, rule);
   struct Region {

@@ -228,6 +228,65 @@ TEST(Formability, HundredThousandTrianglesInWellUnderASecond)
   EXPECT_TRUE(of_kind(findings, "shadowed").empty());
 }
 
+/// Two posts `post_height` tall standing on a 2 mm base, `slot` apart, 20 mm long in x and 8 mm deep in y:
+/// a U profile in x-z extruded along y. The loader orients it.
+Mold two_posts(double slot, double post_height)
+{
+  const double a = 10.0 - slot / 2.0;
+  const double b = 10.0 + slot / 2.0;
+  const double top = 2.0 + post_height;
+  const std::vector<std::pair<double, double>> loop = {{0, 0},  {a, 0},    {b, 0},   {20, 0},
+                                                       {20, 2}, {20, top}, {b, top}, {b, 2},
+                                                       {a, 2},  {a, top},  {0, top}, {0, 2}};
+  const int n = static_cast<int>(loop.size());
+  Positions3 v(2 * n, 3);
+  for (int k = 0; k < n; ++k) {
+    v.row(k) = Eigen::RowVector3d(loop[k].first, 0.0, loop[k].second);
+    v.row(n + k) = Eigen::RowVector3d(loop[k].first, 8.0, loop[k].second);
+  }
+  std::vector<Eigen::RowVector3i> faces;
+  for (int k = 0; k < n; ++k) {
+    const int l = (k + 1) % n;
+    faces.emplace_back(k, l, n + l);
+    faces.emplace_back(k, n + l, n + k);
+  }
+  // The caps as rectangles over the loop's points: base left, middle, right; post left, right.
+  const int rectangles[5][4] = {{0, 1, 8, 11}, {1, 2, 7, 8}, {2, 3, 4, 7}, {11, 8, 9, 10}, {7, 4, 5, 6}};
+  for (const auto& r : rectangles) {
+    faces.emplace_back(r[0], r[2], r[1]);
+    faces.emplace_back(r[0], r[3], r[2]);
+    faces.emplace_back(n + r[0], n + r[1], n + r[2]);
+    faces.emplace_back(n + r[0], n + r[2], n + r[3]);
+  }
+  Triangles f(static_cast<Eigen::Index>(faces.size()), 3);
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    f.row(static_cast<Eigen::Index>(i)) = faces[i];
+  }
+  return place_mold(std::move(v), std::move(f), MoldLoadOptions{}, paper_machine(), "two-posts");
+}
+
+TEST(Formability, TwoTallPostsCloseTogetherAreANarrowGap)
+{
+  const auto close = of_kind(check_formability(two_posts(3.0, 12.0), paper_machine()), "narrow_gap");
+  ASSERT_EQ(close.size(), 1u);
+  EXPECT_EQ(close[0]->severity, FindingSeverity::warning);
+  EXPECT_NEAR(close[0]->measured, 3.0, 0.3);     // the slot's width
+  EXPECT_NEAR(close[0]->threshold, 12.0, 1e-6);  // its depth
+  EXPECT_NEAR(close[0]->position_mm.x(), 0.0, 1.6);
+  EXPECT_NEAR(close[0]->position_mm.z(), 2.0, 1e-6);
+  // Far apart and low: no gap finding. Nor on the cone, the mushroom or a dented block.
+  EXPECT_TRUE(of_kind(check_formability(two_posts(10.0, 5.0), paper_machine()), "narrow_gap").empty());
+  EXPECT_TRUE(of_kind(check_formability(make_truncated_cone(), paper_machine()), "narrow_gap").empty());
+  EXPECT_TRUE(of_kind(check_formability(lathe({{5.0, 0.0}, {5.0, 10.0}, {15.0, 10.0}, {15.0, 15.0}}, 48),
+                                        paper_machine()),
+                      "narrow_gap")
+                  .empty());
+  EXPECT_TRUE(of_kind(check_formability(make_block_with_dents(30.0, 30.0, 10.0, {{0.0, 0.0, 6.0, 2.0}}),
+                                        paper_machine()),
+                      "narrow_gap")
+                  .empty());
+}
+
 TEST(Formability, MachineProfileReadsTheOptionalFormabilityObject)
 {
   const std::string base = R"({

@@ -29,7 +29,7 @@ constexpr std::array<base::EnumName<FindingSeverity>, 3> enum_names(FindingSever
 
 /// One finding: a rule the model breaks, where, and by how much.
 struct FormabilityFinding {
-  std::string kind;  ///< "working_area", "draw_depth", "clamp_margin", "undercut", "shadowed", "draft"
+  std::string kind;  ///< working_area, draw_depth, clamp_margin, undercut, shadowed, narrow_gap, draft
   FindingSeverity severity = FindingSeverity::note;
   Eigen::Vector3d position_model = Eigen::Vector3d::Zero();  ///< in the model file's own frame and units
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();     ///< machine frame (docs/architecture.md)
