@@ -13,28 +13,17 @@
 #include "thermoform/sim/profile_loader.hpp"
 
 #include "mesh/mold_loader.hpp"
+#include "support/sim_cli.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
+using CliRun = thermoform::sim::testing::CliRun;
 
 CliRun run(const std::string& args)
 {
-  const std::string cmd = std::string(THERMOFORM_BINARY_DIR) + "/sim/thermoform-sim " + args + " 2>&1";
-  CliRun r;
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  char buffer[4096];
-  while (pipe && std::fgets(buffer, sizeof buffer, pipe)) {
-    r.output += buffer;
-  }
-  const int status = pipe ? ::pclose(pipe) : -1;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return thermoform::sim::testing::run_sim_cli(args);
 }
 
 struct TempDir {

@@ -23,6 +23,7 @@
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
 #include "support/mold_test_meshes.hpp"
+#include "support/sim_cli.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -310,24 +311,11 @@ TEST(Formability, MachineProfileReadsTheOptionalFormabilityObject)
   }
 }
 
-struct Process {
-  int exit_code = -1;
-  std::string output;
-};
+using Process = testing::CliRun;
 
 Process run_cli(const std::string& arguments)
 {
-  const std::string command =
-      std::string(THERMOFORM_BINARY_DIR) + "/sim/thermoform-sim " + arguments + " 2>&1";
-  Process p;
-  FILE* pipe = popen(command.c_str(), "r");
-  char buffer[512];
-  while (fgets(buffer, sizeof buffer, pipe) != nullptr) {
-    p.output += buffer;
-  }
-  const int status = pclose(pipe);
-  p.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return p;
+  return testing::run_sim_cli(arguments);
 }
 
 TEST(FormabilityCli, CheckWritesTheJsonAndExitsByTheWorstFinding)

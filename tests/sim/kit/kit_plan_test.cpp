@@ -15,6 +15,7 @@
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
 #include "support/mold_test_meshes.hpp"
+#include "support/sim_cli.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -41,15 +42,9 @@ std::string read_file(const fs::path& path)
 
 int run_cli(const std::string& arguments, std::string& output)
 {
-  const std::string command =
-      std::string(THERMOFORM_BINARY_DIR) + "/sim/thermoform-sim " + arguments + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  char buffer[512];
-  while (fgets(buffer, sizeof buffer, pipe) != nullptr) {
-    output += buffer;
-  }
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const testing::CliRun run = testing::run_sim_cli(arguments);
+  output += run.output;
+  return run.exit_code;
 }
 
 struct KitPlan : ::testing::Test {
