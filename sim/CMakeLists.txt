@@ -19,7 +19,8 @@ set_source_files_properties(src/kit/kit_files.cpp PROPERTIES COMPILE_OPTIONS "-i
 add_library(thermoform_sim_internals INTERFACE)
 add_library(thermoform::sim_internals ALIAS thermoform_sim_internals)
 target_include_directories(thermoform_sim_internals INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(thermoform_sim_internals INTERFACE thermoform::sim fmt::fmt)
+# cairo: output/picture.hpp (the pictures' helpers) includes it, and the picture tests read PNGs back.
+target_link_libraries(thermoform_sim_internals INTERFACE thermoform::sim fmt::fmt PkgConfig::CAIRO)
 
 file(GLOB THERMOFORM_SIM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(thermoform-sim ${THERMOFORM_SIM_APP_SOURCES})

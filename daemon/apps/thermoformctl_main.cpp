@@ -81,6 +81,12 @@ void print_job(const Json& j)
       fmt::print("  {}: {}\n", key, value.is_string() ? value.get<std::string>() : value.dump());
     }
   }
+  if (j.contains("findings") && j["findings"].is_array() && !j["findings"].empty()) {
+    fmt::print("  formability findings:\n");
+    for (const auto& f : j["findings"]) {
+      fmt::print("    {:<8} {}\n", f.value("severity", ""), f.value("message", ""));
+    }
+  }
   if (j.contains("history")) {
     for (const auto& h : j["history"]) {
       fmt::print("  - {}{}\n", h["state"].get<std::string>(),
@@ -227,6 +233,9 @@ int main(int argc, char** argv)
   cancel->add_option("ID", id)->required();
   auto* form = app.add_subcommand("form", "start forming a planned job");
   form->add_option("ID", id)->required();
+  bool acknowledge_warnings = false;
+  form->add_flag("--acknowledge-warnings", acknowledge_warnings,
+                 "form although the plan warns of webs, thin sheet or unvented pockets (see show)");
   auto* confirm = app.add_subcommand("confirm", "answer an operator prompt (sheet_loaded, removed)");
   confirm->add_option("ID", id)->required();
   confirm->add_option("STEP", step)->required();
@@ -290,7 +299,7 @@ int main(int argc, char** argv)
       return show_result(r, [&] { fmt::print("job {} cancelled\n", id); });
     }
     if (form->parsed()) {
-      auto r = client.call("job.form", {{"id", id}});
+      auto r = client.call("job.form", {{"id", id}, {"acknowledge_warnings", acknowledge_warnings}});
       return show_result(r, [&] {
         fmt::print("job {} forming: heat {:.0f} s, transfer within {:.0f} s, vacuum {:.0f} s\n", id,
                    r["heat_seconds"].get<double>(), r["transfer_limit_seconds"].get<double>(),

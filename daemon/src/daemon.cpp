@@ -4,9 +4,12 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <asio/post.hpp>
 #include <cmath>
 #include <future>
+#include <string_view>
 
 #include "thermoform/daemon_core/version.hpp"
 
@@ -22,6 +25,21 @@ std::int64_t unix_ms_now()
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())
       .count();
+}
+
+/// The plan's warnings a forming spends a sheet on (docs/formability.md): job.form needs them
+/// acknowledged. Other warnings (draft, colour) do not stop a forming.
+Json sheet_wasting_findings(const Json& findings)
+{
+  static constexpr std::array<std::string_view, 3> kinds = {"web", "thin_sheet", "unvented_pocket"};
+  Json out = Json::array();
+  for (const Json& f : findings) {
+    const std::string kind = f.value("kind", "");
+    if (f.value("severity", "") == "warning" && std::find(kinds.begin(), kinds.end(), kind) != kinds.end()) {
+      out.push_back(f);
+    }
+  }
+  return out;
 }
 }  // namespace
 
@@ -310,6 +328,7 @@ Json Daemon::job_json(const JobRecord& job, bool with_history) const
            {"material_hash", job.material_hash},
            {"plan_dir", job.plan_dir},
            {"outputs", job.plan_result},
+           {"findings", job.findings},
            {"created_unix_ms", job.created_unix_ms},
            {"updated_unix_ms", job.updated_unix_ms}};
   if (with_history) {
@@ -425,7 +444,7 @@ void Daemon::planning_loop()
       asio::post(io_, [this, id, outcome, out_dir] {
         auto current = store_->get(id);
         if (current && current->state == JobState::planning) {
-          store_->set_plan(id, outcome.material_hash, out_dir.string(), outcome.outputs);
+          store_->set_plan(id, outcome.material_hash, out_dir.string(), outcome.outputs, outcome.findings);
           set_job_state(id, JobState::planned);
         }
       });
@@ -443,7 +462,7 @@ void Daemon::planning_loop()
   }
 }
 
-Json Daemon::job_form(ClientSession& session, const std::string& id)
+Json Daemon::job_form(ClientSession& session, const std::string& id, bool acknowledge_warnings)
 {
   auto job = store_->get(id);
   if (!job) {
@@ -452,6 +471,16 @@ Json Daemon::job_form(ClientSession& session, const std::string& id)
   if (job->state != JobState::planned) {
     throw RpcError(ErrorCode::invalid_state, fmt::format("job {} is {}: only a planned job can be formed", id,
                                                          base::name_of(job->state)));
+  }
+  if (!acknowledge_warnings) {
+    const Json wasteful = sheet_wasting_findings(job->findings);
+    if (!wasteful.empty()) {
+      throw RpcError(ErrorCode::unacknowledged_findings,
+                     fmt::format("job {}: the plan warns of {} finding(s) that waste a sheet, first: {}; "
+                                 "form with acknowledge_warnings to go ahead",
+                                 id, wasteful.size(), wasteful.front().value("message", "")),
+                     Json{{"findings", wasteful}});
+    }
   }
   MaterialInfo material;
   try {

@@ -44,7 +44,7 @@ const std::vector<Daemon::Method>& Daemon::methods()
        &Daemon::on_job_cancel},
       {"job.form",
        "starts forming a planned job after the preflight",
-       {{"id", JsonType::string, true}},
+       {{"id", JsonType::string, true}, {"acknowledge_warnings", JsonType::boolean, false}},
        &Daemon::on_job_form},
       {"operator.confirm",
        "the operator confirms a step of the forming job",
@@ -157,7 +157,8 @@ Json Daemon::on_job_cancel(ClientSession& session, ObjectReader& params)
 
 Json Daemon::on_job_form(ClientSession& session, ObjectReader& params)
 {
-  return job_form(session, params.string("id"));
+  const auto id = params.string("id");
+  return job_form(session, id, params.boolean_or("acknowledge_warnings", false));
 }
 
 Json Daemon::on_operator_confirm(ClientSession& session, ObjectReader& params)

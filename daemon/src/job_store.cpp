@@ -86,7 +86,8 @@ class Statement {
 };
 
 constexpr const char* job_columns =
-    "id, spec, state, reason, material_hash, plan_dir, plan_result, progress, created_ms, updated_ms";
+    "id, spec, state, reason, material_hash, plan_dir, plan_result, progress, created_ms, updated_ms, "
+    "findings";
 
 JobRecord read_job(const Statement& s)
 {
@@ -101,6 +102,7 @@ JobRecord read_job(const Statement& s)
   r.progress = s.real(7);
   r.created_unix_ms = s.integer(8);
   r.updated_unix_ms = s.integer(9);
+  r.findings = nlohmann::json::parse(s.text(10));
   return r;
 }
 
@@ -125,6 +127,10 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path.string())
       " material_hash TEXT NOT NULL DEFAULT '', plan_dir TEXT NOT NULL DEFAULT '',"
       " plan_result TEXT NOT NULL DEFAULT '{}', progress REAL NOT NULL DEFAULT 0,"
       " created_ms INTEGER NOT NULL, updated_ms INTEGER NOT NULL)");
+  // Stores made before the findings column get it, empty for their jobs.
+  if (!has_column("jobs", "findings")) {
+    exec("ALTER TABLE jobs ADD COLUMN findings TEXT NOT NULL DEFAULT '[]'");
+  }
   exec(
       "CREATE TABLE IF NOT EXISTS job_history (seq INTEGER PRIMARY KEY AUTOINCREMENT,"
       " job_id TEXT NOT NULL REFERENCES jobs(id), state TEXT NOT NULL, reason TEXT NOT NULL,"
@@ -137,6 +143,14 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path.string())
 JobStore::~JobStore()
 {
   sqlite3_close(db_);
+}
+
+bool JobStore::has_column(const char* table, const char* column) const
+{
+  Statement s(db_, path_,
+              fmt::format("SELECT 1 FROM pragma_table_info('{}') WHERE name = ?1", table).c_str());
+  s.bind(1, std::string(column));
+  return s.step();
 }
 
 void JobStore::exec(const char* sql)
@@ -197,13 +211,19 @@ void JobStore::set_state(const std::string& id, JobState state, const std::strin
 }
 
 void JobStore::set_plan(const std::string& id, const std::string& material_hash, const std::string& plan_dir,
-                        const nlohmann::json& result)
+                        const nlohmann::json& result, const nlohmann::json& findings)
 {
   Statement s(
       db_, path_,
-      "UPDATE jobs SET material_hash = ?2, plan_dir = ?3, plan_result = ?4, progress = 1, updated_ms = ?5"
-      " WHERE id = ?1");
-  s.bind(1, id).bind(2, material_hash).bind(3, plan_dir).bind(4, result.dump()).bind(5, unix_ms_now()).step();
+      "UPDATE jobs SET material_hash = ?2, plan_dir = ?3, plan_result = ?4, progress = 1, updated_ms = ?5,"
+      " findings = ?6 WHERE id = ?1");
+  s.bind(1, id)
+      .bind(2, material_hash)
+      .bind(3, plan_dir)
+      .bind(4, result.dump())
+      .bind(5, unix_ms_now())
+      .bind(6, findings.dump())
+      .step();
 }
 
 void JobStore::set_progress(const std::string& id, double progress)

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/formability.hpp"
 #include "thermoform/sim/plan.hpp"
 #include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profile_loader.hpp"
@@ -65,13 +66,16 @@ PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path& 
   outcome.outputs["formed_sheet"] = report.sheet_path.string();
   // The plan's report is its summary; the rest are what the user takes to the printers.
   outcome.outputs["report"] = report.summary_path.string();
+  outcome.outputs["formability"] = report.formability_path.string();
+  outcome.findings = nlohmann::json::parse(
+      sim::formability_json(report.mold, report.machine, report.formability))["findings"];
   for (const auto& [key, name] :
        {std::pair{"pattern_pdf", "pattern.pdf"}, std::pair{"pattern_png", "pattern.png"},
         std::pair{"vented_model", "vented_model.stl"}, std::pair{"vents", "vents.json"},
         std::pair{"air_pockets", "air_pockets.json"}, std::pair{"stretch_map", "stretch_map.png"},
-        std::pair{"vents_preview", "vents_preview.png"}, std::pair{"kit_3mf", "kit/kit.3mf"},
-        std::pair{"kit_plate", "kit/plate.stl"}, std::pair{"kit_spacer", "kit/spacer.stl"},
-        std::pair{"kit_assembly", "kit/assembly.png"}}) {
+        std::pair{"vents_preview", "vents_preview.png"}, std::pair{"formability_png", "formability.png"},
+        std::pair{"kit_3mf", "kit/kit.3mf"}, std::pair{"kit_plate", "kit/plate.stl"},
+        std::pair{"kit_spacer", "kit/spacer.stl"}, std::pair{"kit_assembly", "kit/assembly.png"}}) {
     if (std::filesystem::exists(out_dir / name)) {
       outcome.outputs[key] = (out_dir / name).string();
     }

@@ -6,7 +6,9 @@ file(GLOB slow_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_slow_test.c
 file(GLOB support CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 set(unit_tests ${all_tests})
 list(REMOVE_ITEM unit_tests ${hil_tests} ${slow_tests})
-thermoform_add_test(test_daemon_unit LABEL unit SOURCES ${unit_tests} ${support} LIBS thermoform::daemon_core)
+# SQLite: the store test writes a store of an older schema itself.
+thermoform_add_test(test_daemon_unit LABEL unit SOURCES ${unit_tests} ${support}
+  LIBS thermoform::daemon_core SQLite::SQLite3)
 # The systemd verify test copies the built daemon.
 add_dependencies(test_daemon_unit thermoformd)
 if(hil_tests)

@@ -213,6 +213,53 @@ TEST(DaemonApi, FormingRefusesAChangedMaterialProfile)
   EXPECT_EQ(c->call("job.get", {{"id", id}})["state"], "planned");
 }
 
+TEST(DaemonApi, FormingAPlanThatWastesASheetNeedsTheWarningsAcknowledged)
+{
+  DaemonFixture f(test_name());
+  {
+    std::lock_guard lock(f.planner.mutex);
+    f.planner.findings = Json::array(
+        {{{"kind", "draft"}, {"severity", "warning"}, {"message", "draft: wall with 0.0 deg draft"}},
+         {{"kind", "web"}, {"severity", "warning"}, {"message", "web: 2.0 mm2 of sheet gathers"}},
+         {{"kind", "unreached"}, {"severity", "note"}, {"message", "unreached: 1.5 mm2"}}});
+  }
+  f.start();
+  auto c = f.client();
+  const std::string id = c->call("job.submit", {{"job", f.job_object()}, {"base_dir", f.dir.string()}})["id"];
+  ASSERT_TRUE(f.wait_state(*c, id, "planned"));
+  // The findings are stored with the job and listed by job.get.
+  const Json job = c->call("job.get", {{"id", id}});
+  ASSERT_EQ(job["findings"].size(), 3u);
+  EXPECT_EQ(job["findings"][1]["kind"], "web");
+
+  std::string message;
+  EXPECT_EQ(call_error(*c, "job.form", {{"id", id}}, &message), -32010);
+  EXPECT_NE(message.find("web: 2.0 mm2"), std::string::npos) << message;  // the one that wastes a sheet
+  EXPECT_EQ(message.find("draft"), std::string::npos)
+      << "a draft warning does not stop a forming: " << message;
+  EXPECT_EQ(c->call("job.get", {{"id", id}})["state"], "planned");
+  EXPECT_EQ(call_error(*c, "job.form", {{"id", id}, {"acknowledge_warnings", "yes"}}), -32602) << "a boolean";
+  EXPECT_EQ(c->call("job.form", {{"id", id}, {"acknowledge_warnings", true}})["state"], "forming");
+  (void)c->call("job.cancel", {{"id", id}});
+}
+
+TEST(DaemonApi, FormingAPlanWithOnlyOtherWarningsNeedsNoAcknowledgement)
+{
+  DaemonFixture f(test_name());
+  {
+    std::lock_guard lock(f.planner.mutex);
+    f.planner.findings =
+        Json::array({{{"kind", "draft"}, {"severity", "warning"}, {"message", "draft"}},
+                     {{"kind", "thin_sheet"}, {"severity", "note"}, {"message", "a note only"}}});
+  }
+  f.start();
+  auto c = f.client();
+  const std::string id = c->call("job.submit", {{"job", f.job_object()}, {"base_dir", f.dir.string()}})["id"];
+  ASSERT_TRUE(f.wait_state(*c, id, "planned"));
+  EXPECT_EQ(c->call("job.form", {{"id", id}})["state"], "forming");
+  (void)c->call("job.cancel", {{"id", id}});
+}
+
 TEST(DaemonApi, SubmitRejectsBadJobsNamingTheField)
 {
   DaemonFixture f(test_name());

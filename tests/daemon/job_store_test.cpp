@@ -1,5 +1,6 @@
 #include "thermoform/daemon_core/job_store.hpp"
 
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -62,6 +63,43 @@ TEST_F(Store, JobsHistoryAndAuditSurviveReopening)
   EXPECT_FALSE(audit[1].on);
   EXPECT_EQ(store.create(spec()).id, "j3") << "ids are never reused";
   EXPECT_FALSE(store.get("j99"));
+}
+
+TEST_F(Store, FindingsAreStoredWithThePlanAndOlderStoresGainTheColumn)
+{
+  {
+    JobStore store(dir / "jobs.db");
+    auto a = store.create(spec());
+    store.set_plan(a.id, "abc123", "/out/j1", nlohmann::json::object(),
+                   nlohmann::json::array({{{"kind", "web"}, {"severity", "warning"}}}));
+  }
+  JobStore store(dir / "jobs.db");
+  const auto job = store.get("j1");
+  ASSERT_TRUE(job);
+  ASSERT_EQ(job->findings.size(), 1U);
+  EXPECT_EQ(job->findings[0]["kind"], "web");
+
+  // A store written before findings were kept: its jobs table has no such column.
+  const auto old_path = dir / "old.db";
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(old_path.c_str(), &db), SQLITE_OK);
+  const char* old_schema =
+      "CREATE TABLE jobs (seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT UNIQUE NOT NULL,"
+      " spec TEXT NOT NULL, state TEXT NOT NULL, reason TEXT NOT NULL DEFAULT '',"
+      " material_hash TEXT NOT NULL DEFAULT '', plan_dir TEXT NOT NULL DEFAULT '',"
+      " plan_result TEXT NOT NULL DEFAULT '{}', progress REAL NOT NULL DEFAULT 0,"
+      " created_ms INTEGER NOT NULL, updated_ms INTEGER NOT NULL);";
+  ASSERT_EQ(sqlite3_exec(db, old_schema, nullptr, nullptr, nullptr), SQLITE_OK);
+  const std::string insert = "INSERT INTO jobs (id, spec, state, created_ms, updated_ms) VALUES ('j1', '" +
+                             thermoform::protocol::to_json(spec()).dump() + "', 'planned', 1, 1);";
+  ASSERT_EQ(sqlite3_exec(db, insert.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  JobStore upgraded(old_path);
+  const auto old_job = upgraded.get("j1");
+  ASSERT_TRUE(old_job);
+  EXPECT_EQ(old_job->state, JobState::planned);
+  EXPECT_TRUE(old_job->findings.is_array());
+  EXPECT_TRUE(old_job->findings.empty());
 }
 
 TEST_F(Store, RecoveryInterruptsFormingKeepsPlannedAndRequeuesPlanning)

@@ -12,6 +12,8 @@
 #include "thermoform/sim/calibration.hpp"
 #include "thermoform/sim/errors.hpp"
 
+#include "output/picture.hpp"
+
 namespace thermoform::sim {
 namespace {
 
@@ -154,15 +156,7 @@ void write_error_map_png(const CalibrationResult& result, const std::filesystem:
   cairo_show_text(cr, "(log)");
 
   cairo_destroy(cr);
-  const std::filesystem::path tmp = file.string() + ".tmp";
-  const cairo_status_t status = cairo_surface_write_to_png(surface, tmp.c_str());
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) {
-    std::filesystem::remove(tmp);
-    throw InputError(
-        fmt::format("{}: cannot write the error map: {}", file.string(), cairo_status_to_string(status)));
-  }
-  std::filesystem::rename(tmp, file);
+  detail::write_png(surface, file);
 }
 
 }  // namespace thermoform::sim

@@ -12,6 +12,7 @@
 #include "thermoform/sim/formability.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
+#include "formability/formability_picture.hpp"
 #include "mesh/mold_loader.hpp"
 #include "output/output_file.hpp"
 
@@ -61,7 +62,8 @@ std::string formability_json(const Mold& mold, const MachineProfile& machine,
                                {{"working_area_mm", {machine.working_area_x_mm, machine.working_area_y_mm}},
                                 {"max_draw_depth_mm", machine.max_draw_depth_mm},
                                 {"clamp_margin_mm", machine.formability.clamp_margin_mm},
-                                {"min_draft_deg", machine.formability.min_draft_deg}}},
+                                {"min_draft_deg", machine.formability.min_draft_deg},
+                                {"min_thickness_fraction", machine.formability.min_thickness_fraction}}},
                               {"counts", counts},
                               {"findings", list}};
   return doc.dump(2) + "\n";
@@ -95,6 +97,8 @@ CheckReport run_check(const CheckRequest& request)
   report.json_path = request.out_dir / "formability.json";
   try {
     detail::write_text_file(report.json_path, formability_json(mold, report.machine, report.findings));
+    report.png_path = request.out_dir / "formability.png";
+    write_formability_png(report.png_path, mold, report.findings, request.model_path.filename().string());
   } catch (const std::runtime_error& e) {
     throw InputError(e.what());
   }

@@ -19,20 +19,21 @@
 
 #include "thermoform/sim/formability.hpp"
 
+#include "formability/face_rules.hpp"
+
 namespace thermoform::sim {
+
+using formability::edge_connected_regions;
+using formability::FaceGeometry;
+using formability::FaceRule;
+using formability::FaceRules;
+using formability::format_position;
+using formability::sort_findings;
 
 namespace {
 
 /// Regions smaller than this are notes, not warnings: tessellation slivers rather than a feature.
 constexpr double min_warning_area_mm2 = 1.0;
-
-enum class FaceRule : std::uint8_t { none, undercut, shadowed, draft };
-
-struct FaceGeometry {
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
-  double area_mm2 = 0.0;
-};
 
 /// Faces bucketed by their x-y bounding box on a uniform grid, for vertical rays.
 class VerticalRayGrid {
@@ -164,62 +165,6 @@ class VerticalRayGrid {
   std::vector<int> start_;
   std::vector<int> entries_;
 };
-
-int find_root(std::vector<int>& parent, int f)
-{
-  while (parent[static_cast<std::size_t>(f)] != f) {
-    parent[static_cast<std::size_t>(f)] =
-        parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(f)])];
-    f = parent[static_cast<std::size_t>(f)];
-  }
-  return f;
-}
-
-/// Joins edge-adjacent faces that break the same rule.
-std::vector<int> regions_by_rule(const Mold& mold, const std::vector<FaceRule>& rule)
-{
-  const auto n = static_cast<int>(mold.faces.rows());
-  std::vector<int> parent(static_cast<std::size_t>(n));
-  std::iota(parent.begin(), parent.end(), 0);
-  std::vector<std::pair<std::uint64_t, int>> edges;
-  edges.reserve(static_cast<std::size_t>(3 * n));
-  for (int f = 0; f < n; ++f) {
-    if (rule[static_cast<std::size_t>(f)] == FaceRule::none) {
-      continue;
-    }
-    for (int k = 0; k < 3; ++k) {
-      const auto a = static_cast<std::uint32_t>(mold.faces(f, k));
-      const auto b = static_cast<std::uint32_t>(mold.faces(f, (k + 1) % 3));
-      edges.emplace_back((static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b), f);
-    }
-  }
-  std::sort(edges.begin(), edges.end());
-  for (std::size_t e = 1; e < edges.size(); ++e) {
-    const int f = edges[e - 1].second;
-    const int g = edges[e].second;
-    if (edges[e - 1].first == edges[e].first &&
-        rule[static_cast<std::size_t>(f)] == rule[static_cast<std::size_t>(g)]) {
-      parent[static_cast<std::size_t>(find_root(parent, f))] = find_root(parent, g);
-    }
-  }
-  for (int f = 0; f < n; ++f) {
-    parent[static_cast<std::size_t>(f)] = find_root(parent, f);
-  }
-  return parent;
-}
-
-std::string format_position(const Eigen::Vector3d& p)
-{
-  return fmt::format("({:.1f}, {:.1f}, {:.1f})", p.x(), p.y(), p.z());
-}
-
-int kind_order(const std::string& kind)
-{
-  static const std::array<std::string_view, 7> order = {
-      "working_area", "draw_depth", "clamp_margin", "undercut", "shadowed", "narrow_gap", "draft"};
-  const auto found = std::find(order.begin(), order.end(), kind);
-  return static_cast<int>(found - order.begin());
-}
 
 void add_fit_findings(const Mold& mold, const MachineProfile& machine, std::vector<FormabilityFinding>& out)
 {
@@ -409,17 +354,99 @@ void add_gap_findings(const Mold& mold, const VerticalRayGrid& grid, std::vector
 
 }  // namespace
 
-std::vector<FormabilityFinding> check_formability(const Mold& mold, const MachineProfile& machine)
-{
-  std::vector<FormabilityFinding> findings;
-  add_fit_findings(mold, machine, findings);
+namespace formability {
 
-  const auto n = static_cast<std::size_t>(mold.faces.rows());
+namespace {
+
+int find_root(std::vector<int>& parent, int f)
+{
+  while (parent[static_cast<std::size_t>(f)] != f) {
+    parent[static_cast<std::size_t>(f)] =
+        parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(f)])];
+    f = parent[static_cast<std::size_t>(f)];
+  }
+  return f;
+}
+
+/// Geometric rules first (fit, then reach, then draft), then what the simulation shows (the sheet,
+/// then the air, then the colour).
+int kind_order(const std::string& kind)
+{
+  static const std::array<std::string_view, 12> order = {
+      "working_area", "draw_depth", "clamp_margin",    "undercut",
+      "shadowed",     "narrow_gap", "draft",           "thin_sheet",
+      "web",          "unreached",  "unvented_pocket", "stretch_beyond_compensation"};
+  const auto found = std::find(order.begin(), order.end(), kind);
+  return static_cast<int>(found - order.begin());
+}
+
+}  // namespace
+
+std::vector<int> edge_connected_regions(const Triangles& triangles, const std::vector<std::uint8_t>& label)
+{
+  const auto n = static_cast<int>(triangles.rows());
+  std::vector<int> parent(static_cast<std::size_t>(n));
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<std::pair<std::uint64_t, int>> edges;
+  edges.reserve(static_cast<std::size_t>(3 * n));
+  for (int f = 0; f < n; ++f) {
+    if (label[static_cast<std::size_t>(f)] == 0) {
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const auto a = static_cast<std::uint32_t>(triangles(f, k));
+      const auto b = static_cast<std::uint32_t>(triangles(f, (k + 1) % 3));
+      edges.emplace_back((static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b), f);
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  for (std::size_t e = 1; e < edges.size(); ++e) {
+    const int f = edges[e - 1].second;
+    const int g = edges[e].second;
+    if (edges[e - 1].first == edges[e].first &&
+        label[static_cast<std::size_t>(f)] == label[static_cast<std::size_t>(g)]) {
+      parent[static_cast<std::size_t>(find_root(parent, f))] = find_root(parent, g);
+    }
+  }
+  for (int f = 0; f < n; ++f) {
+    parent[static_cast<std::size_t>(f)] = find_root(parent, f);
+  }
+  return parent;
+}
+
+std::string format_position(const Eigen::Vector3d& p)
+{
+  return fmt::format("({:.1f}, {:.1f}, {:.1f})", p.x(), p.y(), p.z());
+}
+
+void sort_findings(std::vector<FormabilityFinding>& findings)
+{
+  std::stable_sort(findings.begin(), findings.end(),
+                   [](const FormabilityFinding& a, const FormabilityFinding& b) {
+                     if (a.severity != b.severity) {
+                       return a.severity < b.severity;
+                     }
+                     if (kind_order(a.kind) != kind_order(b.kind)) {
+                       return kind_order(a.kind) < kind_order(b.kind);
+                     }
+                     return a.area_mm2 > b.area_mm2;
+                   });
+}
+
+}  // namespace formability
+
+namespace {
+
+double bed_tolerance_of(const Mold& mold)
+{
   const double scale =
       std::max(1.0, (mold.vertices_mm.colwise().maxCoeff() - mold.vertices_mm.colwise().minCoeff()).norm());
-  const double bed_tolerance = 1e-6 * scale;
-  // A face counts as facing down only beyond rounding: a vertical wall's normal may have n_z = -1e-17.
-  const double vertical_tolerance = 1e-9;
+  return 1e-6 * scale;
+}
+
+std::vector<FaceGeometry> face_geometry(const Mold& mold)
+{
+  const auto n = static_cast<std::size_t>(mold.faces.rows());
   std::vector<FaceGeometry> faces(n);
   for (std::size_t f = 0; f < n; ++f) {
     const Eigen::Vector3d a = mold.vertices_mm.row(mold.faces(static_cast<Eigen::Index>(f), 0)).transpose();
@@ -432,8 +459,17 @@ std::vector<FormabilityFinding> check_formability(const Mold& mold, const Machin
       faces[f].normal = cross.normalized();
     }
   }
+  return faces;
+}
 
-  const VerticalRayGrid grid(mold, faces);
+/// classify_mold_faces() with the faces' geometry and ray grid made by the caller, who uses them again.
+FaceRules classify_faces(const Mold& mold, const MachineProfile& machine, std::vector<FaceGeometry> faces,
+                         const VerticalRayGrid& grid)
+{
+  const auto n = faces.size();
+  const double bed_tolerance = bed_tolerance_of(mold);
+  // A face counts as facing down only beyond rounding: a vertical wall's normal may have n_z = -1e-17.
+  const double vertical_tolerance = 1e-9;
   const double min_draft = machine.formability.min_draft_deg;
   std::vector<FaceRule> rule(n, FaceRule::none);
   std::vector<double> measured(n, 0.0);
@@ -467,9 +503,37 @@ std::vector<FormabilityFinding> check_formability(const Mold& mold, const Machin
     }
   }
 
+  return FaceRules{std::move(faces), std::move(rule), std::move(measured)};
+}
+
+}  // namespace
+
+FaceRules formability::classify_mold_faces(const Mold& mold, const MachineProfile& machine)
+{
+  std::vector<FaceGeometry> faces = face_geometry(mold);
+  const VerticalRayGrid grid(mold, faces);
+  return classify_faces(mold, machine, std::move(faces), grid);
+}
+
+std::vector<FormabilityFinding> check_formability(const Mold& mold, const MachineProfile& machine)
+{
+  std::vector<FormabilityFinding> findings;
+  add_fit_findings(mold, machine, findings);
+
+  std::vector<FaceGeometry> geometry = face_geometry(mold);
+  const VerticalRayGrid grid(mold, geometry);
+  const FaceRules classified = classify_faces(mold, machine, std::move(geometry), grid);
+  const std::vector<FaceGeometry>& faces = classified.faces;
+  const std::vector<FaceRule>& rule = classified.rule;
+  const std::vector<double>& measured = classified.measured;
+  const auto n = faces.size();
+  const double min_draft = machine.formability.min_draft_deg;
   add_gap_findings(mold, grid, findings);
 
-  const std::vector<int> region = regions_by_rule(mold, rule);
+  std::vector<std::uint8_t> label(n);
+  std::transform(rule.begin(), rule.end(), label.begin(),
+                 [](FaceRule r) { return static_cast<std::uint8_t>(r); });
+  const std::vector<int> region = edge_connected_regions(mold.faces, label);
   struct Region {
     FaceRule rule = FaceRule::none;
     int faces = 0;
@@ -538,16 +602,7 @@ std::vector<FormabilityFinding> check_formability(const Mold& mold, const Machin
     }
     findings.push_back(std::move(f));
   }
-  std::stable_sort(findings.begin(), findings.end(),
-                   [](const FormabilityFinding& a, const FormabilityFinding& b) {
-                     if (a.severity != b.severity) {
-                       return a.severity < b.severity;
-                     }
-                     if (kind_order(a.kind) != kind_order(b.kind)) {
-                       return kind_order(a.kind) < kind_order(b.kind);
-                     }
-                     return a.area_mm2 > b.area_mm2;
-                   });
+  sort_findings(findings);
   return findings;
 }
 

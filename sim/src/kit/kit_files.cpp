@@ -15,6 +15,7 @@
 #include "kit/kit.hpp"
 #include "mesh/mold_loader.hpp"
 #include "output/output_file.hpp"
+#include "output/picture.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -297,13 +298,7 @@ void write_assembly_png(const std::filesystem::path& path, const Kit& kit, const
   cairo_move_to(cr, kMargin + bar_mm * px_per_mm + 8, bar_y + 4);
   cairo_show_text(cr, fmt::format("{:g} mm", bar_mm).c_str());
   cairo_destroy(cr);
-  detail::PendingFile pending(path.string());
-  const cairo_status_t status = cairo_surface_write_to_png(surface, pending.temp_path().c_str());
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) {
-    throw InputError(fmt::format("{}: cannot write ({})", path.string(), cairo_status_to_string(status)));
-  }
-  pending.commit();
+  detail::write_png(surface, path);
 }
 
 void write_kit_files(const std::filesystem::path& kit_dir, const Kit& kit, const MachineProfile& machine,

@@ -14,6 +14,8 @@
 #include "thermoform/sim/profile_loader.hpp"
 #include "thermoform/sim/version.hpp"
 
+#include "formability/face_rules.hpp"
+#include "formability/formability_picture.hpp"
 #include "mesh/mold_loader.hpp"
 #include "mesh/sheet_mesher.hpp"
 #include "output/output_file.hpp"
@@ -152,6 +154,12 @@ std::string summary_json(const PlanReport& report, bool with_timings)
                       {"min_thickness_mm", r.min_thickness_mm},
                       {"converged", r.converged},
                       {"warnings", report.warnings}};
+  nlohmann::json counts = {{"error", 0}, {"warning", 0}, {"note", 0}};
+  for (const FormabilityFinding& f : report.formability) {
+    const std::string severity(base::name_of(f.severity));
+    counts[severity] = counts[severity].get<int>() + 1;
+  }
+  j["formability"] = counts;
   if (report.post_forming) {
     j.update(post_forming_summary_json(*report.post_forming, with_timings));
   }
@@ -208,6 +216,8 @@ void write_formability_json(PlanReport& report)
   try {
     detail::write_text_file(report.formability_path,
                             formability_json(report.mold, report.machine, report.formability));
+    write_formability_png(dir / "formability.png", report.mold, report.formability,
+                          report.request.model_path.filename().string());
   } catch (const std::runtime_error& e) {
     throw InputError(e.what());
   }
@@ -232,12 +242,16 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
     throw InputError(tmp.string() + ": cannot create (" + ec.message() + ")");
   }
   try {
-    detail::write_text_file(tmp / "formability.json",
-                            formability_json(report.mold, report.machine, report.formability));
     write_formed_sheet_ply(result.formed, tmp / "sheet_formed.ply");
     report.stage_times.push_back({"write", seconds_since(started)});
     PostFormingResult post = pipeline.write_post_forming(tmp, result);
     report.warnings.insert(report.warnings.end(), post.warnings.begin(), post.warnings.end());
+    report.formability.insert(report.formability.end(), post.findings.begin(), post.findings.end());
+    formability::sort_findings(report.formability);
+    detail::write_text_file(tmp / "formability.json",
+                            formability_json(report.mold, report.machine, report.formability));
+    write_formability_png(tmp / "formability.png", report.mold, report.formability,
+                          report.request.model_path.filename().string());
     report.post_forming = std::move(post);  // the summary; the forest and vents end with their files
     {
       std::ofstream out(tmp / "summary.json", std::ios::binary);

@@ -9,6 +9,7 @@
 #include "thermoform/sim/errors.hpp"
 
 #include "distance/mold_distance.hpp"
+#include "formability/simulation_findings.hpp"
 #include "kit/kit.hpp"
 #include "mesh/mold_loader.hpp"
 #include "pattern/pattern_output.hpp"
@@ -163,6 +164,9 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
     r.warnings.push_back(fmt::format("the stretched regions need {} print passes (pattern_pass_1..{}.tiff)",
                                      pattern.passes, pattern.passes));
   }
+  r.findings = simulation_findings({mold, target, formed, machine, material, &r.forest, &r.vent_plan,
+                                    &pattern, options_.pattern.max_passes});
+  r.findings_seconds = watch.lap();
   const auto png = dir / "pattern.png";
   write_pattern_png(png.string(), pattern);
   r.files.push_back(png.string());
@@ -200,11 +204,9 @@ nlohmann::json post_forming_summary_json(const PostFormingSummary& r, bool with_
     j["kit"] = kit_summary_json(*r.kit);
   }
   if (with_timings) {
-    j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},
-                          {"vents", r.vents_seconds},
-                          {"vented_model", r.vented_model_seconds},
-                          {"pattern", r.pattern_seconds},
-                          {"pattern_outputs", r.outputs_seconds}};
+    j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},       {"vents", r.vents_seconds},
+                          {"vented_model", r.vented_model_seconds}, {"pattern", r.pattern_seconds},
+                          {"pattern_outputs", r.outputs_seconds},   {"formability", r.findings_seconds}};
     if (r.kit) {
       j["stage_seconds"]["kit"] = r.kit_seconds;
     }

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/sim/formability.hpp"
 #include "thermoform/sim/geometry.hpp"
 #include "thermoform/sim/plan.hpp"
 #include "thermoform/sim/profiles.hpp"
@@ -36,6 +37,7 @@ struct PostFormingOptions {
 struct PostFormingResult : PostFormingSummary {
   AirPocketForest forest;
   VentPlan vent_plan;
+  std::vector<FormabilityFinding> findings;  ///< the simulation's (simulation_findings())
 };
 
 /// Attach observer() to the simulation before it runs, then call write().

@@ -165,7 +165,8 @@ void parse_machine_kit(base::ObjectReader& r, MachineProfile& machine)
 }
 
 /// The optional "formability" object (docs/formability.md). Absent: FormabilityRules' defaults, so older
-/// profiles read unchanged and keep their hash. Present: every key is required.
+/// profiles read unchanged and keep their hash. Present: the geometric rules' keys are required,
+/// min_thickness_fraction (the simulation's rule) is optional.
 void parse_machine_formability(base::ObjectReader& r, MachineProfile& machine)
 {
   auto reader = r.optional_object("formability");
@@ -175,6 +176,11 @@ void parse_machine_formability(base::ObjectReader& r, MachineProfile& machine)
   FormabilityRules& rules = machine.formability;
   rules.min_draft_deg = reader->number("min_draft_deg");
   rules.clamp_margin_mm = reader->number("clamp_margin_mm");
+  rules.min_thickness_fraction = reader->number_or("min_thickness_fraction", rules.min_thickness_fraction);
+  if (!(rules.min_thickness_fraction > 0.0 && rules.min_thickness_fraction < 1.0)) {
+    reader->fail("min_thickness_fraction",
+                 fmt::format("must be in (0, 1), got {}", rules.min_thickness_fraction));
+  }
   if (!(rules.min_draft_deg >= 0.0 && rules.min_draft_deg < 90.0)) {
     reader->fail("min_draft_deg", fmt::format("must be in [0, 90), got {}", rules.min_draft_deg));
   }

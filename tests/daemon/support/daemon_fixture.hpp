@@ -26,6 +26,7 @@ class FakePlanner final : public PlanningBackend {
   std::mutex mutex;
   std::string hash = "hash-1";
   HeatRecipe recipe{0.3, 5.0, 0.1};
+  nlohmann::json findings = nlohmann::json::array();  ///< the plan's formability findings
 
   MaterialInfo material(const std::string& name) override
   {
@@ -52,6 +53,8 @@ class FakePlanner final : public PlanningBackend {
     PlanOutcome outcome;
     outcome.material_hash = material(job.spec.material).content_hash;
     outcome.outputs = {{"pattern_pdf", (out_dir / "pattern.pdf").string()}};
+    std::lock_guard lock(mutex);
+    outcome.findings = findings;
     return outcome;
   }
 };

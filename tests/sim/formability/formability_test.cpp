@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -22,6 +23,7 @@
 
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
+#include "support/formability_molds.hpp"
 #include "support/mold_test_meshes.hpp"
 #include "support/sim_cli.hpp"
 
@@ -29,42 +31,8 @@ namespace thermoform::sim {
 namespace {
 
 namespace fs = std::filesystem;
-
-/// A closed surface of revolution around z: `profile` is (radius, z) from the bottom ring to the top
-/// ring, closed by a fan at each end; `segments` around.
-Mold lathe(const std::vector<std::pair<double, double>>& profile, int segments,
-           const MachineProfile& machine = {})
-{
-  const auto rings = static_cast<int>(profile.size());
-  Positions3 v(2 + rings * segments, 3);
-  v.row(0) = Eigen::RowVector3d(0.0, 0.0, profile.front().second);
-  for (int k = 0; k < rings; ++k) {
-    for (int j = 0; j < segments; ++j) {
-      const double a = 2.0 * std::numbers::pi * j / segments;
-      v.row(1 + k * segments + j) = Eigen::RowVector3d(profile[k].first * std::cos(a),
-                                                       profile[k].first * std::sin(a), profile[k].second);
-    }
-  }
-  const int top = 1 + rings * segments;
-  v.row(top) = Eigen::RowVector3d(0.0, 0.0, profile.back().second);
-  std::vector<Eigen::RowVector3i> faces;
-  auto at = [&](int k, int j) { return 1 + k * segments + (j % segments); };
-  for (int j = 0; j < segments; ++j) {
-    faces.emplace_back(0, at(0, j + 1), at(0, j));
-    for (int k = 0; k + 1 < rings; ++k) {
-      faces.emplace_back(at(k, j), at(k, j + 1), at(k + 1, j + 1));
-      faces.emplace_back(at(k, j), at(k + 1, j + 1), at(k + 1, j));
-    }
-    faces.emplace_back(top, at(rings - 1, j), at(rings - 1, j + 1));
-  }
-  Triangles f(static_cast<Eigen::Index>(faces.size()), 3);
-  for (std::size_t i = 0; i < faces.size(); ++i) {
-    f.row(static_cast<Eigen::Index>(i)) = faces[i];
-  }
-  MoldLoadOptions options;
-  options.check_machine_fit = false;
-  return place_mold(std::move(v), std::move(f), options, machine, "lathe");
-}
+using testing::lathe;
+using testing::two_posts;
 
 MachineProfile big_machine()
 {
@@ -214,56 +182,29 @@ TEST(Formability, PositionsAreInModelCoordinates)
   EXPECT_TRUE(undercuts[0]->position_model.isApprox(undercuts[0]->position_mm / 10.0, 1e-9));
 }
 
-TEST(Formability, HundredThousandTrianglesInWellUnderASecond)
+/// CPU seconds this thread has used: unlike the wall clock, a loaded shared machine does not stretch it.
+double thread_cpu_seconds()
+{
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+TEST(Formability, HundredThousandTrianglesInUnderACpuSecond)
 {
   const Mold mold = make_block_with_dents(
       100.0, 100.0, 20.0, {{-20.0, -20.0, 12.0, 4.0}, {25.0, 10.0, 8.0, 3.0}}, paper_machine(), 0.45);
   ASSERT_GE(mold.faces.rows(), 95000);
-  const auto started = std::chrono::steady_clock::now();
+  const double started = thread_cpu_seconds();
   const auto findings = check_formability(mold, paper_machine());
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  std::printf("check_formability: %ld triangles in %.3f s\n", static_cast<long>(mold.faces.rows()), seconds);
+  const double seconds = thread_cpu_seconds() - started;
+  std::printf("check_formability: %ld triangles in %.3f CPU s\n", static_cast<long>(mold.faces.rows()),
+              seconds);
+  // The checks are linear but for a sort; a quadratic step would take minutes here.
   EXPECT_LT(seconds, 1.0);
   EXPECT_EQ(of_kind(findings, "draft").size(), 1u);  // the vertical walls; the dents are fine
   EXPECT_TRUE(of_kind(findings, "undercut").empty());
   EXPECT_TRUE(of_kind(findings, "shadowed").empty());
-}
-
-/// Two posts `post_height` tall standing on a 2 mm base, `slot` apart, 20 mm long in x and 8 mm deep in y:
-/// a U profile in x-z extruded along y. The loader orients it.
-Mold two_posts(double slot, double post_height)
-{
-  const double a = 10.0 - slot / 2.0;
-  const double b = 10.0 + slot / 2.0;
-  const double top = 2.0 + post_height;
-  const std::vector<std::pair<double, double>> loop = {{0, 0},  {a, 0},    {b, 0},   {20, 0},
-                                                       {20, 2}, {20, top}, {b, top}, {b, 2},
-                                                       {a, 2},  {a, top},  {0, top}, {0, 2}};
-  const int n = static_cast<int>(loop.size());
-  Positions3 v(2 * n, 3);
-  for (int k = 0; k < n; ++k) {
-    v.row(k) = Eigen::RowVector3d(loop[k].first, 0.0, loop[k].second);
-    v.row(n + k) = Eigen::RowVector3d(loop[k].first, 8.0, loop[k].second);
-  }
-  std::vector<Eigen::RowVector3i> faces;
-  for (int k = 0; k < n; ++k) {
-    const int l = (k + 1) % n;
-    faces.emplace_back(k, l, n + l);
-    faces.emplace_back(k, n + l, n + k);
-  }
-  // The caps as rectangles over the loop's points: base left, middle, right; post left, right.
-  const int rectangles[5][4] = {{0, 1, 8, 11}, {1, 2, 7, 8}, {2, 3, 4, 7}, {11, 8, 9, 10}, {7, 4, 5, 6}};
-  for (const auto& r : rectangles) {
-    faces.emplace_back(r[0], r[2], r[1]);
-    faces.emplace_back(r[0], r[3], r[2]);
-    faces.emplace_back(n + r[0], n + r[1], n + r[2]);
-    faces.emplace_back(n + r[0], n + r[2], n + r[3]);
-  }
-  Triangles f(static_cast<Eigen::Index>(faces.size()), 3);
-  for (std::size_t i = 0; i < faces.size(); ++i) {
-    f.row(static_cast<Eigen::Index>(i)) = faces[i];
-  }
-  return place_mold(std::move(v), std::move(f), MoldLoadOptions{}, paper_machine(), "two-posts");
 }
 
 TEST(Formability, TwoTallPostsCloseTogetherAreANarrowGap)

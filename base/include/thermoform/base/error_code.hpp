@@ -33,6 +33,9 @@ enum class ErrorCode : int {
   invalid_job = -32007,       ///< the job object failed validation; the message names the field
   device_error = -32008,      ///< the machine does not answer
   overloaded = -32009,        ///< the client's outgoing queue overflowed
+  /// job.form of a plan whose findings waste a sheet (web, thin_sheet, unvented_pocket) without
+  /// acknowledge_warnings; the error's data lists them
+  unacknowledged_findings = -32010,
   // Driver failure kinds.
   timeout = -32020,  ///< the device did not answer within the response timeout
   disconnected =
@@ -50,7 +53,7 @@ enum class ErrorCode : int {
 
 /// The symbolic names ("invalid_params", "timeout"), for logs and the CLI's --json output; read them
 /// with base::name_of / base::from_name.
-constexpr std::array<EnumName<ErrorCode>, 24> enum_names(ErrorCode)
+constexpr std::array<EnumName<ErrorCode>, 25> enum_names(ErrorCode)
 {
   using enum ErrorCode;
   return {{
@@ -68,6 +71,7 @@ constexpr std::array<EnumName<ErrorCode>, 24> enum_names(ErrorCode)
       {invalid_job, "invalid_job"},
       {device_error, "device_error"},
       {overloaded, "overloaded"},
+      {unacknowledged_findings, "unacknowledged_findings"},
       {timeout, "timeout"},
       {disconnected, "disconnected"},
       {device_exception, "device_exception"},

@@ -38,6 +38,7 @@ struct MaterialInfo {
 struct PlanOutcome {
   std::string material_hash;                          ///< hash of the material profile the plan used
   nlohmann::json outputs = nlohmann::json::object();  ///< pattern_pdf, vented_model, report, ...
+  nlohmann::json findings = nlohmann::json::array();  ///< formability findings: kind, severity, message
 };
 
 /// Resolves profiles and runs plans; the daemon's seam to thermoform::sim.
@@ -115,7 +116,7 @@ class Daemon {
   protocol::Json server_info() const;
   protocol::Json machine_status() const;
   protocol::Json job_json(const JobRecord& job, bool with_history) const;
-  protocol::Json job_form(ClientSession& session, const std::string& id);
+  protocol::Json job_form(ClientSession& session, const std::string& id, bool acknowledge_warnings);
   protocol::Json prompt_json(const MachinePrompt& prompt) const;
   protocol::Json job_cancel(ClientSession& session, const std::string& id);
   void set_job_state(const std::string& id, JobState state, const std::string& reason = "");

@@ -43,7 +43,9 @@ struct JobRecord {
   std::string material_hash;  ///< content hash of the material profile the plan used
   std::string plan_dir;       ///< where the plan's outputs are
   nlohmann::json plan_result = nlohmann::json::object();  ///< paths of pattern PDF, vented model, report...
-  double progress = 0.0;                                  ///< planning progress in [0, 1]
+  /// The plan's formability findings (formability.json's "findings": kind, severity, message, ...).
+  nlohmann::json findings = nlohmann::json::array();
+  double progress = 0.0;  ///< planning progress in [0, 1]
   std::int64_t created_unix_ms = 0;
   std::int64_t updated_unix_ms = 0;
 };
@@ -86,9 +88,9 @@ class JobStore {
   JobRecord create(const protocol::JobSpec& spec);
   /// Moves a job to `state` and appends the change to its history.
   void set_state(const std::string& id, JobState state, const std::string& reason = "");
-  /// Records the planning result.
+  /// Records the planning result and its formability findings (a JSON array).
   void set_plan(const std::string& id, const std::string& material_hash, const std::string& plan_dir,
-                const nlohmann::json& result);
+                const nlohmann::json& result, const nlohmann::json& findings = nlohmann::json::array());
   /// Progress in [0, 1] (not in the history).
   void set_progress(const std::string& id, double progress);
   [[nodiscard]] std::optional<JobRecord> get(const std::string& id) const;
@@ -104,6 +106,7 @@ class JobStore {
 
  private:
   void exec(const char* sql);
+  [[nodiscard]] bool has_column(const char* table, const char* column) const;
   sqlite3* db_ = nullptr;
   std::string path_;
 };

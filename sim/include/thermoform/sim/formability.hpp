@@ -76,12 +76,13 @@ struct CheckReport {
   int mold_triangles = 0;
   std::vector<FormabilityFinding> findings;
   std::filesystem::path json_path;  ///< DIR/formability.json
+  std::filesystem::path png_path;   ///< DIR/formability.png: the findings marked on the model
   double check_seconds = 0.0;       ///< the checks alone, without loading and writing
 };
 
 /// Loads the model (without the fit errors the plan's loader raises), runs check_formability() and
-/// writes DIR/formability.json atomically. Throws InputError for a bad model, profile, option or an
-/// unwritable DIR; error findings are reported, not thrown.
+/// writes DIR/formability.json and DIR/formability.png atomically. Throws InputError for a bad model,
+/// profile, option or an unwritable DIR; error findings are reported, not thrown.
 [[nodiscard]] CheckReport run_check(const CheckRequest& request);
 
 }  // namespace thermoform::sim

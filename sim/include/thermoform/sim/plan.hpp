@@ -49,6 +49,7 @@ struct PostFormingSummary {
   double pattern_seconds = 0.0;
   double outputs_seconds = 0.0;   ///< PNG, TIFF, PDF and pictures
   double kit_seconds = 0.0;       ///< the fabrication kit (plate, spacer, pin holes, kit.3mf, assembly.png)
+  double findings_seconds = 0.0;  ///< the simulation's formability findings
   std::optional<KitSummary> kit;  ///< set when the kit was asked for (written or not, with the reason)
   std::vector<std::string> files;
   std::vector<std::string> warnings;
@@ -70,8 +71,10 @@ struct PlanReport {
   std::filesystem::path summary_path;
   std::filesystem::path sheet_path;
   std::optional<PostFormingSummary> post_forming;  ///< set once the stages after forming have run
-  std::vector<FormabilityFinding> formability;     ///< the geometric checks, run before the simulation
-  std::filesystem::path formability_path;          ///< DIR/formability.json
+  /// The geometric checks (run before the simulation), then the simulation's findings, in
+  /// check_formability()'s order.
+  std::vector<FormabilityFinding> formability;
+  std::filesystem::path formability_path;  ///< DIR/formability.json
 };
 
 /// The whole plan. Thread-safe for distinct requests; throws InputError on bad input (nothing is

@@ -50,6 +50,9 @@ struct KitProfile {
 struct FormabilityRules {
   double min_draft_deg = 3.0;    ///< walls steeper than 90 - this (draft below it) are marked
   double clamp_margin_mm = 5.0;  ///< free sheet wanted between the part's footprint and the clamp frame
+  /// Formed sheet thinner than this fraction of h0 is a tearing risk (a simulation finding). Optional
+  /// in the profile's object.
+  double min_thickness_fraction = 0.35;
 };
 
 /// One vacuum former (SI units where not in mm).
