@@ -22,6 +22,12 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 # through lib3MF.pc, whose "-lzip -lz" are for static linking and would need libzip-dev as well.
 find_path(LIB3MF_INCLUDE_DIR Model/COM/NMR_DLLInterfaces.h PATH_SUFFIXES lib3mf REQUIRED)
 find_library(LIB3MF_LIBRARY NAMES 3MF REQUIRED)
+# Little CMS (liblcms2-dev): sRGB -> Lab and CIEDE2000 for the predicted colour error.
+pkg_check_modules(LCMS2 REQUIRED IMPORTED_TARGET lcms2)
+# tinygltf (libtinygltf-dev): Debian ships it as a shared library, so no TINYGLTF_IMPLEMENTATION here.
+find_package(TinyGLTF CONFIG REQUIRED)
+# Mesa's off-screen OpenGL (libosmesa6-dev, llvmpipe): the rendered preview, headless.
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(GPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx)

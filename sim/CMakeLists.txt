@@ -12,7 +12,8 @@ target_compile_definitions(thermoform_sim PRIVATE THERMOFORM_VERSION="${PROJECT_
 target_link_libraries(thermoform_sim
   PUBLIC thermoform::base Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL fmt::fmt
-          PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO ${LIB3MF_LIBRARY})
+          PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO ${LIB3MF_LIBRARY}
+          PkgConfig::LCMS2 TinyGLTF::TinyGLTF PkgConfig::OSMESA)
 set_source_files_properties(src/kit/kit_files.cpp PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
 
 # sim's own tests reach past the API into the concern folders; nothing else may.

@@ -9,7 +9,7 @@
 #include <map>
 #include <stdexcept>
 
-#include "output/output_file.hpp"
+#include "figures/figure.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -24,17 +24,6 @@ Eigen::Vector3d heat_color(double t)
   return (1 - (t - i)) * stops[i] + (t - i) * stops[i + 1];
 }
 
-void finish_png(cairo_surface_t* surface, const std::string& path)
-{
-  detail::PendingFile pending(path);
-  const cairo_status_t status = cairo_surface_write_to_png(surface, pending.temp_path().c_str());
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) {
-    throw std::runtime_error(fmt::format("{}: cannot write ({})", path, cairo_status_to_string(status)));
-  }
-  pending.commit();
-}
-
 }  // namespace
 
 void write_stretch_map_png(const std::string& path, const Pattern& pattern)
@@ -44,6 +33,8 @@ void write_stretch_map_png(const std::string& path, const Pattern& pattern)
   const int w = (pattern.width_px + step - 1) / step;
   const int h = (pattern.height_px + step - 1) / step;
   constexpr int kBar = 120;
+  const int top = figure::kTitleBand;
+  const int canvas_h = top + std::max(h, 200) + figure::kFootBand;
   float lo = 1.0f, hi = 1.0f;
   for (std::size_t i = 0; i < pattern.triangle.size(); ++i) {
     if (pattern.triangle[i] >= 0) {
@@ -52,7 +43,8 @@ void write_stretch_map_png(const std::string& path, const Pattern& pattern)
     }
   }
   hi = std::max(hi, lo + 0.5f);
-  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w + kBar, std::max(h, 200));
+  cairo_surface_t* surface =
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, std::max(w + kBar, 420), canvas_h);
   cairo_t* cr = cairo_create(surface);
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
@@ -60,7 +52,7 @@ void write_stretch_map_png(const std::string& path, const Pattern& pattern)
   unsigned char* data = cairo_image_surface_get_data(surface);
   const int stride = cairo_image_surface_get_stride(surface);
   for (int y = 0; y < h; ++y) {
-    auto* out = reinterpret_cast<std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y) * stride);
+    auto* out = reinterpret_cast<std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y + top) * stride);
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(y * step) * pattern.width_px + x * step;
       if (pattern.triangle[i] < 0) {
@@ -72,29 +64,12 @@ void write_stretch_map_png(const std::string& path, const Pattern& pattern)
     }
   }
   cairo_surface_mark_dirty(surface);
-  // The color bar with five labelled ticks.
-  const double bar_x = w + 20, bar_top = 20, bar_h = std::max(h, 200) - 40;
-  for (int k = 0; k < static_cast<int>(bar_h); ++k) {
-    const Eigen::Vector3d c = heat_color(1.0 - k / bar_h);
-    cairo_set_source_rgb(cr, c.x(), c.y(), c.z());
-    cairo_rectangle(cr, bar_x, bar_top + k, 20, 1);
-    cairo_fill(cr);
-  }
-  cairo_set_source_rgb(cr, 0, 0, 0);
-  cairo_set_line_width(cr, 1);
-  cairo_rectangle(cr, bar_x, bar_top, 20, bar_h);
-  cairo_stroke(cr);
-  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, 12);
-  for (int k = 0; k <= 4; ++k) {
-    const double y = bar_top + bar_h * (1.0 - k / 4.0);
-    cairo_move_to(cr, bar_x + 24, y + 4);
-    cairo_show_text(cr, fmt::format("{:.2f}", lo + (hi - lo) * k / 4.0).c_str());
-  }
-  cairo_move_to(cr, bar_x - 4, bar_top - 6);
-  cairo_show_text(cr, "A'/A");
+  figure::draw_title(cr, "Stretch A'/A over the flat sheet (formed area / printed area)");
+  figure::draw_color_bar(cr, w + 20, top + 20, std::max(h, 200) - 40, heat_color, lo, hi, 4, "{:.2f}",
+                         "A'/A");
+  figure::draw_scale_bar(cr, 10, canvas_h - 12, (pattern.dpi / 25.4) / step);
   cairo_destroy(cr);
-  finish_png(surface, path);
+  figure::write_png(surface, path);
 }
 
 void write_vents_preview_png(const std::string& path, const Mold& mold, const SheetMesh& sheet,
@@ -104,13 +79,19 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
   const Eigen::Vector2d hi = sheet.rest_mm.colwise().maxCoeff().transpose();
   const int w = static_cast<int>(std::ceil((hi.x() - lo.x()) * px_per_mm));
   const int h = static_cast<int>(std::ceil((hi.y() - lo.y()) * px_per_mm));
+  const int top = figure::kTitleBand;
+  // Two foot rows: the legend, then the scale bar.
+  const int canvas_w = std::max(w, 640), canvas_h = top + h + 2 * figure::kFootBand;
   auto px = [&](double x, double y) {
-    return Eigen::Vector2d((x - lo.x()) * px_per_mm, (hi.y() - y) * px_per_mm);
+    return Eigen::Vector2d((x - lo.x()) * px_per_mm, top + (hi.y() - y) * px_per_mm);
   };
-  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
+  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, canvas_w, canvas_h);
   cairo_t* cr = cairo_create(surface);
-  cairo_set_source_rgb(cr, 0.97, 0.97, 0.95);
+  cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
+  cairo_set_source_rgb(cr, 0.97, 0.97, 0.95);
+  cairo_rectangle(cr, 0, top, w, h);
+  cairo_fill(cr);
   // The model from above, painter's order: lower faces first.
   std::vector<std::pair<double, Eigen::Index>> order;
   for (Eigen::Index f = 0; f < mold.faces.rows(); ++f) {
@@ -139,12 +120,26 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
     cairo_set_line_width(cr, 0.3);
     cairo_stroke(cr);
   }
-  // Outlines of the kept pockets at birth: region edges used by one region triangle only.
-  cairo_set_line_width(cr, 1.5);
+  // Outlines of the pockets at birth: region edges used by one region triangle only. Merged ones
+  // (folded into their parent, no vent of their own) dashed and below the kept ones.
+  const Eigen::Vector3d merged_rgb(0.55, 0.55, 0.55), plate_rgb(0.2, 0.5, 0.9), vented_rgb(0.95, 0.55, 0.1);
+  const Eigen::Vector3d vent_rgb(0.85, 0.05, 0.05);
+  std::vector<const AirPocket*> drawn;
   for (const AirPocket& pocket : forest.pockets) {
-    if (!pocket.kept) {
-      continue;
+    if (!pocket.kept && !pocket.dropped) {
+      drawn.push_back(&pocket);
     }
+  }
+  for (const AirPocket& pocket : forest.pockets) {
+    if (pocket.kept) {
+      drawn.push_back(&pocket);
+    }
+  }
+  for (const AirPocket* kept_or_merged : drawn) {
+    const AirPocket& pocket = *kept_or_merged;
+    const double dash[] = {4.0, 3.0};
+    cairo_set_dash(cr, dash, pocket.kept ? 0 : 2, 0);
+    cairo_set_line_width(cr, pocket.kept ? 1.5 : 1.0);
     std::map<std::pair<int, int>, int> uses;
     for (int t : pocket.triangles) {
       for (int k = 0; k < 3; ++k) {
@@ -155,7 +150,8 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
     for (std::size_t i = 0; i < pocket.region_vertices.size(); ++i) {
       row[pocket.region_vertices[i]] = static_cast<Eigen::Index>(i);
     }
-    pocket.plate_vented ? cairo_set_source_rgb(cr, 0.2, 0.5, 0.9) : cairo_set_source_rgb(cr, 0.95, 0.55, 0.1);
+    const Eigen::Vector3d& rgb = !pocket.kept ? merged_rgb : pocket.plate_vented ? plate_rgb : vented_rgb;
+    cairo_set_source_rgb(cr, rgb.x(), rgb.y(), rgb.z());
     for (const auto& [edge, count] : uses) {
       if (count != 1) {
         continue;
@@ -169,6 +165,7 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
     }
     cairo_stroke(cr);
   }
+  cairo_set_dash(cr, nullptr, 0, 0);
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
   cairo_set_font_size(cr, 12);
   for (const Vent& vent : vents.vents) {
@@ -180,8 +177,15 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
     cairo_move_to(cr, q.x() + 6, q.y() - 6);
     cairo_show_text(cr, fmt::format("{}", vent.pocket_id).c_str());
   }
+  figure::draw_title(cr, "Air pockets and vents, top view of the mold");
+  figure::draw_legend_row(cr, 10, top + h + figure::kFootBand - 12,
+                          {{vented_rgb, "pocket, vented by a cut vent"},
+                           {plate_rgb, "pocket, vented through the plate"},
+                           {merged_rgb, "merged into its parent", true},
+                           {vent_rgb, "vent (number: its pocket)", false, true}});
+  figure::draw_scale_bar(cr, 10, canvas_h - 12, px_per_mm);
   cairo_destroy(cr);
-  finish_png(surface, path);
+  figure::write_png(surface, path);
 }
 
 }  // namespace thermoform::sim
