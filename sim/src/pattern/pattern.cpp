@@ -278,6 +278,8 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
   p.cmyk.assign(4 * n, 0.0f);
   p.covered.assign(n, 0);
   p.area_ratio.assign(n, 0.0f);
+  p.target_rgb.assign(3 * n, 0);
+  p.max_passes = options.max_passes;
 
   // Triangles that can land on the model: all three corners attached, and not
   // all three on the bed (their pixels would be blank; skipping them saves most
@@ -425,6 +427,10 @@ Pattern compute_pattern(const FormedSheet& formed, const Mold& mold, const Colli
           const Eigen::Vector2d uv = mold_uv(mold, s.mold_face, s.closest_point_mm, texture);
           const Eigen::Vector3d rgb = texture.texture.sample(uv, &wrapped);
           wrapped_here += wrapped ? 1 : 0;
+          for (int k = 0; k < 3; ++k) {
+            p.target_rgb[3 * i + k] =
+                static_cast<std::uint8_t>(std::lround(std::clamp(rgb[k], 0.0, 1.0) * 255.0));
+          }
           const std::array<double, 4> cmyk = rgb_to_cmyk(rgb);
           const double scale = options.compensate ? ratio : 1.0;
           for (int k = 0; k < 4; ++k) {

@@ -66,6 +66,10 @@ struct Pattern {
   std::vector<std::uint8_t> covered;  ///< per pixel: 1 lands on the model
   std::vector<float> area_ratio;      ///< per pixel: A'/A of its sheet triangle, 0 outside the sheet
   std::vector<int> triangle;          ///< per pixel: sheet triangle, -1 outside the sheet
+  /// 3 per pixel: the texture's RGB (0..255) where the pixel is covered, before any compensation,
+  /// so the predicted colour error can compare what the sheet will show with what was asked for.
+  std::vector<std::uint8_t> target_rgb;
+  int max_passes = 8;  ///< the clamp the densities were held to (PatternOptions::max_passes)
   int passes = 1;
   int wrapped_pixels = 0;  ///< pixels whose UV lay outside [0, 1] and wrapped
   int clamped_pixels = 0;  ///< pixels whose density exceeded PatternOptions::max_passes

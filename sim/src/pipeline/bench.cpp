@@ -116,8 +116,9 @@ std::string bench_table_header(const BenchOptions& bench)
   std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
   if (bench.plan_stages) {
     names +=
-        " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |";
-    rule += "---:|---:|---:|---:|---:|---:|---:|";
+        " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |"
+        " colour error s | preview render s | formed.glb s |";
+    rule += "---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
     for (double dpi : bench.pattern_dpi) {
       names += fmt::format(" pattern {:g} dpi s (px, passes) |", dpi);
       rule += "---:|";
@@ -134,11 +135,12 @@ std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
                   r.loading_iterations, r.vacuum_iterations, r.factorizations, r.krylov_iterations,
                   r.back_solves, r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {
-    line +=
-        fmt::format(" {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} |",
-                    r.post_forming.pockets_seconds, 100.0 * r.pockets_share, r.post_forming.pockets_raw,
-                    r.post_forming.pockets_kept, r.post_forming.vent_count, r.post_forming.vents_seconds,
-                    r.post_forming.vented_model_seconds, r.post_forming.outputs_seconds, r.max_area_ratio);
+    line += fmt::format(
+        " {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |",
+        r.post_forming.pockets_seconds, 100.0 * r.pockets_share, r.post_forming.pockets_raw,
+        r.post_forming.pockets_kept, r.post_forming.vent_count, r.post_forming.vents_seconds,
+        r.post_forming.vented_model_seconds, r.post_forming.outputs_seconds, r.max_area_ratio,
+        r.post_forming.color_error_seconds, r.post_forming.preview_seconds, r.post_forming.gltf_seconds);
     for (std::size_t k = 0; k < r.pattern_seconds.size(); ++k) {
       line +=
           fmt::format(" {:.3f} ({}, {}) |", r.pattern_seconds[k], r.pattern_width_px[k], r.pattern_passes[k]);

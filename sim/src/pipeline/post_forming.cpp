@@ -8,12 +8,15 @@
 
 #include "thermoform/sim/errors.hpp"
 
+#include "color_error/color_error.hpp"
 #include "distance/mold_distance.hpp"
+#include "gltf/formed_gltf.hpp"
 #include "kit/kit.hpp"
 #include "mesh/mold_loader.hpp"
 #include "pattern/pattern_output.hpp"
 #include "pattern/previews.hpp"
 #include "pockets/vented_model.hpp"
+#include "preview/preview.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -179,6 +182,36 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
   write_vents_preview_png(preview.string(), mold, sheet_, r.forest, r.vent_plan);
   r.files.push_back(preview.string());
   r.outputs_seconds = watch.lap();
+
+  // A quarter of the sheet's thickness is marked thin on the colour-error map.
+  const ColorError error =
+      predict_color_error(pattern, formed, mold, options_.pattern.compensate, 0.25 * material.thickness_mm);
+  r.color_error = {error.threshold_de,
+                   error.compensated.mean_de,
+                   error.compensated.p95_de,
+                   error.compensated.fraction_above,
+                   error.uncompensated.mean_de,
+                   error.uncompensated.p95_de,
+                   error.uncompensated.fraction_above,
+                   error.plan_compensates,
+                   error.model_area_mm2,
+                   error.unreached_area_mm2};
+  const auto color_error_png = dir / "color_error.png";
+  write_color_error_png(color_error_png.string(), error, formed, mold);
+  r.files.push_back(color_error_png.string());
+  r.color_error_seconds = watch.lap();
+
+  const auto preview_png = dir / "preview.png";
+  write_preview_png(preview_png.string(), render_preview(formed, pattern, mold, tex, target),
+                    options_.title.empty() ? mold.source_path : options_.title);
+  r.files.push_back(preview_png.string());
+  r.preview_seconds = watch.lap();
+  const auto glb = dir / "formed.glb";
+  write_formed_glb(glb.string(), formed, formed_appearance(pattern),
+                   Eigen::Vector2d(pattern.x_min_mm, pattern.y_max_mm - pattern.height_mm()),
+                   Eigen::Vector2d(pattern.x_min_mm + pattern.width_mm(), pattern.y_max_mm), mold);
+  r.files.push_back(glb.string());
+  r.gltf_seconds = watch.lap();
   return r;
 }
 
@@ -196,15 +229,27 @@ nlohmann::json post_forming_summary_json(const PostFormingSummary& r, bool with_
         {"height_px", r.pattern_height_px},
         {"dpi", r.pattern_dpi},
         {"passes", r.pattern_passes}}}};
+  const ColorErrorSummary& e = r.color_error;
+  j["color_error"] = {
+      {"threshold_de", e.threshold_de},
+      {"compensated",
+       {{"mean_de", e.mean_de}, {"p95_de", e.p95_de}, {"area_fraction_above", e.fraction_above}}},
+      {"uncompensated",
+       {{"mean_de", e.mean_de_uncompensated},
+        {"p95_de", e.p95_de_uncompensated},
+        {"area_fraction_above", e.fraction_above_uncompensated}}},
+      {"plan", e.plan_compensates ? "compensated" : "uncompensated"},
+      {"model_area_mm2", e.model_area_mm2},
+      {"unreached_area_mm2", e.unreached_area_mm2},
+      {"unreached_fraction", e.model_area_mm2 > 0 ? e.unreached_area_mm2 / e.model_area_mm2 : 0.0}};
   if (r.kit) {
     j["kit"] = kit_summary_json(*r.kit);
   }
   if (with_timings) {
-    j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},
-                          {"vents", r.vents_seconds},
-                          {"vented_model", r.vented_model_seconds},
-                          {"pattern", r.pattern_seconds},
-                          {"pattern_outputs", r.outputs_seconds}};
+    j["stage_seconds"] = {{"air_pockets", r.pockets_seconds},       {"vents", r.vents_seconds},
+                          {"vented_model", r.vented_model_seconds}, {"pattern", r.pattern_seconds},
+                          {"pattern_outputs", r.outputs_seconds},   {"color_error", r.color_error_seconds},
+                          {"preview", r.preview_seconds},           {"formed_glb", r.gltf_seconds}};
     if (r.kit) {
       j["stage_seconds"]["kit"] = r.kit_seconds;
     }

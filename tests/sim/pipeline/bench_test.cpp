@@ -32,6 +32,7 @@ BenchRow sample_row()
   r.post_forming.pockets_raw = 33;
   r.post_forming.pockets_kept = 21;
   r.max_area_ratio = 1.86;
+  r.post_forming.preview_seconds = 0.412;
   r.pattern_dpi = {300, 600};
   r.pattern_seconds = {0.166, 0.681};
   r.pattern_width_px = {1299, 2598};
@@ -44,9 +45,11 @@ TEST(BenchTable, PlanStageColumnsMatchTheirCells)
   const BenchOptions bench;
   const std::string header = bench_table_header(bench);
   const std::string row = bench_table_row(sample_row(), bench);
-  EXPECT_EQ(cells(line(header, 0)), 21);
-  EXPECT_EQ(cells(line(header, 1)), 21);
-  EXPECT_EQ(cells(row), 21);
+  EXPECT_EQ(cells(line(header, 0)), 24);
+  EXPECT_EQ(cells(line(header, 1)), 24);
+  EXPECT_EQ(cells(row), 24);
+  EXPECT_NE(header.find("preview render s"), std::string::npos);
+  EXPECT_NE(row.find("| 0.412 |"), std::string::npos) << "the preview's rendering time: " << row;
   EXPECT_NE(header.find("pattern 600 dpi s (px, passes)"), std::string::npos);
   EXPECT_NE(row.find("0.006 (0.37 %)"), std::string::npos) << row;
   EXPECT_NE(row.find("0.681 (2598, 2)"), std::string::npos) << row;

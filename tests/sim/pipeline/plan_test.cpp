@@ -96,6 +96,17 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   EXPECT_LT(j["min_thickness_mm"].get<double>(), 1.0);
   EXPECT_TRUE(j["converged"].is_boolean());
   EXPECT_TRUE(j["warnings"].is_array());
+  // The formed result: pictures, glTF and the predicted colour error of the plan's default (compensated).
+  for (const char* file : {"color_error.png", "preview.png", "formed.glb"}) {
+    EXPECT_GT(fs::file_size(f.dir.path() / "out" / file), 1000u) << file;
+  }
+  const nlohmann::json& e = j["color_error"];
+  EXPECT_EQ(e["plan"], "compensated");
+  EXPECT_GT(e["model_area_mm2"].get<double>(), 100.0);
+  EXPECT_GE(e["unreached_fraction"].get<double>(), 0.0);
+  EXPECT_LT(e["unreached_fraction"].get<double>(), 0.5);
+  EXPECT_LE(e["compensated"]["mean_de"].get<double>(), e["uncompensated"]["mean_de"].get<double>());
+  EXPECT_GT(e["uncompensated"]["mean_de"].get<double>(), 0.0) << "the cone's wall is stretched";
   // The PLY header announces every per-vertex and per-face field, and the counts match.
   std::ifstream ply(f.dir.path() / "out" / "sheet_formed.ply");
   std::stringstream text;

@@ -32,6 +32,21 @@ struct StageTime {
 };
 
 /// What the stages after forming did, for summary.json and the benchmark.
+/// The predicted colour error (docs/pattern.md): CIEDE2000 between what the formed sheet shows and
+/// the texture, over the covered model surface, weighted by area.
+struct ColorErrorSummary {
+  double threshold_de = 5.0;
+  double mean_de = 0.0;         ///< with colour compensation
+  double p95_de = 0.0;          ///< with colour compensation
+  double fraction_above = 0.0;  ///< with colour compensation: area fraction above threshold_de
+  double mean_de_uncompensated = 0.0;
+  double p95_de_uncompensated = 0.0;
+  double fraction_above_uncompensated = 0.0;
+  bool plan_compensates = true;     ///< false with --no-color-compensation
+  double model_area_mm2 = 0.0;      ///< the model's surface above the bed
+  double unreached_area_mm2 = 0.0;  ///< of it, what the coloured sheet does not cover
+};
+
 struct PostFormingSummary {
   int pockets_raw = 0;
   int pockets_kept = 0;
@@ -50,6 +65,10 @@ struct PostFormingSummary {
   double outputs_seconds = 0.0;   ///< PNG, TIFF, PDF and pictures
   double kit_seconds = 0.0;       ///< the fabrication kit (plate, spacer, pin holes, kit.3mf, assembly.png)
   std::optional<KitSummary> kit;  ///< set when the kit was asked for (written or not, with the reason)
+  ColorErrorSummary color_error;
+  double color_error_seconds = 0.0;  ///< the prediction and color_error.png
+  double preview_seconds = 0.0;      ///< preview.png (rendering and composing)
+  double gltf_seconds = 0.0;         ///< formed.glb
   std::vector<std::string> files;
   std::vector<std::string> warnings;
 };
