@@ -252,7 +252,7 @@ void write_color_error_png(const std::string& path, const ColorError& error, con
   const std::vector<View> views = standard_views();
   double px_per_mm = 1.0;
   const std::vector<RgbImage> images =
-      render_views({model, sheet}, views, low, high, 360, Eigen::Vector3d(1, 1, 1), &px_per_mm);
+      render_scenes({{model, sheet}}, views, low, high, 360, Eigen::Vector3d(1, 1, 1), &px_per_mm).front();
   std::vector<const RgbImage*> row;
   std::vector<std::string> captions;
   for (std::size_t v = 0; v < views.size(); ++v) {

@@ -15,15 +15,17 @@ namespace {
 const Eigen::Vector3f kUnattachedTint(1.0f, 0.3f, 1.0f);
 const Eigen::Vector3f kOnBedTint(0.72f, 0.72f, 0.72f);
 
-RgbImage texture_image(const Texture& texture)
+/// The texture as an image of at most `max_side_px` on its longer side (every n-th texel).
+RgbImage texture_image(const Texture& texture, int max_side_px)
 {
+  const int step = std::max(1, (std::max(texture.width(), texture.height()) + max_side_px - 1) / max_side_px);
   RgbImage image;
-  image.width = texture.width();
-  image.height = texture.height();
+  image.width = std::max(1, texture.width() / step);
+  image.height = std::max(1, texture.height() / step);
   image.rgb.reserve(static_cast<std::size_t>(image.width) * image.height * 3);
   for (int y = 0; y < image.height; ++y) {
     for (int x = 0; x < image.width; ++x) {
-      const Eigen::Vector3d c = texture.texel(x, y);
+      const Eigen::Vector3d c = texture.texel(x * step, y * step);
       for (int k = 0; k < 3; ++k) {
         image.rgb.push_back(static_cast<std::uint8_t>(std::lround(std::clamp(c[k], 0.0, 1.0) * 255.0)));
       }
@@ -105,7 +107,8 @@ PreviewViews render_preview(const FormedSheet& formed, const Pattern& pattern, c
   const auto start = std::chrono::steady_clock::now();
   PreviewViews out;
   out.views = standard_views();
-  const RgbImage appearance = formed_appearance(pattern);
+  // About three texels per screen pixel across the sheet: sharp enough without mipmaps.
+  const RgbImage appearance = formed_appearance(pattern, 3 * panel_px);
   RenderMesh sheet;
   sheet.vertices_mm = formed.positions_mm;
   sheet.triangles = formed.sheet.triangles;
@@ -124,7 +127,7 @@ PreviewViews render_preview(const FormedSheet& formed, const Pattern& pattern, c
       sheet.vertex_rgb.push_back(Eigen::Vector3f::Ones());
     }
   }
-  const RgbImage model_image = texture_image(texture.texture);
+  const RgbImage model_image = texture_image(texture.texture, 3 * panel_px);
   RenderMesh model = target_mesh(mold, texture);
   model.texture = &model_image;
 
@@ -136,8 +139,10 @@ PreviewViews render_preview(const FormedSheet& formed, const Pattern& pattern, c
   high.head<2>().array() += margin;
   low.z() = 0.0;
   const Eigen::Vector3d background(0.93, 0.95, 0.98);
-  out.formed = render_views({sheet}, out.views, low, high, panel_px, background, &out.px_per_mm);
-  out.target = render_views({model}, out.views, low, high, panel_px, background);
+  std::vector<std::vector<RgbImage>> rows =
+      render_scenes({{sheet}, {model}}, out.views, low, high, panel_px, background, &out.px_per_mm);
+  out.formed = std::move(rows[0]);
+  out.target = std::move(rows[1]);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

@@ -41,14 +41,15 @@ struct View {
 /// The top view and the two obliques every picture of the formed result uses.
 [[nodiscard]] std::vector<View> standard_views();
 
-/// Renders `meshes` from each of `views` into `size_px` x `size_px` images on `background`, all
-/// with the same orthographic scale, framing the box [`low_mm`, `high_mm`]. `*px_per_mm` (if given)
-/// gets that scale. Throws std::runtime_error when no OSMesa context can be made.
-[[nodiscard]] std::vector<RgbImage> render_views(const std::vector<RenderMesh>& meshes,
-                                                 const std::vector<View>& views,
-                                                 const Eigen::Vector3d& low_mm,
-                                                 const Eigen::Vector3d& high_mm, int size_px,
-                                                 const Eigen::Vector3d& background,
-                                                 double* px_per_mm = nullptr);
+/// Renders each scene of `scenes` (a list of meshes) from each of `views` into `size_px` x `size_px`
+/// images on `background`, all with the same orthographic scale, framing the box [`low_mm`,
+/// `high_mm`]: result[scene][view]. One OpenGL context for all (llvmpipe compiles its shaders once per
+/// context). Textures are sampled linearly without mipmaps (generating them costs more than the
+/// render): pass textures near the size they appear at. `*px_per_mm` (if given) gets the scale.
+/// Throws std::runtime_error when no OSMesa context can be made.
+[[nodiscard]] std::vector<std::vector<RgbImage>> render_scenes(
+    const std::vector<std::vector<RenderMesh>>& scenes, const std::vector<View>& views,
+    const Eigen::Vector3d& low_mm, const Eigen::Vector3d& high_mm, int size_px,
+    const Eigen::Vector3d& background, double* px_per_mm = nullptr);
 
 }  // namespace thermoform::sim
