@@ -80,8 +80,8 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
   const int w = static_cast<int>(std::ceil((hi.x() - lo.x()) * px_per_mm));
   const int h = static_cast<int>(std::ceil((hi.y() - lo.y()) * px_per_mm));
   const int top = figure::kTitleBand;
-  // Two foot rows: the legend, then the scale bar.
-  const int canvas_w = std::max(w, 640), canvas_h = top + h + 2 * figure::kFootBand;
+  // Three foot rows: the legend in two, then the scale bar.
+  const int canvas_w = std::max(w, 480), canvas_h = top + h + 3 * figure::kFootBand;
   auto px = [&](double x, double y) {
     return Eigen::Vector2d((x - lo.x()) * px_per_mm, top + (hi.y() - y) * px_per_mm);
   };
@@ -178,11 +178,12 @@ void write_vents_preview_png(const std::string& path, const Mold& mold, const Sh
     cairo_show_text(cr, fmt::format("{}", vent.pocket_id).c_str());
   }
   figure::draw_title(cr, "Air pockets and vents, top view of the mold");
-  figure::draw_legend_row(cr, 10, top + h + figure::kFootBand - 12,
-                          {{vented_rgb, "pocket, vented by a cut vent"},
-                           {plate_rgb, "pocket, vented through the plate"},
-                           {merged_rgb, "merged into its parent", true},
-                           {vent_rgb, "vent (number: its pocket)", false, true}});
+  figure::draw_legend_row(
+      cr, 10, top + h + figure::kFootBand - 12,
+      {{vented_rgb, "pocket, vented by a cut vent"}, {plate_rgb, "pocket, vented through the plate"}});
+  figure::draw_legend_row(
+      cr, 10, top + h + 2 * figure::kFootBand - 12,
+      {{merged_rgb, "merged into its parent", true}, {vent_rgb, "vent (number: its pocket)", false, true}});
   figure::draw_scale_bar(cr, 10, canvas_h - 12, px_per_mm);
   cairo_destroy(cr);
   figure::write_png(surface, path);
