@@ -1,6 +1,7 @@
 #include "color_error/color_error.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -66,7 +67,7 @@ FormedSheet draped(SheetMesh sheet, const std::function<double(double, double)>&
   return f;
 }
 
-ColorError error_of(const FormedSheet& f, const Mold& mold, bool compensate)
+ColorError error_of(const FormedSheet& f, const Mold& mold, bool compensate, double thin_sheet_mm = 0.25)
 {
   const testing::BruteForceMold target(mold.vertices_mm, mold.faces);
   PatternTexture texture;
@@ -76,7 +77,7 @@ ColorError error_of(const FormedSheet& f, const Mold& mold, bool compensate)
   options.dpi = 60;
   options.compensate = compensate;
   const Pattern p = compute_pattern(f, mold, target, texture, options);
-  return predict_color_error(p, f, mold, compensate, 0.25);
+  return predict_color_error(p, f, mold, compensate, thin_sheet_mm);
 }
 
 TEST(ColorError, CompensationLowersTheErrorOnAConeWallAndAFlatTileHasNone)
@@ -110,6 +111,18 @@ TEST(ColorError, CompensationLowersTheErrorOnAConeWallAndAFlatTileHasNone)
   EXPECT_LT(flat.uncompensated.p95_de, 1.0) << "below a just noticeable difference";
   EXPECT_GT(flat.unreached_area_mm2, 0.25 * 4 * 30 * 2) << "the sheet bridges most of the tile's sides";
   EXPECT_LT(flat.unreached_area_mm2, 4 * 30 * 2 + 10.0);
+
+  // The map marks sheet thinner than the threshold: none at 0.25 mm, every covered cell at 2 mm.
+  auto flagged = [](const ColorError& e) {
+    return std::count(e.map_flagged.begin(), e.map_flagged.end(), 1);
+  };
+  auto covered = [](const ColorError& e) {
+    return std::count_if(e.map_de.begin(), e.map_de.end(), [](float de) { return de >= 0.0f; });
+  };
+  EXPECT_EQ(flagged(flat), 0);
+  const ColorError thin = error_of(on_tile, tile, false, 2.0);
+  EXPECT_GT(covered(thin), 100);
+  EXPECT_EQ(flagged(thin), covered(thin));
 
   const fs::path png = fs::path(THERMOFORM_BINARY_DIR) / "color_error_test.png";
   write_color_error_png(png.string(), without, on_cone, cone);
