@@ -51,7 +51,8 @@ class PostFormingStages {
   /// Resolves the texture first (so a bad texture fails before long work
   /// when called early), then writes DIR/air_pockets.json, vents.json,
   /// vented_model.stl (unless vents are off), pattern.png, pattern_pass_N.tiff,
-  /// pattern.pdf, stretch_map.png and vents_preview.png. `target` is the
+  /// pattern.pdf, stretch_map.png, vents_preview.png, color_error.png, preview.png and formed.glb
+  /// (docs/pattern.md). `target` is the
   /// mold's distance (MoldDistance); `material`'s thickness sets the gap
   /// below which a pocket is a sliver (sliver_gap_mm). Throws InputError for bad input.
   PostFormingResult write(const std::filesystem::path& dir, const Mold& mold, const CollisionTarget& target,
