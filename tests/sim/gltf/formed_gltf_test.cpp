@@ -1,5 +1,7 @@
 #include "gltf/formed_gltf.hpp"
 
+#include <tiny_gltf.h>
+
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -87,6 +89,38 @@ TEST(FormedGlb, IsAValidBinaryGltfWithTheSheetAndTheModel)
   EXPECT_EQ(bytes.substr(bin_at + 8 + image_view.value("byteOffset", 0u), 4), "\x89PNG");
   EXPECT_EQ(j["materials"][sheet["material"].get<int>()]["pbrMetallicRoughness"]["baseColorTexture"]["index"],
             0);
+}
+
+TEST(FormedGlb, TinyGltfReadsItBackWithTheTextureDecoded)
+{
+  FormedSheet f;
+  f.sheet = testing::grid_sheet(20.0, 4);
+  f.positions_mm.resize(f.sheet.rest_mm.rows(), 3);
+  f.positions_mm.leftCols<2>() = f.sheet.rest_mm;
+  f.positions_mm.col(2).setConstant(1.0);
+  RgbImage image;
+  image.width = 8;
+  image.height = 4;
+  image.rgb.assign(8 * 4 * 3, 0);
+  image.rgb[0] = 255;  // the top-left texel red
+  const fs::path path = fs::path(THERMOFORM_BINARY_DIR) / "formed_gltf_read_test.glb";
+  write_formed_glb(path.string(), f, image, Eigen::Vector2d(-10, -10), Eigen::Vector2d(10, 10),
+                   testing::box_mold(-5, 5, -5, 5, 2));
+  tinygltf::Model model;
+  tinygltf::TinyGLTF reader;
+  std::string error, warning;
+  ASSERT_TRUE(reader.LoadBinaryFromFile(&model, &error, &warning, path.string())) << error;
+  EXPECT_TRUE(error.empty()) << error;
+  ASSERT_EQ(model.images.size(), 1u);
+  EXPECT_EQ(model.images[0].width, 8);
+  EXPECT_EQ(model.images[0].height, 4);
+  ASSERT_GE(model.images[0].image.size(), 3u);
+  EXPECT_EQ(model.images[0].image[0], 255);  // row 0 is the image's top, as written
+  EXPECT_EQ(model.images[0].image[1], 0);
+  ASSERT_EQ(model.meshes.size(), 2u);
+  EXPECT_EQ(model.accessors[static_cast<std::size_t>(model.meshes[0].primitives[0].attributes.at("POSITION"))]
+                .count,
+            static_cast<std::size_t>(f.sheet.rest_mm.rows()));
 }
 
 TEST(FormedGlb, RestUvRunsRightAndDownFromTheTopLeft)
