@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 
@@ -196,15 +197,24 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
                    error.plan_compensates,
                    error.model_area_mm2,
                    error.unreached_area_mm2};
+  // The rendered pictures need an OpenGL context; without one the plan's own outputs still stand.
+  auto rendered = [&](const std::filesystem::path& path, const std::function<void()>& write) {
+    try {
+      write();
+      r.files.push_back(path.string());
+    } catch (const std::runtime_error& e) {
+      r.warnings.push_back(fmt::format("{} not written: {}", path.filename().string(), e.what()));
+    }
+  };
   const auto color_error_png = dir / "color_error.png";
-  write_color_error_png(color_error_png.string(), error, formed, mold);
-  r.files.push_back(color_error_png.string());
+  rendered(color_error_png, [&] { write_color_error_png(color_error_png.string(), error, formed, mold); });
   r.color_error_seconds = watch.lap();
 
   const auto preview_png = dir / "preview.png";
-  write_preview_png(preview_png.string(), render_preview(formed, pattern, mold, tex, target),
-                    options_.title.empty() ? mold.source_path : options_.title);
-  r.files.push_back(preview_png.string());
+  rendered(preview_png, [&] {
+    write_preview_png(preview_png.string(), render_preview(formed, pattern, mold, tex, target),
+                      options_.title.empty() ? mold.source_path : options_.title);
+  });
   r.preview_seconds = watch.lap();
   const auto glb = dir / "formed.glb";
   write_formed_glb(glb.string(), formed, formed_appearance(pattern),
