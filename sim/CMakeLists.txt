@@ -12,14 +12,15 @@ target_compile_definitions(thermoform_sim PRIVATE THERMOFORM_VERSION="${PROJECT_
 target_link_libraries(thermoform_sim
   PUBLIC thermoform::base Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL fmt::fmt
-          PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO ${LIB3MF_LIBRARY})
+          PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO ${LIB3MF_LIBRARY}
+          PkgConfig::LCMS2 TinyGLTF::TinyGLTF PkgConfig::OSMESA)
 set_source_files_properties(src/kit/kit_files.cpp PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
 
 # sim's own tests reach past the API into the concern folders; nothing else may.
 add_library(thermoform_sim_internals INTERFACE)
 add_library(thermoform::sim_internals ALIAS thermoform_sim_internals)
 target_include_directories(thermoform_sim_internals INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-# cairo: output/picture.hpp (the pictures' helpers) includes it, and the picture tests read PNGs back.
+# cairo: figures/figure.hpp (the pictures' helpers) includes it, and the picture tests read PNGs back.
 target_link_libraries(thermoform_sim_internals INTERFACE thermoform::sim fmt::fmt PkgConfig::CAIRO)
 
 file(GLOB THERMOFORM_SIM_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)

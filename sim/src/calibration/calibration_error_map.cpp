@@ -12,7 +12,7 @@
 #include "thermoform/sim/calibration.hpp"
 #include "thermoform/sim/errors.hpp"
 
-#include "output/picture.hpp"
+#include "figures/figure.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -156,7 +156,7 @@ void write_error_map_png(const CalibrationResult& result, const std::filesystem:
   cairo_show_text(cr, "(log)");
 
   cairo_destroy(cr);
-  detail::write_png(surface, file);
+  figure::write_png(surface, file.string());
 }
 
 }  // namespace thermoform::sim

@@ -12,7 +12,7 @@
 #include <numbers>
 #include <string_view>
 
-#include "output/picture.hpp"
+#include "figures/figure.hpp"
 
 namespace thermoform::sim {
 
@@ -152,7 +152,6 @@ void write_formability_png(const std::filesystem::path& path, const Mold& mold,
   double px_per_mm = std::numeric_limits<double>::infinity();
   std::array<Eigen::Vector2d, 2> low;
   std::array<Eigen::Vector2d, 2> size;
-  double extent_mm = 1.0;
   for (std::size_t k = 0; k < views.size(); ++k) {
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
     Eigen::Vector2d hi = -lo;
@@ -165,7 +164,6 @@ void write_formability_png(const std::filesystem::path& path, const Mold& mold,
     size[k] = (hi - lo).cwiseMax(1e-6);
     px_per_mm = std::min(px_per_mm, (panel_px - 2.0 * margin_px) / size[k].maxCoeff());
     low[k] = lo;
-    extent_mm = std::max(extent_mm, size[k].maxCoeff());
   }
   const int width = 2 * panel_px + legend_px;
   const int height = header_px + panel_px + footer_px;
@@ -182,9 +180,8 @@ void write_formability_png(const std::filesystem::path& path, const Mold& mold,
      : f.severity == FindingSeverity::warning ? warnings
                                               : notes)++;
   }
-  detail::draw_title(cr, margin_px, 26,
-                     fmt::format("Formability: {} ({} error(s), {} warning(s), {} note(s))", title, errors,
-                                 warnings, notes));
+  figure::draw_title(cr, fmt::format("Formability: {} ({} error(s), {} warning(s), {} note(s))", title,
+                                     errors, warnings, notes));
   for (std::size_t k = 0; k < views.size(); ++k) {
     const Projection project{views[k], low[k], size[k], px_per_mm,
                              Eigen::Vector2d(static_cast<double>(k) * panel_px, header_px)};
@@ -200,7 +197,7 @@ void write_formability_png(const std::filesystem::path& path, const Mold& mold,
     cairo_move_to(cr, project.origin.x() + margin_px, project.origin.y() + 14);
     cairo_show_text(cr, views[k].name);
   }
-  detail::draw_scale_bar(cr, margin_px, header_px + panel_px + 18, px_per_mm, extent_mm);
+  figure::draw_scale_bar(cr, margin_px, header_px + panel_px + 18, px_per_mm, 0.4 * panel_px);
 
   // The legend: the kinds present, then the findings by number.
   double y = header_px + 16;
@@ -210,10 +207,11 @@ void write_formability_png(const std::filesystem::path& path, const Mold& mold,
     ++kinds[f.kind];
   }
   if (findings.empty()) {
-    detail::draw_legend_entry(cr, x, y, Eigen::Vector3d(0.6, 0.8, 0.6), "no findings");
+    (void)figure::draw_legend_row(cr, x, y, {{Eigen::Vector3d(0.6, 0.8, 0.6), "no findings", false, true}});
   }
   for (const auto& [kind, count] : kinds) {
-    detail::draw_legend_entry(cr, x, y, kind_color(kind), fmt::format("{} ({})", kind, count));
+    (void)figure::draw_legend_row(cr, x, y,
+                                  {{kind_color(kind), fmt::format("{} ({})", kind, count), false, true}});
     y += 17;
   }
   y += 8;
@@ -233,7 +231,7 @@ void write_formability_png(const std::filesystem::path& path, const Mold& mold,
         cr, fmt::format("... and {} more in formability.json", findings.size() - listed_findings).c_str());
   }
   cairo_destroy(cr);
-  detail::write_png(surface, path);
+  figure::write_png(surface, path.string());
 }
 
 }  // namespace thermoform::sim

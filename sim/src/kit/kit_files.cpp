@@ -12,10 +12,10 @@
 
 #include "thermoform/sim/errors.hpp"
 
+#include "figures/figure.hpp"
 #include "kit/kit.hpp"
 #include "mesh/mold_loader.hpp"
 #include "output/output_file.hpp"
-#include "output/picture.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -298,7 +298,7 @@ void write_assembly_png(const std::filesystem::path& path, const Kit& kit, const
   cairo_move_to(cr, kMargin + bar_mm * px_per_mm + 8, bar_y + 4);
   cairo_show_text(cr, fmt::format("{:g} mm", bar_mm).c_str());
   cairo_destroy(cr);
-  detail::write_png(surface, path);
+  figure::write_png(surface, path.string());
 }
 
 void write_kit_files(const std::filesystem::path& kit_dir, const Kit& kit, const MachineProfile& machine,
