@@ -74,8 +74,10 @@ PlanOutcome SimPlanner::plan(const JobRecord& job, const std::filesystem::path& 
         std::pair{"vented_model", "vented_model.stl"}, std::pair{"vents", "vents.json"},
         std::pair{"air_pockets", "air_pockets.json"}, std::pair{"stretch_map", "stretch_map.png"},
         std::pair{"vents_preview", "vents_preview.png"}, std::pair{"formability_png", "formability.png"},
-        std::pair{"kit_3mf", "kit/kit.3mf"}, std::pair{"kit_plate", "kit/plate.stl"},
-        std::pair{"kit_spacer", "kit/spacer.stl"}, std::pair{"kit_assembly", "kit/assembly.png"}}) {
+        std::pair{"preview", "preview.png"}, std::pair{"color_error", "color_error.png"},
+        std::pair{"formed_glb", "formed.glb"}, std::pair{"kit_3mf", "kit/kit.3mf"},
+        std::pair{"kit_plate", "kit/plate.stl"}, std::pair{"kit_spacer", "kit/spacer.stl"},
+        std::pair{"kit_assembly", "kit/assembly.png"}}) {
     if (std::filesystem::exists(out_dir / name)) {
       outcome.outputs[key] = (out_dir / name).string();
     }
