@@ -12,15 +12,22 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 option(THERMOFORM_BUILD_TESTS "Build the test suite" ON)
+# The `fuzz` preset: clang, only the parsers and their libFuzzer targets (tests/fuzz/).
+option(THERMOFORM_FUZZ "Build only the libFuzzer targets (clang)" OFF)
 
 include(GNUInstallDirs)
 include(ThermoformWarnings)
 include(ThermoformDependencies)
 
 add_subdirectory(base)
-add_subdirectory(sim)
 add_subdirectory(protocol)
 add_subdirectory(drivers)
+if(THERMOFORM_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+add_subdirectory(sim)
 add_subdirectory(daemon)
 
 if(THERMOFORM_BUILD_TESTS)

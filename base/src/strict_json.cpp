@@ -398,7 +398,9 @@ const Json& ObjectReader::entries()
 
 void ObjectReader::check(std::span<const FieldSpec> fields)
 {
-  for (const auto& [key, v] : object_->items()) {
+  for (const auto& item : object_->items()) {
+    // Not a structured binding: clang 14 (the fuzz preset) cannot capture one in a lambda.
+    const std::string& key = item.key();
     const bool declared =
         std::any_of(fields.begin(), fields.end(), [&](const FieldSpec& f) { return f.name == key; });
     if (!declared) {
