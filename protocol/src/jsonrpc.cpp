@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cstdint>
+
 #include "thermoform/protocol/framing.hpp"
 
 namespace thermoform::protocol {
@@ -78,7 +80,9 @@ Request parse_request(std::string_view line)
 Incoming parse_incoming(std::string_view line)
 {
   const Json message = parse_json_line(line);
-  if (!message.is_object() || message.value("jsonrpc", "") != "2.0") {
+  // Compared as JSON, not read with value(): a "jsonrpc" that is not a string must not throw json's
+  // type_error past the typed RpcError (a fuzz finding).
+  if (!message.is_object() || !message.contains("jsonrpc") || message["jsonrpc"] != "2.0") {
     throw RpcError(ErrorCode::invalid_request, "not a JSON-RPC 2.0 message");
   }
   Incoming incoming;
@@ -91,9 +95,17 @@ Incoming parse_incoming(std::string_view line)
   if (auto result = message.find("result"); result != message.end()) {
     response.result = *result;
   } else if (auto error = message.find("error"); error != message.end() && error->is_object()) {
-    response.error =
-        RpcError(static_cast<ErrorCode>(error->value("code", -32603)),
-                 error->value("message", std::string("(no message)")), error->value("data", Json(nullptr)));
+    const auto code = error->find("code");
+    const auto text = error->find("message");
+    if (code != error->end() && (!code->is_number_integer() || *code < INT32_MIN || *code > INT32_MAX)) {
+      throw RpcError(ErrorCode::invalid_request, "\"error.code\" must be an integer");
+    }
+    if (text != error->end() && !text->is_string()) {
+      throw RpcError(ErrorCode::invalid_request, "\"error.message\" must be a string");
+    }
+    response.error = RpcError(static_cast<ErrorCode>(code != error->end() ? code->get<int>() : -32603),
+                              text != error->end() ? text->get<std::string>() : std::string("(no message)"),
+                              error->value("data", Json(nullptr)));
   } else {
     throw RpcError(ErrorCode::invalid_request, "response has neither result nor error");
   }

@@ -8,6 +8,7 @@ set(THERMOFORM_FUZZ_LINK_FLAGS -fsanitize=fuzzer,address,undefined)
 add_library(thermoform_fuzz_sim_parsers STATIC
   ${PROJECT_SOURCE_DIR}/sim/src/mesh/model_files.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/mesh/mesh_repair.cpp
+  ${PROJECT_SOURCE_DIR}/sim/src/mesh/model_file_checks.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/pattern/texture.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/profiles/profile_loader.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/calibration/calibration.cpp)

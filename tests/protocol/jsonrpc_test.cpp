@@ -119,3 +119,22 @@ TEST(ErrorCodes, TheWireCarriesTheCodesIntegerBothWays)
   }
   EXPECT_EQ(Json::parse(make_error(1, ErrorCode::device_error, "m"))["error"]["code"], -32008);
 }
+
+TEST(JsonRpc, MistypedMembersOfAReplyAreInvalidRequestsNotJsonExceptions)
+{
+  // Fuzz findings (tests/fuzz/regressions/fuzz_rpc): json's type_error escaped parse_incoming.
+  const char* lines[] = {
+      R"({"jsonrpc":{"code":-65200},"id":1,"result":1})",
+      R"({"jsonrpc":"2.0","id":1,"error":{"code":"x","message":"m"}})",
+      R"({"jsonrpc":"2.0","id":1,"error":{"code":1e300,"message":"m"}})",
+      R"({"jsonrpc":"2.0","id":1,"error":{"code":-32000,"message":7}})",
+  };
+  for (const char* line : lines) {
+    try {
+      (void)parse_incoming(line);
+      ADD_FAILURE() << "accepted " << line;
+    } catch (const RpcError& e) {
+      EXPECT_EQ(e.code(), ErrorCode::invalid_request) << line;
+    }
+  }
+}

@@ -1,6 +1,8 @@
 // Reading model files into a triangle soup. STL, PLY and OFF go through OpenMesh's
 // readers with our own importer, so that non-manifold input reaches our validation instead
-// of being dropped face by face inside OpenMesh. OBJ is parsed here: OpenMesh's OBJ reader
+// of being dropped face by face inside OpenMesh. Their structure is checked before
+// (model_file_checks) and what the reader delivered after, because OpenMesh skips what it
+// cannot parse. OBJ is parsed here: OpenMesh's OBJ reader
 // cannot resolve Windows-style map_Kd paths and we need per-corner UVs with materials.
 
 #include <fmt/format.h>
@@ -20,6 +22,7 @@
 #include "thermoform/sim/geometry.hpp"
 
 #include "mesh/mesh_soup.hpp"
+#include "mesh/model_file_checks.hpp"
 #include "mesh/mold_loader.hpp"
 
 namespace thermoform::sim {
@@ -123,6 +126,28 @@ class SoupImporter final : public OpenMesh::IO::BaseImporter {
   size_t n_faces() const override { return polygons_.size(); }
   size_t n_edges() const override { return 0; }
 
+  /// Throws InputError naming `name` when the reader delivered other counts than the header declared,
+  /// or a face refers to a vertex that was not read.
+  void check_delivered(const DeclaredCounts& declared, const std::string& name) const
+  {
+    if (declared.vertices && *declared.vertices != soup_.positions.size()) {
+      throw InputError(fmt::format("{}: the header declares {} vertices but {} could be read", name,
+                                   *declared.vertices, soup_.positions.size()));
+    }
+    if (declared.faces && *declared.faces != polygons_.size()) {
+      throw InputError(fmt::format("{}: the header declares {} faces but {} could be read", name,
+                                   *declared.faces, polygons_.size()));
+    }
+    for (std::size_t f = 0; f < polygons_.size(); ++f) {
+      for (int v : polygons_[f]) {
+        if (v < 0 || static_cast<std::size_t>(v) >= soup_.positions.size()) {
+          throw InputError(fmt::format("{}: face {} refers to vertex {}, but the file has {} vertices", name,
+                                       f, v, soup_.positions.size()));
+        }
+      }
+    }
+  }
+
   /// Fan-triangulates the polygons into the soup, with per-corner UVs when the file had them.
   void finish_soup()
   {
@@ -163,17 +188,29 @@ class SoupImporter final : public OpenMesh::IO::BaseImporter {
   bool has_vertex_uv_ = false;
 };
 
-MeshSoup read_with_openmesh(const fs::path& path)
+MeshSoup read_with_openmesh(const fs::path& path, const std::string& format)
 {
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (!in) {
+      throw InputError(fmt::format("{}: cannot read the file", path.string()));
+    }
+    bytes = std::move(text).str();
+  }
+  const DeclaredCounts declared = check_model_file(bytes, format, path.string());
+  bytes = {};
   MeshSoup soup;
   SoupImporter importer(soup);
   OpenMesh::IO::Options options = OpenMesh::IO::Options::VertexTexCoord | OpenMesh::IO::Options::FaceTexCoord;
   // OpenMesh reports parse problems on its own streams; we only need the verdict.
   const bool ok = OpenMesh::IO::IOManager().read(path.string(), importer, options);
   if (!ok) {
-    throw InputError(fmt::format("{}: cannot parse the file as {}", path.string(),
-                                 lower(path.extension().string()).substr(1)));
+    throw InputError(fmt::format("{}: cannot parse the file as {}", path.string(), format));
   }
+  importer.check_delivered(declared, path.string());
   importer.finish_soup();
   return soup;
 }
@@ -392,7 +429,7 @@ MeshSoup read_mesh_file(const std::string& path_text)
     return read_obj(path);
   }
   if (extension == ".stl" || extension == ".ply" || extension == ".off") {
-    return read_with_openmesh(path);
+    return read_with_openmesh(path, extension.substr(1));
   }
   throw InputError(fmt::format("{}: unknown model format '{}' (use .stl, .obj, .ply or .off)", path_text,
                                path.extension().string()));

@@ -53,6 +53,16 @@ Eigen::Vector3d Texture::sample(Eigen::Vector2d uv, bool* wrapped) const
 
 namespace {
 
+/// Throws InputError when the header declares more pixels than a texture may have: a few bytes of
+/// file must not make the loader allocate gigabytes (a fuzz finding).
+void check_texture_size(const std::string& path, std::uint64_t width, std::uint64_t height)
+{
+  if (width * height > max_texture_pixels) {
+    throw InputError(fmt::format("{}: texture is {} x {} pixels, more than the limit of {} megapixels", path,
+                                 width, height, max_texture_pixels / (1024 * 1024)));
+  }
+}
+
 Texture load_png(const std::string& path)
 {
   png_image image{};
@@ -61,6 +71,10 @@ Texture load_png(const std::string& path)
     throw InputError(fmt::format("{}: unreadable PNG ({})", path, image.message));
   }
   image.format = PNG_FORMAT_RGB;
+  if (static_cast<std::uint64_t>(image.width) * image.height > max_texture_pixels) {
+    png_image_free(&image);
+    check_texture_size(path, image.width, image.height);
+  }
   if (image.width == 0 || image.height == 0) {
     png_image_free(&image);
     throw InputError(fmt::format("{}: texture has zero size", path));
@@ -101,6 +115,12 @@ bool decode_jpeg(std::FILE* file, JpegError& error, jpeg_decompress_struct& info
   jpeg_create_decompress(&info);
   jpeg_stdio_src(&info, file);
   jpeg_read_header(&info, TRUE);
+  if (static_cast<std::uint64_t>(info.image_width) * info.image_height > max_texture_pixels) {
+    width = static_cast<int>(info.image_width);
+    height = static_cast<int>(info.image_height);
+    jpeg_destroy_decompress(&info);
+    return true;  // the caller sees the size and an empty image
+  }
   info.out_color_space = JCS_RGB;
   jpeg_start_decompress(&info);
   width = static_cast<int>(info.output_width);
@@ -129,6 +149,7 @@ Texture load_jpeg(const std::string& path)
   if (!decode_jpeg(file.get(), error, info, rgb, width, height)) {
     throw InputError(fmt::format("{}: unreadable JPEG ({})", path, error.message.data()));
   }
+  check_texture_size(path, static_cast<std::uint64_t>(width), static_cast<std::uint64_t>(height));
   if (width == 0 || height == 0) {
     throw InputError(fmt::format("{}: texture has zero size", path));
   }

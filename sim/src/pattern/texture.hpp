@@ -35,9 +35,12 @@ class Texture {
   std::string source_;
 };
 
+/// The largest texture accepted, in pixels (64 Mi: 8192 x 8192, 192 MiB as RGB).
+inline constexpr std::uint64_t max_texture_pixels = std::uint64_t{64} * 1024 * 1024;
+
 /// Decodes a PNG or JPEG file (chosen by its first bytes, not its name).
-/// Throws InputError naming the file for a missing, unreadable, zero-size or
-/// undecodable image, or a format other than PNG and JPEG.
+/// Throws InputError naming the file for a missing, unreadable, zero-size, larger
+/// than max_texture_pixels or undecodable image, or a format other than PNG and JPEG.
 [[nodiscard]] Texture load_texture(const std::string& path);
 
 /// A 1 x 1 texture of one color; `rgb` components in [0, 1].

@@ -359,7 +359,9 @@ TEST(MoldLoader, BadInputsGiveOneLineNamingTheFile)
   const auto empty = dir.write("empty.stl", "");
   EXPECT_EQ(load_error(empty), empty.string() + ": the file is empty");
   const auto garbage = dir.write("garbage.off", "this is not an OFF file\n");
-  EXPECT_EQ(load_error(garbage), garbage.string() + ": cannot parse the file as off");
+  EXPECT_EQ(
+      load_error(garbage),
+      garbage.string() + ": line 1: expected an OFF header ([ST][C][N]OFF), found 'this is not an OFF file'");
   const auto points = dir.write("points.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n");
   EXPECT_EQ(load_error(points), points.string() + ": no triangles");
   const auto nan =

@@ -195,4 +195,31 @@ TEST(TextureInput, ChoiceFollowsTheRequestAndTheModel)
 }
 
 }  // namespace
+TEST(Texture, HeadersDeclaringGigapixelsAreRejectedBeforeDecoding)
+{
+  // Fuzz finding: 163 bytes of JPEG whose header asks for a multi-gigabyte image.
+  const fs::path jpeg = fs::path(THERMOFORM_SOURCE_DIR) /
+                        "tests/fuzz/regressions/fuzz_texture/jpeg-header-declares-gigapixels.jpg";
+  expect_input_error(jpeg.string(), "more than the limit of 64 megapixels");
+  // A PNG header of 100000 x 100000 pixels with no image data.
+  std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + std::string("\0\0\0\x0dIHDR", 8) +
+                    std::string("\0\x01\x86\xa0\0\x01\x86\xa0\x08\x02\0\0\0", 13) +
+                    std::string("\0\0\0\0", 4);
+  // IHDR's CRC, computed over type and data, so that libpng reads the header.
+  std::uint32_t crc = 0xffffffffU;
+  for (std::size_t i = 12; i < 12 + 4 + 13; ++i) {
+    crc ^= static_cast<unsigned char>(png[i]);
+    for (int k = 0; k < 8; ++k) {
+      crc = (crc >> 1) ^ (0xedb88320U & (0U - (crc & 1U)));
+    }
+  }
+  crc ^= 0xffffffffU;
+  for (int k = 0; k < 4; ++k) {
+    png[29 + static_cast<std::size_t>(k)] = static_cast<char>((crc >> (24 - 8 * k)) & 0xff);
+  }
+  const fs::path big = scratch("big.png");
+  std::ofstream(big, std::ios::binary) << png;
+  expect_input_error(big.string(), "texture is 100000 x 100000 pixels, more than the limit of 64 megapixels");
+}
+
 }  // namespace thermoform::sim

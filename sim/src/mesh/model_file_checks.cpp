@@ -1,0 +1,581 @@
+#include "mesh/model_file_checks.hpp"
+
+#include <fmt/format.h>
+
+#include <array>
+#include <cerrno>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <string_view>
+#include <vector>
+
+#include "thermoform/sim/errors.hpp"
+
+namespace thermoform::sim::detail {
+namespace {
+
+/// The text lines of a file with their 1-based numbers, each split into whitespace-separated words.
+class Lines {
+ public:
+  explicit Lines(std::string_view text, std::size_t begin = 0) : text_(text), at_(begin) {}
+
+  /// The next line's words (empty for a blank line); false at the end of the text.
+  bool next(std::vector<std::string_view>& words)
+  {
+    if (at_ >= text_.size()) {
+      return false;
+    }
+    std::size_t end = text_.find('\n', at_);
+    if (end == std::string_view::npos) {
+      end = text_.size();
+    }
+    const std::string_view line = text_.substr(at_, end - at_);
+    at_ = end + 1;
+    ++number_;
+    words.clear();
+    std::size_t i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && is_space(line[i])) {
+        ++i;
+      }
+      const std::size_t start = i;
+      while (i < line.size() && !is_space(line[i])) {
+        ++i;
+      }
+      if (i > start) {
+        words.push_back(line.substr(start, i - start));
+      }
+    }
+    line_ = line;
+    if (!line_.empty() && line_.back() == '\r') {
+      line_.remove_suffix(1);
+    }
+    return true;
+  }
+  /// The next line with words; false at the end.
+  bool next_nonblank(std::vector<std::string_view>& words)
+  {
+    while (next(words)) {
+      if (!words.empty()) {
+        return true;
+      }
+    }
+    return false;
+  }
+  [[nodiscard]] int number() const { return number_; }
+  /// The current line as written, shortened for messages.
+  [[nodiscard]] std::string quoted() const
+  {
+    constexpr std::size_t shown = 60;
+    return line_.size() <= shown ? fmt::format("'{}'", line_)
+                                 : fmt::format("'{}...'", line_.substr(0, shown));
+  }
+  /// Offset of the first byte after the current line.
+  [[nodiscard]] std::size_t offset() const { return at_; }
+
+ private:
+  static bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+  std::string_view text_;
+  std::size_t at_ = 0;
+  int number_ = 0;
+  std::string_view line_;
+};
+
+bool is_number(std::string_view word)
+{
+  const std::string text(word);
+  char* end = nullptr;
+  errno = 0;
+  (void)std::strtod(text.c_str(), &end);
+  return end == text.c_str() + text.size() && !text.empty();
+}
+
+/// A non-negative integer word, or nullopt.
+std::optional<std::size_t> to_count(std::string_view word)
+{
+  if (word.empty() || word.size() > 18) {
+    return std::nullopt;
+  }
+  std::size_t value = 0;
+  for (char c : word) {
+    if (c < '0' || c > '9') {
+      return std::nullopt;
+    }
+    value = value * 10 + static_cast<std::size_t>(c - '0');
+  }
+  return value;
+}
+
+[[noreturn]] void fail_at(const std::string& name, const Lines& lines, const std::string& problem)
+{
+  throw InputError(fmt::format("{}: line {}: {}", name, lines.number(), problem));
+}
+
+// ---- STL ----
+
+std::uint32_t le32(const std::string& bytes, std::size_t at)
+{
+  std::uint32_t v = 0;
+  for (int k = 3; k >= 0; --k) {
+    v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(k)]);
+  }
+  return v;
+}
+
+void check_stl(const std::string& bytes, const std::string& name)
+{
+  if (bytes.size() >= 84) {
+    const std::uint64_t triangles = le32(bytes, 80);
+    if (84 + 50 * triangles == bytes.size()) {
+      return;  // binary: the size proves the count; build_mold checks the coordinates
+    }
+  }
+  const std::size_t first = bytes.find_first_not_of(" \t\r\n");
+  if (first == std::string::npos || bytes.compare(first, 5, "solid") != 0) {
+    if (bytes.size() < 84) {
+      throw InputError(
+          fmt::format("{}: neither an ASCII STL (does not start with 'solid') nor a binary STL "
+                      "({} bytes, shorter than the 84-byte header)",
+                      name, bytes.size()));
+    }
+    const std::uint64_t triangles = le32(bytes, 80);
+    throw InputError(
+        fmt::format("{}: binary STL header says {} triangles ({} bytes) but the file has {} bytes", name,
+                    triangles, 84 + 50 * triangles, bytes.size()));
+  }
+  Lines lines(bytes);
+  std::vector<std::string_view> w;
+  enum class Expect { solid, facet_or_end, outer_loop, vertex, endloop, endfacet, after_end };
+  Expect expect = Expect::solid;
+  int vertices = 0;
+  int facets = 0;
+  int facet_line = 0;
+  auto numbers = [&](std::size_t from, const char* what) {
+    if (w.size() != from + 3) {
+      fail_at(name, lines,
+              fmt::format("'{}' needs 3 coordinates, found {} ({})", what,
+                          w.size() - std::min(w.size(), from), lines.quoted()));
+    }
+    for (std::size_t k = from; k < w.size(); ++k) {
+      if (!is_number(w[k])) {
+        fail_at(name, lines, fmt::format("'{}' is not a number ({})", w[k], lines.quoted()));
+      }
+    }
+  };
+  auto expected = [&](const char* what) {
+    fail_at(name, lines, fmt::format("expected '{}', found {}", what, lines.quoted()));
+  };
+  while (lines.next_nonblank(w)) {
+    switch (expect) {
+      case Expect::solid:
+      case Expect::after_end:
+        if (w[0] != "solid") {
+          expected("solid");
+        }
+        expect = Expect::facet_or_end;
+        break;
+      case Expect::facet_or_end:
+        if (w[0] == "endsolid") {
+          expect = Expect::after_end;
+        } else if (w[0] == "facet") {
+          if (w.size() < 2 || w[1] != "normal") {
+            expected("facet normal");
+          }
+          numbers(2, "facet normal");
+          facet_line = lines.number();
+          expect = Expect::outer_loop;
+        } else {
+          expected("facet normal' or 'endsolid");
+        }
+        break;
+      case Expect::outer_loop:
+        if (w.size() != 2 || w[0] != "outer" || w[1] != "loop") {
+          expected("outer loop");
+        }
+        vertices = 0;
+        expect = Expect::vertex;
+        break;
+      case Expect::vertex:
+        if (w[0] == "endloop" && vertices < 3) {
+          fail_at(
+              name, lines,
+              fmt::format("the facet of line {} has {} vertices, a triangle needs 3", facet_line, vertices));
+        }
+        if (w[0] != "vertex") {
+          expected("vertex");
+        }
+        numbers(1, "vertex");
+        if (++vertices == 3) {
+          expect = Expect::endloop;
+        }
+        break;
+      case Expect::endloop:
+        if (w[0] == "vertex") {
+          fail_at(name, lines, fmt::format("the facet of line {} has more than 3 vertices", facet_line));
+        }
+        if (w[0] != "endloop") {
+          expected("endloop");
+        }
+        expect = Expect::endfacet;
+        break;
+      case Expect::endfacet:
+        if (w[0] != "endfacet") {
+          expected("endfacet");
+        }
+        ++facets;
+        expect = Expect::facet_or_end;
+        break;
+    }
+  }
+  if (expect != Expect::facet_or_end && expect != Expect::after_end) {
+    throw InputError(fmt::format(
+        "{}: the file ends inside {}", name,
+        facet_line > 0 ? fmt::format("the facet of line {}", facet_line) : std::string("the header")));
+  }
+  if (facets == 0) {
+    throw InputError(fmt::format("{}: an ASCII STL without facets", name));
+  }
+}
+
+// ---- OFF ----
+
+DeclaredCounts check_off(const std::string& bytes, const std::string& name)
+{
+  Lines lines(bytes);
+  std::vector<std::string_view> w;
+  auto no_comment = [&] {
+    for (auto word : w) {
+      if (word.front() == '#') {
+        // OpenMesh's OFF reader takes a comment line for data and then reads garbage counts.
+        fail_at(name, lines, "comments ('#') are not supported in OFF files here; remove the line");
+      }
+    }
+  };
+  if (!lines.next_nonblank(w)) {
+    throw InputError(fmt::format("{}: no OFF header", name));
+  }
+  no_comment();
+  std::string_view keyword = w[0];
+  const bool texcoords = keyword.starts_with("ST");
+  if (texcoords) {
+    keyword.remove_prefix(2);
+  }
+  for (char flag : {'C', 'N'}) {
+    if (!keyword.empty() && keyword.front() == flag) {
+      keyword.remove_prefix(1);
+    }
+  }
+  if (keyword.starts_with("4") || keyword.starts_with("n")) {
+    fail_at(name, lines, fmt::format("{} (4D or nD vertices) is not supported: use 3D OFF", w[0]));
+  }
+  if (keyword != "OFF") {
+    fail_at(name, lines, fmt::format("expected an OFF header ([ST][C][N]OFF), found {}", lines.quoted()));
+  }
+  if (w.size() == 2 && w[1] == "BINARY") {
+    // Three big-endian int32 counts follow the header line; a vertex takes at least 12 bytes, a face 8.
+    const std::size_t begin = lines.offset();
+    if (bytes.size() < begin + 12) {
+      throw InputError(fmt::format("{}: binary OFF ends before its vertex and face counts", name));
+    }
+    auto be32 = [&](std::size_t k) {
+      std::uint32_t v = 0;
+      for (std::size_t b = 0; b < 4; ++b) {
+        v = (v << 8) | static_cast<unsigned char>(bytes[begin + 4 * k + b]);
+      }
+      return std::uint64_t{v};
+    };
+    const std::uint64_t body = bytes.size() - begin - 12;
+    if (be32(0) * 12 + be32(1) * 8 > body) {
+      throw InputError(
+          fmt::format("{}: binary OFF declares {} vertices and {} faces, more than its {} bytes hold", name,
+                      be32(0), be32(1), body));
+    }
+    return {be32(0), be32(1)};
+  }
+  if (w.size() > 1) {
+    // OpenMesh takes the next line for the counts (a fuzz finding: it then reads past the data).
+    fail_at(name, lines, fmt::format("put the counts on the line after '{}' ({})", w[0], lines.quoted()));
+  }
+  if (!lines.next_nonblank(w)) {
+    throw InputError(fmt::format("{}: the file ends before the vertex and face counts", name));
+  }
+  no_comment();
+  const std::size_t at = 0;
+  if (w.size() < at + 2 || w.size() > at + 3) {
+    fail_at(name, lines, fmt::format("expected the counts 'vertices faces edges', found {}", lines.quoted()));
+  }
+  const auto nv = to_count(w[at]);
+  const auto nf = to_count(w[at + 1]);
+  if (!nv || !nf || (w.size() == at + 3 && !to_count(w[at + 2]))) {
+    fail_at(name, lines, fmt::format("the counts must be non-negative integers, found {}", lines.quoted()));
+  }
+  // Each vertex line takes at least 6 bytes, each face line 8: a count the file cannot hold is a typo.
+  if (*nv > bytes.size() / 6 || *nf > bytes.size() / 8) {
+    fail_at(name, lines,
+            fmt::format("{} vertices and {} faces cannot fit in a {}-byte file", *nv, *nf, bytes.size()));
+  }
+  for (std::size_t v = 0; v < *nv; ++v) {
+    if (!lines.next_nonblank(w)) {
+      throw InputError(fmt::format("{}: the file ends after {} of {} vertices", name, v, *nv));
+    }
+    no_comment();
+    if (w.size() < 3) {
+      fail_at(name, lines,
+              fmt::format("vertex {} needs 3 coordinates, found {} ({})", v, w.size(), lines.quoted()));
+    }
+    for (auto word : w) {
+      if (!is_number(word)) {
+        fail_at(name, lines, fmt::format("vertex {}: '{}' is not a number", v, word));
+      }
+    }
+  }
+  for (std::size_t f = 0; f < *nf; ++f) {
+    if (!lines.next_nonblank(w)) {
+      throw InputError(fmt::format("{}: the file ends after {} of {} faces", name, f, *nf));
+    }
+    no_comment();
+    const auto corners = to_count(w[0]);
+    if (!corners || *corners < 3) {
+      fail_at(
+          name, lines,
+          fmt::format("face {} must start with its corner count (3 or more), found {}", f, lines.quoted()));
+    }
+    if (w.size() < 1 + *corners) {
+      fail_at(name, lines,
+              fmt::format("face {} declares {} corners but lists {}", f, *corners, w.size() - 1));
+    }
+    for (std::size_t k = 1; k <= *corners; ++k) {
+      const auto index = to_count(w[k]);
+      if (!index || *index >= *nv) {
+        fail_at(name, lines,
+                fmt::format("face {} refers to vertex '{}', the file has vertices 0..{}", f, w[k],
+                            static_cast<long long>(*nv) - 1));
+      }
+    }
+    for (std::size_t k = 1 + *corners; k < w.size(); ++k) {
+      if (!is_number(w[k])) {
+        fail_at(name, lines, fmt::format("face {}: colour value '{}' is not a number", f, w[k]));
+      }
+    }
+  }
+  return {*nv, *nf};
+}
+
+// ---- PLY ----
+
+struct PlyProperty {
+  std::size_t size = 0;       ///< bytes of a scalar, or of a list's count
+  std::size_t item_size = 0;  ///< list: bytes of one item; 0 for a scalar
+  std::string name;
+};
+
+struct PlyElement {
+  std::string name;
+  std::size_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+std::optional<std::size_t> ply_type_size(std::string_view type)
+{
+  static constexpr std::array<std::pair<std::string_view, std::size_t>, 16> sizes{{{"char", 1},
+                                                                                   {"uchar", 1},
+                                                                                   {"int8", 1},
+                                                                                   {"uint8", 1},
+                                                                                   {"short", 2},
+                                                                                   {"ushort", 2},
+                                                                                   {"int16", 2},
+                                                                                   {"uint16", 2},
+                                                                                   {"int", 4},
+                                                                                   {"uint", 4},
+                                                                                   {"int32", 4},
+                                                                                   {"uint32", 4},
+                                                                                   {"float", 4},
+                                                                                   {"float32", 4},
+                                                                                   {"double", 8},
+                                                                                   {"float64", 8}}};
+  for (const auto& [name, size] : sizes) {
+    if (name == type) {
+      return size;
+    }
+  }
+  return std::nullopt;
+}
+
+DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
+{
+  Lines lines(bytes);
+  std::vector<std::string_view> w;
+  if (!lines.next(w) || w.size() != 1 || w[0] != "ply") {
+    throw InputError(fmt::format("{}: line 1: a PLY file starts with the line 'ply'", name));
+  }
+  std::string format;
+  std::vector<PlyElement> elements;
+  bool ended = false;
+  while (!ended && lines.next(w)) {
+    if (w.empty() || w[0] == "comment" || w[0] == "obj_info") {
+      continue;
+    }
+    if (w[0] == "format") {
+      // OpenMesh reads the version as a number and hangs on one it cannot parse (a fuzz finding).
+      if (w.size() != 3 ||
+          (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian") ||
+          w[2] != "1.0") {
+        fail_at(name, lines,
+                fmt::format("expected 'format ascii|binary_little_endian|binary_big_endian 1.0', "
+                            "found {}",
+                            lines.quoted()));
+      }
+      format = std::string(w[1]);
+    } else if (w[0] == "element") {
+      const auto count = w.size() == 3 ? to_count(w[2]) : std::nullopt;
+      if (!count) {
+        fail_at(name, lines, fmt::format("expected 'element NAME COUNT', found {}", lines.quoted()));
+      }
+      elements.push_back({std::string(w[1]), *count, {}});
+    } else if (w[0] == "property") {
+      if (elements.empty()) {
+        fail_at(name, lines, "a property before any element");
+      }
+      PlyProperty p;
+      if (w.size() == 5 && w[1] == "list") {
+        const auto count_size = ply_type_size(w[2]);
+        const auto item_size = ply_type_size(w[3]);
+        if (!count_size || !item_size) {
+          fail_at(name, lines, fmt::format("unknown type in {}", lines.quoted()));
+        }
+        p = {*count_size, *item_size, std::string(w[4])};
+      } else if (w.size() == 3) {
+        const auto size = ply_type_size(w[1]);
+        if (!size) {
+          fail_at(name, lines, fmt::format("unknown type '{}'", w[1]));
+        }
+        p = {*size, 0, std::string(w[2])};
+      } else {
+        fail_at(name, lines,
+                fmt::format("expected 'property TYPE NAME' or 'property list TYPE TYPE NAME', found {}",
+                            lines.quoted()));
+      }
+      elements.back().properties.push_back(p);
+    } else if (w[0] == "end_header") {
+      ended = true;
+    } else {
+      fail_at(name, lines, fmt::format("unknown header line {}", lines.quoted()));
+    }
+  }
+  if (!ended) {
+    throw InputError(fmt::format("{}: the header has no 'end_header' line", name));
+  }
+  if (format.empty()) {
+    throw InputError(fmt::format("{}: the header has no 'format' line", name));
+  }
+  DeclaredCounts declared;
+  std::size_t vertex_count = 0;
+  for (const auto& e : elements) {
+    if (e.name == "vertex") {
+      declared.vertices = vertex_count = e.count;
+      for (const char* axis : {"x", "y", "z"}) {
+        bool found = false;
+        for (const auto& p : e.properties) {
+          found = found || (p.name == axis && p.item_size == 0);
+        }
+        if (!found) {
+          throw InputError(fmt::format("{}: the vertex element has no property '{}'", name, axis));
+        }
+      }
+    } else if (e.name == "face") {
+      declared.faces = e.count;
+    }
+  }
+  if (!declared.vertices) {
+    throw InputError(fmt::format("{}: the header declares no vertex element", name));
+  }
+  const std::size_t body = bytes.size() - std::min(bytes.size(), lines.offset());
+  if (format != "ascii") {
+    // The smallest body the header allows: every list empty.
+    std::size_t need = 0;
+    for (const auto& e : elements) {
+      std::size_t per = 0;
+      for (const auto& p : e.properties) {
+        per += p.size;
+      }
+      if (per > 0 && e.count > (std::numeric_limits<std::size_t>::max() - need) / per) {
+        need = std::numeric_limits<std::size_t>::max();
+        break;
+      }
+      need += per * e.count;
+    }
+    if (need > body) {
+      throw InputError(
+          fmt::format("{}: the header declares {} vertices and {} faces, which need at least {} "
+                      "bytes of binary data, but {} bytes follow end_header",
+                      name, vertex_count, declared.faces.value_or(0), need, body));
+    }
+    return declared;
+  }
+  for (const auto& e : elements) {
+    // Fixed-size elements have exactly one value per property; a list's line has its count first.
+    for (std::size_t i = 0; i < e.count; ++i) {
+      if (!lines.next_nonblank(w)) {
+        throw InputError(fmt::format("{}: the file ends after {} of {} {} lines", name, i, e.count, e.name));
+      }
+      std::size_t at = 0;
+      for (const auto& p : e.properties) {
+        if (at >= w.size()) {
+          fail_at(name, lines,
+                  fmt::format("{} {} has too few values for its properties ({})", e.name, i, lines.quoted()));
+        }
+        if (p.item_size == 0) {
+          if (!is_number(w[at])) {
+            fail_at(name, lines, fmt::format("{} {}: '{}' is not a number", e.name, i, w[at]));
+          }
+          ++at;
+          continue;
+        }
+        const auto items = to_count(w[at]);
+        if (!items || w.size() - at - 1 < *items) {
+          fail_at(name, lines,
+                  fmt::format("{} {}: the list {} declares {} values but the line has fewer ({})", e.name, i,
+                              p.name, w[at], lines.quoted()));
+        }
+        for (std::size_t k = at + 1; k <= at + *items; ++k) {
+          const bool index_list =
+              e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+          if (index_list ? !to_count(w[k]) || *to_count(w[k]) >= vertex_count : !is_number(w[k])) {
+            fail_at(name, lines,
+                    index_list ? fmt::format("face {} refers to vertex '{}', the file has vertices 0..{}", i,
+                                             w[k], static_cast<long long>(vertex_count) - 1)
+                               : fmt::format("{} {}: '{}' is not a number", e.name, i, w[k]));
+          }
+        }
+        at += 1 + *items;
+      }
+      if (at != w.size()) {
+        fail_at(name, lines,
+                fmt::format("{} {} has {} values, its properties take {} ({})", e.name, i, w.size(), at,
+                            lines.quoted()));
+      }
+    }
+  }
+  return declared;
+}
+
+}  // namespace
+
+DeclaredCounts check_model_file(const std::string& bytes, const std::string& format, const std::string& name)
+{
+  if (format == "stl") {
+    check_stl(bytes, name);
+    return {};
+  }
+  if (format == "off") {
+    return check_off(bytes, name);
+  }
+  if (format == "ply") {
+    return check_ply(bytes, name);
+  }
+  return {};
+}
+
+}  // namespace thermoform::sim::detail
