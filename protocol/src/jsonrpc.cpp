@@ -19,6 +19,8 @@ Json parse_json_line(std::string_view line)
     return Json::parse(line);
   } catch (const Json::parse_error& e) {
     throw RpcError(ErrorCode::parse_error, fmt::format("message is not valid JSON (byte {})", e.byte));
+  } catch (const Json::exception&) {  // out_of_range 406: a number too large for a double (a fuzz finding)
+    throw RpcError(ErrorCode::parse_error, "message is not valid JSON (a number out of range)");
   }
 }
 

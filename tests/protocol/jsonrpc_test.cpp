@@ -138,3 +138,18 @@ TEST(JsonRpc, MistypedMembersOfAReplyAreInvalidRequestsNotJsonExceptions)
     }
   }
 }
+
+TEST(JsonRpc, ANumberTooLargeForADoubleIsAParseError)
+{
+  // Fuzz finding (tests/fuzz/regressions/fuzz_rpc): json's out_of_range escaped both parsers.
+  for (auto parse : {+[](std::string_view l) { (void)parse_request(l); },
+                     +[](std::string_view l) { (void)parse_incoming(l); }}) {
+    try {
+      parse(R"({"jsonrpc":"2.0","id":1,"method":"x","params":[1e99999]})");
+      ADD_FAILURE() << "accepted";
+    } catch (const RpcError& e) {
+      EXPECT_EQ(e.code(), ErrorCode::parse_error);
+      EXPECT_STREQ(e.what(), "message is not valid JSON (a number out of range)");
+    }
+  }
+}
