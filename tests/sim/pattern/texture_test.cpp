@@ -217,6 +217,8 @@ TEST(Texture, HeadersDeclaringGigapixelsAreRejectedBeforeDecoding)
   for (int k = 0; k < 4; ++k) {
     png[29 + static_cast<std::size_t>(k)] = static_cast<char>((crc >> (24 - 8 * k)) & 0xff);
   }
+  // libpng's header read goes on to the first IDAT: an empty one and IEND (their CRCs are constants).
+  png += std::string("\0\0\0\0IDAT\x35\xaf\x06\x1e", 12) + std::string("\0\0\0\0IEND\xae\x42\x60\x82", 12);
   const fs::path big = scratch("big.png");
   std::ofstream(big, std::ios::binary) << png;
   expect_input_error(big.string(), "texture is 100000 x 100000 pixels, more than the limit of 64 megapixels");
