@@ -22,6 +22,7 @@ add_subdirectory(sim)
 add_subdirectory(protocol)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
+add_subdirectory(web)
 
 if(THERMOFORM_BUILD_TESTS)
   enable_testing()

@@ -44,6 +44,7 @@ add_subdirectory(sim)
 add_subdirectory(protocol)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
+add_subdirectory(web)
 
 # The tree passes clang-format (tools/check-format); clang-tidy runs on demand.
 find_program(CLANG_FORMAT_EXE clang-format)

@@ -1,0 +1,274 @@
+// thermoform-web in-process against a fake thermoformd: messages both ways, auth, origin, downloads,
+// uploads and the per-browser queue limit.
+#include <chrono>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "thermoform/web/access.hpp"
+
+#include "support/web_rig.hpp"
+
+using namespace thermoform::web::testing;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string test_name()
+{
+  return ::testing::UnitTest::GetInstance()->current_test_info()->name();
+}
+
+/// Waits until pred() holds (polled), up to 5 s.
+template <typename P>
+bool eventually(P pred)
+{
+  const auto until = std::chrono::steady_clock::now() + 5s;
+  while (std::chrono::steady_clock::now() < until) {
+    if (pred()) {
+      return true;
+    }
+    std::this_thread::sleep_for(5ms);
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST(Bridge, RequestsReachTheDaemonAndRepliesKeepTheirIds)
+{
+  WebRig rig(test_name());
+  rig.start();
+  WsClient ws(rig.server->port(), rig.origin());
+  ASSERT_TRUE(ws.connected());
+  auto hello = ws.next();
+  ASSERT_TRUE(hello);
+  EXPECT_EQ((*hello)["method"], "web.daemon");
+  EXPECT_EQ((*hello)["params"]["connected"], true);
+  ws.send(R"({"jsonrpc":"2.0","id":"a-7","method":"machine.status","params":{"x":1}})");
+  ws.send(R"({"jsonrpc":"2.0","id":8,"method":"job.list"})");
+  auto first = ws.next();
+  auto second = ws.next();
+  ASSERT_TRUE(first && second);
+  EXPECT_EQ((*first)["id"], "a-7");
+  EXPECT_EQ((*first)["result"]["method"], "machine.status");
+  EXPECT_EQ((*first)["result"]["params"]["x"], 1);
+  EXPECT_EQ((*second)["id"], 8);
+  EXPECT_EQ((*second)["result"]["method"], "job.list");
+}
+
+TEST(Bridge, AMessageWithLineBreaksIsSentAsOneLine)
+{
+  WebRig rig(test_name());
+  rig.start();
+  WsClient ws(rig.server->port(), rig.origin());
+  ws.send("{\"jsonrpc\":\"2.0\",\n \"id\":1,\r\n \"method\":\"server.info\"}");
+  auto reply = ws.next_from_daemon();
+  ASSERT_TRUE(reply);
+  EXPECT_EQ((*reply)["id"], 1);
+  EXPECT_EQ((*reply)["result"]["method"], "server.info");
+  ws.send("{\"broken\n");
+  auto error = ws.next_from_daemon();
+  ASSERT_TRUE(error);
+  EXPECT_EQ((*error)["error"]["code"], -32700);
+}
+
+TEST(Bridge, DaemonNotificationsReachEveryBrowserEachOverItsOwnConnection)
+{
+  WebRig rig(test_name());
+  rig.start();
+  WsClient a(rig.server->port(), rig.origin());
+  WsClient b(rig.server->port(), rig.origin());
+  ASSERT_TRUE(a.next() && b.next());  // web.daemon connected
+  ASSERT_TRUE(eventually([&] { return rig.daemon->accepted.load() == 2; }));
+  rig.daemon->broadcast("machine.state", {{"step", "heating"}});
+  for (auto* ws : {&a, &b}) {
+    auto note = ws->next();
+    ASSERT_TRUE(note);
+    EXPECT_EQ((*note)["method"], "machine.state");
+    EXPECT_EQ((*note)["params"]["step"], "heating");
+    EXPECT_FALSE(note->contains("id"));
+  }
+}
+
+TEST(Bridge, WithoutADaemonTheBrowserIsToldAndClosed)
+{
+  WebRig rig(test_name(), false);
+  rig.start();
+  WsClient ws(rig.server->port(), rig.origin());
+  ASSERT_TRUE(ws.connected());
+  auto notice = ws.next();
+  ASSERT_TRUE(notice);
+  EXPECT_EQ((*notice)["method"], "web.daemon");
+  EXPECT_EQ((*notice)["params"]["connected"], false);
+  EXPECT_FALSE(ws.next()) << "closed after the notice";
+  EXPECT_TRUE(eventually([&] { return rig.on_loop([&] { return rig.server->clients(); }) == 0; }));
+}
+
+TEST(Bridge, TokenIsCheckedOnPagesApiAndUpgrade)
+{
+  WebRig rig(test_name());
+  const std::string token = "0123456789abcdef0123456789abcdef";
+  rig.options.token = token;
+  rig.start();
+  EXPECT_EQ(rig.request(http::verb::get, "/").result(), http::status::unauthorized);
+  EXPECT_EQ(rig.request(http::verb::get, "/?token=wrong-wrong-wrong").result(), http::status::unauthorized);
+  auto first = rig.request(http::verb::get, "/?token=" + token);
+  EXPECT_EQ(first.result(), http::status::ok);
+  EXPECT_NE(std::string(first[http::field::set_cookie]).find("thermoform_token=" + token), std::string::npos);
+  EXPECT_NE(std::string(first[http::field::set_cookie]).find("HttpOnly"), std::string::npos);
+  EXPECT_EQ(rig.request(http::verb::get, "/app.js", {{"Cookie", "thermoform_token=" + token}}).result(),
+            http::status::ok);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/info", {{"Authorization", "Bearer " + token}}).result(),
+            http::status::ok);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j1/outputs/pattern_pdf").result(),
+            http::status::unauthorized);
+
+  EXPECT_EQ(rig.upgrade_status({{"Origin", rig.origin()}}), 401U);
+  EXPECT_EQ(rig.upgrade_status({{"Origin", rig.origin()}, {"Cookie", "thermoform_token=x" + token}}), 401U);
+  WsClient anonymous(rig.server->port(), rig.origin());
+  EXPECT_FALSE(anonymous.connected());
+  WsClient with_cookie(rig.server->port(), rig.origin(), {{"Cookie", "thermoform_token=" + token}});
+  ASSERT_TRUE(with_cookie.connected());
+  ASSERT_TRUE(with_cookie.next());
+  EXPECT_TRUE(eventually([&] { return rig.daemon->accepted.load() == 1; }));
+  std::this_thread::sleep_for(20ms);
+  EXPECT_EQ(rig.daemon->accepted.load(), 1) << "the refused upgrades never reached the daemon";
+}
+
+TEST(Bridge, OriginIsCheckedOnUpgradeAndUploads)
+{
+  WebRig rig(test_name());
+  rig.start();
+  EXPECT_EQ(rig.upgrade_status({{"Origin", "http://evil.example"}}), 403U);
+  EXPECT_EQ(rig.upgrade_status({}), 403U) << "no Origin";
+  EXPECT_EQ(rig.upgrade_status({{"Origin", "null"}}), 403U);
+  WsClient foreign(rig.server->port(), "http://evil.example");
+  EXPECT_FALSE(foreign.connected());
+  WsClient same(rig.server->port(), rig.origin());
+  EXPECT_TRUE(same.connected());
+  ASSERT_TRUE(same.next());
+  EXPECT_TRUE(eventually([&] { return rig.daemon->accepted.load() == 1; }));
+  std::this_thread::sleep_for(20ms);
+  EXPECT_EQ(rig.daemon->accepted.load(), 1) << "the refused upgrades never reached the daemon";
+  EXPECT_EQ(
+      rig.request(http::verb::post, "/api/upload?name=a.stl", {{"Origin", "http://evil.example"}}, "solid")
+          .result(),
+      http::status::forbidden);
+  EXPECT_EQ(rig.request(http::verb::post, "/api/upload?name=a.stl", {}, "solid").result(),
+            http::status::forbidden);
+  EXPECT_TRUE(fs::is_empty(rig.options.upload_dir));
+}
+
+TEST(Bridge, StaticFilesComeOnlyFromTheTable)
+{
+  WebRig rig(test_name());
+  rig.start();
+  auto index = rig.request(http::verb::get, "/");
+  EXPECT_EQ(index.result(), http::status::ok);
+  EXPECT_NE(index.body().find("dashboard"), std::string::npos);
+  EXPECT_EQ(std::string(index[http::field::content_type]), "text/html; charset=utf-8");
+  EXPECT_EQ(rig.request(http::verb::get, "/three/build/three.module.js").result(), http::status::ok);
+  for (const char* target : {"/../d.sock", "/three/build/secret.txt", "/%2e%2e/page/index.html",
+                             "/three/../page/index.html", "//etc/passwd", "/page/index.html"}) {
+    EXPECT_EQ(rig.request(http::verb::get, target).result(), http::status::not_found) << target;
+  }
+  EXPECT_EQ(rig.request(http::verb::delete_, "/").result(), http::status::forbidden) << "no Origin";
+  EXPECT_EQ(rig.request(http::verb::delete_, "/", {{"Origin", rig.origin()}}).result(),
+            http::status::method_not_allowed);
+}
+
+TEST(Bridge, DownloadsServeOnlyTheOutputsTheDaemonLists)
+{
+  WebRig rig(test_name());
+  std::ofstream(rig.dir / "pattern.pdf") << "%PDF-1.4 test";
+  {
+    std::lock_guard lock(rig.daemon->mutex);
+    rig.daemon->jobs["j1"] = {{"id", "j1"},
+                              {"outputs",
+                               {{"pattern_pdf", (rig.dir / "pattern.pdf").string()},
+                                {"vented_model", (rig.dir / "not-written.stl").string()}}}};
+  }
+  rig.start();
+  auto pdf = rig.request(http::verb::get, "/api/jobs/j1/outputs/pattern_pdf");
+  EXPECT_EQ(pdf.result(), http::status::ok);
+  EXPECT_EQ(pdf.body(), "%PDF-1.4 test");
+  EXPECT_EQ(std::string(pdf[http::field::content_type]), "application/pdf");
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j1/outputs/vented_model").result(),
+            http::status::not_found);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j1/outputs/summary").result(), http::status::not_found);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j2/outputs/pattern_pdf").result(),
+            http::status::not_found);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j1/outputs/..").result(), http::status::not_found);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j1/outputs/pattern_pdf/../../d.sock").result(),
+            http::status::not_found);
+  EXPECT_EQ(rig.request(http::verb::get, "/api/jobs/j1/pattern_pdf").result(), http::status::not_found);
+}
+
+TEST(Bridge, UploadsHaveSafeNamesALimitAndLandInTheUploadDirectory)
+{
+  WebRig rig(test_name());
+  rig.options.max_upload_bytes = 1024;
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto ok =
+      rig.request(http::verb::post, "/api/upload?name=part.stl", same_origin, "solid part\nendsolid part\n");
+  ASSERT_EQ(ok.result(), http::status::created) << ok.body();
+  const auto stored = fs::path(nlohmann::json::parse(ok.body())["path"].get<std::string>());
+  EXPECT_EQ(stored.filename(), "part.stl");
+  EXPECT_EQ(stored.parent_path().parent_path(), rig.options.upload_dir);
+  std::ifstream in(stored);
+  std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(content, "solid part\nendsolid part\n");
+
+  auto second = rig.request(http::verb::post, "/api/upload?name=part.stl", same_origin, "solid other\n");
+  ASSERT_EQ(second.result(), http::status::created);
+  EXPECT_NE(nlohmann::json::parse(second.body())["path"], stored.string()) << "one folder per upload";
+
+  EXPECT_EQ(
+      rig.request(http::verb::post, "/api/upload?name=big.stl", same_origin, std::string(2048, 'x')).result(),
+      http::status::payload_too_large);
+  for (const char* name : {"..%2Fx.stl", "../x.stl", ".x.stl", "x.sh", ""}) {
+    EXPECT_EQ(
+        rig.request(http::verb::post, std::string("/api/upload?name=") + name, same_origin, "solid").result(),
+        http::status::bad_request)
+        << name;
+  }
+  std::size_t files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(rig.options.upload_dir)) {
+    files += entry.is_regular_file() ? 1 : 0;
+  }
+  EXPECT_EQ(files, 2U) << "only the two accepted uploads, no temporaries";
+}
+
+TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
+{
+  WebRig rig(test_name());
+  rig.options.max_client_queue_bytes = 512 * 1024;
+  rig.start();
+  WsClient stuck(rig.server->port(), rig.origin(), {}, 4096);
+  WsClient reader(rig.server->port(), rig.origin());
+  ASSERT_TRUE(stuck.next() && reader.next());
+  ASSERT_TRUE(eventually([&] { return rig.daemon->accepted.load() == 2; }));
+  // 10 MB of notifications over 250 ms: more than the stuck browser's socket buffers and its queue.
+  constexpr int count = 2500;
+  reader.send(R"({"jsonrpc":"2.0","id":1,"method":"test.flood","params":{"count":2500,"bytes":4000}})");
+  int received = 0;
+  bool in_order = true;
+  bool replied = false;
+  while (received < count || !replied) {
+    auto m = reader.next();
+    ASSERT_TRUE(m) << "the reading browser lost messages after " << received;
+    if (m->contains("id")) {
+      replied = true;
+      continue;
+    }
+    in_order = in_order && (*m)["params"]["seq"] == received;
+    ++received;
+  }
+  EXPECT_EQ(received, count);
+  EXPECT_TRUE(in_order);
+  EXPECT_TRUE(eventually([&] { return rig.on_loop([&] { return rig.server->clients(); }) == 1; }))
+      << "the browser that did not read was dropped";
+}
