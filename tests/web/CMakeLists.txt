@@ -11,3 +11,10 @@ if(TARGET test_web_slow)
 endif()
 # The systemd verify test copies the built thermoform-web.
 add_dependencies(test_web_unit thermoform-web)
+# The hil test reads thermoformd's socket directly too (the header-only client).
+if(TARGET test_web_hil)
+  target_include_directories(test_web_hil PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
+endif()
+if(TARGET test_web_slow)
+  target_include_directories(test_web_slow PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
+endif()
