@@ -2,6 +2,7 @@
 // Chromium. A screenshot of each stage goes to the test's build directory (dashboard-NN-stage.png).
 #include <atomic>
 #include <cctype>
+#include <csignal>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -123,4 +124,13 @@ TEST(Dashboard, TheWholeJobFromThePageThenTheEstopButtonFaultsTheMachine)
   EXPECT_EQ(status["faulted"], true);
   EXPECT_NE(status["fault_reason"].get<std::string>().find("e-stop"), std::string::npos) << status.dump();
   EXPECT_LT(steady_ms() - clicked, 5000.0);
+
+  // The daemon restarts: the page says so and reconnects by itself.
+  rig.daemon->stop(SIGTERM);
+  ASSERT_TRUE(browser.wait_for("document.getElementById('link').classList.contains('down')", 10s));
+  browser.screenshot(artefacts / "dashboard-11-daemon-restarting.png");
+  ASSERT_TRUE(rig.start_daemon()) << slurp(rig.dir / "thermoformd.log");
+  ASSERT_TRUE(browser.wait_for("document.getElementById('link').classList.contains('up')", 20s));
+  EXPECT_TRUE(browser.wait_for("window.dashboard.jobs.get(" + js_string(id) + ")?.state === 'done'", 5s))
+      << "the job list is read again after the reconnect";
 }

@@ -41,7 +41,9 @@ TEST(Fanout, SixtyFourBrowsersReceiveEveryNotificationWhileAJobForms)
   const std::string origin = "http://127.0.0.1:" + std::to_string(web.port);
   std::vector<std::unique_ptr<WsClient>> browsers;
   for (int i = 0; i < clients; ++i) {
-    browsers.push_back(std::make_unique<WsClient>(web.port, origin));
+    // A job can go quiet for seconds (the operator moving the clip): a long receive timeout.
+    browsers.push_back(
+        std::make_unique<WsClient>(web.port, origin, std::map<std::string, std::string>{}, 0, 60));
     ASSERT_TRUE(browsers.back()->connected()) << i;
     auto hello = browsers.back()->next();
     ASSERT_TRUE(hello && (*hello)["params"]["connected"] == true) << i;

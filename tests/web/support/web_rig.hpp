@@ -328,11 +328,13 @@ class WebRig {
   }
 };
 
-/// A blocking WebSocket client with a receive timeout, so a lost message fails the test instead of hanging.
+/// A blocking WebSocket client with a receive timeout (5 s unless told), so a lost message fails the test
+/// instead of hanging.
 class WsClient {
  public:
   WsClient(unsigned short port, const std::string& origin,
-           const std::map<std::string, std::string>& headers = {}, int receive_buffer_bytes = 0)
+           const std::map<std::string, std::string>& headers = {}, int receive_buffer_bytes = 0,
+           int receive_timeout_seconds = 5)
       : ws_(io_)
   {
     auto& socket = ws_.next_layer();
@@ -340,7 +342,7 @@ class WsClient {
     if (receive_buffer_bytes > 0) {
       socket.set_option(net::socket_base::receive_buffer_size(receive_buffer_bytes));
     }
-    timeval timeout{5, 0};
+    timeval timeout{receive_timeout_seconds, 0};
     ::setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof(timeout));
     socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
     ws_.set_option(websocket::stream_base::decorator([origin, headers](websocket::request_type& req) {
