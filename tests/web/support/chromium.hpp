@@ -117,14 +117,18 @@ class Chromium {
     return r["result"].value("value", nlohmann::json());
   }
 
-  /// Polls a boolean expression until it holds; false after the timeout.
+  /// Polls a boolean expression until it holds (a script error counts as not yet); false after the timeout.
   bool wait_for(const std::string& expression, std::chrono::milliseconds timeout,
                 std::chrono::milliseconds period = std::chrono::milliseconds(50))
   {
     const auto until = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < until) {
-      if (eval("Boolean(" + expression + ")") == true) {
-        return true;
+      try {
+        if (eval("Boolean(" + expression + ")") == true) {
+          return true;
+        }
+      } catch (const std::runtime_error&) {
+        // The page is still loading (its elements are not there yet): poll again.
       }
       std::this_thread::sleep_for(period);
     }
