@@ -29,6 +29,7 @@ if(THERMOFORM_FUZZ)
 endif()
 add_subdirectory(sim)
 add_subdirectory(daemon)
+add_subdirectory(web)
 
 if(THERMOFORM_BUILD_TESTS)
   enable_testing()

@@ -26,14 +26,14 @@ constexpr int legend_px = 420;
 constexpr std::size_t listed_findings = 14;
 
 /// An orthographic view: screen right and up, and the direction towards the viewer.
-struct View {
+struct PictureView {
   const char* name;
   Eigen::Vector3d right;
   Eigen::Vector3d up;
   Eigen::Vector3d toward;
 };
 
-View oblique_view(double azimuth_deg, double elevation_deg)
+PictureView oblique_view(double azimuth_deg, double elevation_deg)
 {
   const double az = azimuth_deg * std::numbers::pi / 180.0;
   const double el = elevation_deg * std::numbers::pi / 180.0;
@@ -62,7 +62,7 @@ Eigen::Vector3d kind_color(const std::string& kind)
 }
 
 struct Projection {
-  const View& view;
+  const PictureView& view;
   Eigen::Vector2d low;   // projected bounds' corner
   Eigen::Vector2d size;  // projected bounds' size, mm
   double px_per_mm;
@@ -145,8 +145,8 @@ std::string shortened(const std::string& text, std::size_t length)
 void write_formability_png(const std::filesystem::path& path, const Mold& mold,
                            const std::vector<FormabilityFinding>& findings, const std::string& title)
 {
-  const std::array<View, 2> views = {
-      View{"from above", Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+  const std::array<PictureView, 2> views = {
+      PictureView{"from above", Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
       oblique_view(30.0, 35.0)};
   // One scale for both views (orthographic), so one scale bar serves both.
   double px_per_mm = std::numeric_limits<double>::infinity();
