@@ -68,10 +68,11 @@ TEST(FormabilityPicture, FindingsAreMarkedInTheirKindsColourOnBothViews)
   cairo_surface_t* s = cairo_image_surface_create_from_png(with.c_str());
   EXPECT_EQ(cairo_image_surface_get_width(s), 2 * 380 + 420);
   cairo_surface_destroy(s);
-  // The web's blue: a marker in each view panel (380 px each) and the legend's swatch beside them.
-  EXPECT_GT(pixels_of_color(with, 0.15, 0.35, 0.9, 0, 380), 50);
-  EXPECT_GT(pixels_of_color(with, 0.15, 0.35, 0.9, 380, 760), 50);
-  EXPECT_GT(pixels_of_color(with, 0.15, 0.35, 0.9, 760), 50);
+  // The web's blue: a marker (radius 8 px: about 200 px) in each view panel (380 px wide) and the
+  // legend's dot (radius 4 px: about 40 px) beside them.
+  EXPECT_GT(pixels_of_color(with, 0.15, 0.35, 0.9, 0, 380), 100);
+  EXPECT_GT(pixels_of_color(with, 0.15, 0.35, 0.9, 380, 760), 100);
+  EXPECT_GT(pixels_of_color(with, 0.15, 0.35, 0.9, 760), 15);
   EXPECT_EQ(pixels_of_color(without, 0.15, 0.35, 0.9), 0);
 }
 
