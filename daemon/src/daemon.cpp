@@ -329,6 +329,7 @@ Json Daemon::job_json(const JobRecord& job, bool with_history) const
            {"plan_dir", job.plan_dir},
            {"outputs", job.plan_result},
            {"findings", job.findings},
+           {"heater_on_seconds", store_->heater_on_seconds(job.id)},
            {"created_unix_ms", job.created_unix_ms},
            {"updated_unix_ms", job.updated_unix_ms}};
   if (with_history) {
@@ -345,7 +346,8 @@ Json Daemon::job_json(const JobRecord& job, bool with_history) const
 protocol::JobSpec Daemon::validate_job(const nlohmann::json& job, const std::filesystem::path& base_dir)
 {
   auto spec = protocol::resolve_job_paths(protocol::parse_job_spec(job), base_dir, config_.allowed_roots);
-  for (const auto& [field, path] : {std::pair{"model", spec.model}, std::pair{"texture", spec.texture}}) {
+  for (const auto& [field, path] : {std::pair{"model", spec.model}, std::pair{"texture", spec.texture},
+                                    std::pair{"vents_file", spec.vents_file}}) {
     if (!path.empty() && !std::filesystem::is_regular_file(path)) {
       throw RpcError(ErrorCode::invalid_job, fmt::format("job.{}: {}: no such file", field, path),
                      Json{{"field", field}});

@@ -35,6 +35,7 @@ sim::PlanRequest plan_request(const JobRecord& job, const std::filesystem::path&
   request.options.material = job.spec.material;
   request.options.machine = job.spec.machine;
   request.options.texture = job.spec.texture;
+  request.options.vents_file = job.spec.vents_file;
   sim::apply_plan_json(request.options, job.spec.plan, "job.plan");
   return request;
 }

@@ -37,9 +37,10 @@ bool is_profile_name(std::string_view name)
 
 JobSpec parse_job_spec(const nlohmann::json& job)
 {
-  static constexpr std::array<base::FieldSpec, 7> fields{{{"name", base::JsonType::string, false},
+  static constexpr std::array<base::FieldSpec, 8> fields{{{"name", base::JsonType::string, false},
                                                           {"model", base::JsonType::string, true},
                                                           {"texture", base::JsonType::string, false},
+                                                          {"vents_file", base::JsonType::string, false},
                                                           {"material", base::JsonType::string, true},
                                                           {"machine", base::JsonType::string, true},
                                                           {"output_dir", base::JsonType::string, false},
@@ -50,6 +51,7 @@ JobSpec parse_job_spec(const nlohmann::json& job)
     JobSpec spec;
     spec.name = r.string_or("name", "");
     spec.texture = r.string_or("texture", "");
+    spec.vents_file = r.string_or("vents_file", "");
     spec.output_dir = r.string_or("output_dir", "");
     for (auto [key, value] : {std::pair{"model", &spec.model}, std::pair{"material", &spec.material},
                               std::pair{"machine", &spec.machine}}) {
@@ -85,6 +87,9 @@ nlohmann::json to_json(const JobSpec& job)
   }
   if (!job.texture.empty()) {
     out["texture"] = job.texture;
+  }
+  if (!job.vents_file.empty()) {
+    out["vents_file"] = job.vents_file;
   }
   if (!job.output_dir.empty()) {
     out["output_dir"] = job.output_dir;
@@ -154,6 +159,7 @@ JobSpec resolve_job_paths(const JobSpec& job, const std::filesystem::path& base_
   };
   resolve(resolved.model, "model");
   resolve(resolved.texture, "texture");
+  resolve(resolved.vents_file, "vents_file");
   resolve(resolved.output_dir, "output_dir");
   return resolved;
 }

@@ -13,8 +13,13 @@ namespace fs = std::filesystem;
 namespace {
 Json good_job()
 {
-  return Json{{"name", "bunny"},         {"model", "models/bunny.stl"}, {"texture", "tex.png"},
-              {"material", "pvc-0.2mm"}, {"machine", "mayku"},          {"plan", {{"grid_mm", 1.5}}}};
+  return Json{{"name", "bunny"},
+              {"model", "models/bunny.stl"},
+              {"texture", "tex.png"},
+              {"material", "pvc-0.2mm"},
+              {"machine", "mayku"},
+              {"plan", {{"grid_mm", 1.5}}},
+              {"vents_file", "my-vents.json"}};
 }
 
 std::string message_of(const Json& job)
@@ -35,6 +40,7 @@ TEST(JobSpec, ParsesAndRoundTrips)
   EXPECT_EQ(spec.model, "models/bunny.stl");
   EXPECT_EQ(spec.material, "pvc-0.2mm");
   EXPECT_DOUBLE_EQ(spec.plan["grid_mm"].get<double>(), 1.5);
+  EXPECT_EQ(spec.vents_file, "my-vents.json");
   auto again = parse_job_spec(to_json(spec));
   EXPECT_EQ(to_json(again), to_json(spec));
 }
@@ -77,6 +83,19 @@ TEST(JobSpec, PathsResolveAgainstBaseAndMustStayInsideRoots)
   } catch (const RpcError& e) {
     EXPECT_NE(std::string(e.what()).find("job.model"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("outside the allowed roots"), std::string::npos) << e.what();
+  }
+
+  // The user's vent file resolves and is confined like the model.
+  auto with_vents = parse_job_spec(
+      Json{{"model", "../models/m.stl"}, {"vents_file", "v.json"}, {"material", "pvc"}, {"machine", "m"}});
+  EXPECT_EQ(fs::path(resolve_job_paths(with_vents, root / "jobs", {root}).vents_file),
+            root / "jobs" / "v.json");
+  with_vents.vents_file = "/etc/vents.json";
+  try {
+    (void)resolve_job_paths(with_vents, root / "jobs", {root});
+    FAIL() << "the vent file escaped the root";
+  } catch (const RpcError& e) {
+    EXPECT_NE(std::string(e.what()).find("job.vents_file"), std::string::npos) << e.what();
   }
 
   // A symlink inside the root pointing outside is caught too.

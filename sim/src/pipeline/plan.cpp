@@ -23,6 +23,7 @@
 #include "pattern/texture.hpp"
 #include "pipeline/plan_pipeline.hpp"
 #include "pipeline/post_forming.hpp"
+#include "pockets/user_vents.hpp"
 
 namespace thermoform::sim {
 
@@ -77,6 +78,12 @@ PostFormingOptions post_forming_options(const PlanRequest& request, int threads)
   PostFormingOptions post;
   post.vent_threshold_mm3 = o.vent_threshold_mm3;
   post.vents = o.vents;
+  if (!o.vents_file.empty()) {
+    if (!o.vents) {
+      throw InputError("--vents-file and --no-vents: give your vents or none, not both");
+    }
+    post.user_vents = read_user_vents(o.vents_file);  // before the simulation: a bad file fails fast
+  }
   post.texture.texture_path = o.texture;
   post.texture.grid = o.grid_texture;
   if (!o.color.empty()) {

@@ -112,6 +112,11 @@ const std::vector<PlanOptionSpec>& table()
                            &PlanOptions::vent_threshold_mm3, 0.0, kUnbounded));
     r.push_back(flag_row("--no-vents", "vents", "do not cut vents (no DIR/vented_model.stl)",
                          &PlanOptions::vents, false));
+    r.push_back(
+        text_row("--vents-file", "",
+                 "your vents instead of the placed ones: an edited DIR/vents.json (positions in model "
+                 "coordinates; docs/formability.md)",
+                 &PlanOptions::vents_file));
     r.push_back(text_row("--texture", "", "PNG or JPEG texture, overrides the model's material",
                          &PlanOptions::texture));
     r.push_back(text_row("--color", "color", "solid color #rrggbb or r,g,b (0..255) instead of a texture",

@@ -17,6 +17,7 @@
 #include "mesh/mold_loader.hpp"
 #include "pattern/pattern_output.hpp"
 #include "pattern/previews.hpp"
+#include "pockets/user_vents.hpp"
 #include "pockets/vented_model.hpp"
 #include "preview/preview.hpp"
 
@@ -101,7 +102,10 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
   write_air_pockets_json(pockets_json.string(), r.forest, options_.vent_threshold_mm3);
   r.files.push_back(pockets_json.string());
 
-  r.vent_plan = place_vents(r.forest, formed.positions_mm, target, machine, mold.placement, options_.vent);
+  r.vent_plan = options_.user_vents ? plan_user_vents(*options_.user_vents, r.forest, formed, target, machine,
+                                                      mold.placement, options_.vent)
+                                    : place_vents(r.forest, formed.positions_mm, target, machine,
+                                                  mold.placement, options_.vent);
   r.pockets_plate_vented = r.vent_plan.plate_vented_pockets;
   if (!options_.vents) {
     if (!r.vent_plan.vents.empty()) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,8 @@ namespace thermoform::sim {
 struct PostFormingOptions {
   double vent_threshold_mm3 = 1.0;
   bool vents = true;  ///< false: no vented_model.stl, vents.json still lists none
+  /// The user's vent positions (model coordinates, read_user_vents()): they replace the placed vents.
+  std::optional<std::vector<Eigen::Vector3d>> user_vents;
   TextureRequest texture;
   PatternOptions pattern;
   VentOptions vent;

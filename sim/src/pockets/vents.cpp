@@ -9,12 +9,28 @@
 
 namespace thermoform::sim {
 
+int holes_needed(double pocket_volume_mm3, const MachineProfile& machine, const VentOptions& options)
+{
+  const double capacity_mm3 = machine.vent_flow_cm3_per_s * 1000.0 * options.forming_seconds;
+  return capacity_mm3 > 0.0 ? std::max(1, static_cast<int>(std::ceil(pocket_volume_mm3 / capacity_mm3))) : 1;
+}
+
+Vent vent_at(const SurfaceSample& s, const Placement& placement)
+{
+  Vent vent;
+  vent.position_mm = s.closest_point_mm;
+  vent.normal = s.normal.normalized();
+  vent.position_model = placement.to_model(vent.position_mm);
+  vent.normal_model = (placement.rotation.transpose() * vent.normal).normalized();
+  vent.mold_face = s.mold_face;
+  return vent;
+}
+
 VentPlan place_vents(const AirPocketForest& forest, const Positions3& final_positions_mm,
                      const CollisionTarget& target, const MachineProfile& machine, const Placement& placement,
                      const VentOptions& options)
 {
   VentPlan plan;
-  const double capacity_mm3 = machine.vent_flow_cm3_per_s * 1000.0 * options.forming_seconds;
   for (int id : forest.vent_leaves()) {
     const AirPocket& pocket = forest.pockets[id];
     if (pocket.plate_vented) {
@@ -37,17 +53,10 @@ VentPlan place_vents(const AirPocketForest& forest, const Positions3& final_posi
                       id, pocket.merged_volume_mm3, s.closest_point_mm.x(), s.closest_point_mm.y()));
       continue;
     }
-    Vent vent;
+    Vent vent = vent_at(s, placement);
     vent.pocket_id = id;
     vent.pocket_volume_mm3 = pocket.merged_volume_mm3;
-    vent.position_mm = s.closest_point_mm;
-    vent.normal = s.normal.normalized();
-    vent.position_model = placement.to_model(vent.position_mm);
-    vent.normal_model = (placement.rotation.transpose() * vent.normal).normalized();
-    vent.mold_face = s.mold_face;
-    vent.holes_needed =
-        capacity_mm3 > 0.0 ? std::max(1, static_cast<int>(std::ceil(pocket.merged_volume_mm3 / capacity_mm3)))
-                           : 1;
+    vent.holes_needed = holes_needed(pocket.merged_volume_mm3, machine, options);
     if (vent.holes_needed > 1) {
       plan.warnings.push_back(
           fmt::format("air pocket {} holds {:.0f} mm^3: one vent of {:.0f} cm^3/s cannot empty it in {:.1f} "

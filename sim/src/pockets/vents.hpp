@@ -37,6 +37,14 @@ struct VentPlan {
   std::vector<std::string> warnings;
 };
 
+/// Holes of the machine's flow capacity that exhaust `pocket_volume_mm3` within options.forming_seconds
+/// (at least 1).
+[[nodiscard]] int holes_needed(double pocket_volume_mm3, const MachineProfile& machine,
+                               const VentOptions& options);
+
+/// A vent at the mold point `s` (its normal there), in the machine and the model frame; no pocket yet.
+[[nodiscard]] Vent vent_at(const SurfaceSample& s, const Placement& placement);
+
 /// Places one vent per pocket that needs one (AirPocketForest::vent_leaves()
 /// not plate-vented): at the mold point nearest the pocket's vent vertex in
 /// its final position, with that point's normal. A pocket that closes on the

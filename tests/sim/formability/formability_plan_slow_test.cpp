@@ -1,6 +1,7 @@
 // The simulation's formability findings from whole plans over generated molds: where the sheet thins,
 // bridges, folds and traps air, and that the paper's cone raises none of it.
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -24,15 +25,15 @@ namespace {
 namespace fs = std::filesystem;
 
 /// Plans `mold` (written as STL) without the kit and returns the report.
-PlanReport plan_of(const Mold& mold, const fs::path& dir, bool vents = true)
+PlanReport plan_of(const Mold& mold, const fs::path& dir)
 {
+  fs::create_directories(dir);
   const fs::path model = dir / "model.stl";
   write_stl(mold, model, true);  // in the model's own frame, as a user's file is
   PlanRequest request;
   request.model_path = model;
   request.out_dir = dir / "out";
   request.options.kit = false;
-  request.options.vents = vents;
   return run_plan(request);
 }
 
@@ -108,22 +109,63 @@ TEST(FormabilityPlan, DeepWellThinsTheSheetAtItsBottom)
   EXPECT_TRUE(of_kind(flat, "thin_sheet").empty());
 }
 
-TEST(FormabilityPlan, RemovingTheVentsOfTwoDentsLeavesTwoUnventedPockets)
+/// `vents` as a vent file: DIR/vents.json's layout, positions in model coordinates.
+fs::path write_vent_file(const fs::path& file, const std::vector<Eigen::Vector3d>& vents)
+{
+  nlohmann::json list = nlohmann::json::array();
+  for (const Eigen::Vector3d& v : vents) {
+    list.push_back({{"position", {v.x(), v.y(), v.z()}}});
+  }
+  std::ofstream(file) << nlohmann::json{{"coordinates", "model"}, {"vents", list}}.dump(2);
+  return file;
+}
+
+TEST(FormabilityPlan, EditedVentsAreCheckedAgainstThePocketsAndCut)
 {
   const std::vector<Dent> dents = {{-10.0, 0.0, 5.0, 2.0}, {10.0, 0.0, 5.0, 2.0}};
-  const test_meshes::TempDir vented_dir;
-  const PlanReport vented = plan_of(make_block_with_dents(40.0, 20.0, 10.0, dents), vented_dir.path());
-  EXPECT_TRUE(of_kind(vented, "unvented_pocket").empty());
+  const Mold block = make_block_with_dents(40.0, 20.0, 10.0, dents);
   const test_meshes::TempDir dir;
-  const PlanReport bare = plan_of(make_block_with_dents(40.0, 20.0, 10.0, dents), dir.path(), false);
-  const auto unvented = of_kind(bare, "unvented_pocket");
-  ASSERT_EQ(unvented.size(), 2u);
-  for (const FormabilityFinding& f : unvented) {
-    EXPECT_EQ(f.severity, FindingSeverity::warning);
-    EXPECT_GT(f.measured, 1.0);                                        // mm3 of trapped air
-    EXPECT_NEAR(std::abs(f.position_mm.x()), 10.0, 2.5) << f.message;  // under a dent
+  const PlanReport placed = plan_of(block, dir.path() / "placed");
+  EXPECT_TRUE(of_kind(placed, "unvented_pocket").empty());
+  // The plan's own vents.json, edited: the vent of the dent at x < 0 moved onto the flat top.
+  std::ifstream in(dir.path() / "placed" / "out" / "vents.json");
+  nlohmann::json vents = nlohmann::json::parse(in);
+  ASSERT_EQ(vents["vents"].size(), 2u);
+  for (auto& v : vents["vents"]) {
+    if (v["position_machine_mm"][0].get<double>() < 0.0) {
+      const Eigen::Vector3d top = block.placement.to_model(Eigen::Vector3d(-17.0, 8.0, 10.0));
+      v["position"] = {top.x(), top.y(), top.z()};
+    }
   }
-  EXPECT_LT(unvented[0].position_mm.x() * unvented[1].position_mm.x(), 0.0);  // one in each
+  const fs::path moved = dir.path() / "moved.json";
+  std::ofstream(moved) << vents.dump(2);
+
+  PlanRequest request;
+  request.model_path = dir.path() / "placed" / "model.stl";
+  request.out_dir = dir.path() / "moved";
+  request.options.kit = false;
+  request.options.vents_file = moved.string();
+  const PlanReport report = run_plan(request);
+  const auto unvented = of_kind(report, "unvented_pocket");
+  ASSERT_EQ(unvented.size(), 1u);
+  EXPECT_LT(unvented[0].position_mm.x(), 0.0) << unvented[0].message;  // the dent whose vent moved
+  ASSERT_TRUE(report.post_forming);
+  EXPECT_EQ(report.post_forming->vent_count, 2);  // both are cut, the moved one drains nothing
+  EXPECT_TRUE(std::any_of(report.warnings.begin(), report.warnings.end(), [](const std::string& w) {
+    return w.find("drains nothing") != std::string::npos;
+  }));
+
+  // Every vent removed: both dents' pockets are unvented.
+  request.out_dir = dir.path() / "none";
+  request.options.vents_file = write_vent_file(dir.path() / "none.json", {}).string();
+  const PlanReport none = run_plan(request);
+  const auto both = of_kind(none, "unvented_pocket");
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_LT(both[0].position_mm.x() * both[1].position_mm.x(), 0.0);  // one under each dent
+  for (const FormabilityFinding& f : both) {
+    EXPECT_NEAR(std::abs(f.position_mm.x()), 10.0, 2.5) << f.message;
+    EXPECT_GT(f.measured, 1.0);  // mm3 of trapped air
+  }
 }
 
 }  // namespace

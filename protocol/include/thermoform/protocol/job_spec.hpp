@@ -15,6 +15,7 @@ struct JobSpec {
   std::string name;        ///< free text for the operator, optional in JSON ("" if absent)
   std::string model;       ///< model file (STL/OBJ/PLY/OFF)
   std::string texture;     ///< texture image or "" (per-vertex colours in the model)
+  std::string vents_file;  ///< the user's vents (an edited vents.json) or "" (the plan places them)
   std::string material;    ///< material profile name (config/materials/NAME.json)
   std::string machine;     ///< machine profile name (config/machines/NAME.json)
   std::string output_dir;  ///< where the plan writes pattern, vented model and report ("" = daemon default)
@@ -28,7 +29,7 @@ struct JobSpec {
 /// The job object, as parse_job_spec accepts it.
 [[nodiscard]] nlohmann::json to_json(const JobSpec& job);
 
-/// Resolves model, texture and output_dir against base_dir and checks each stays inside one of
+/// Resolves model, texture, vents_file and output_dir against base_dir and checks each stays inside one of
 /// allowed_roots (after normalising "..", and following symlinks of existing parts).
 /// Throws RpcError(invalid_job) naming the field and the root list.
 [[nodiscard]] JobSpec resolve_job_paths(const JobSpec& job, const std::filesystem::path& base_dir,

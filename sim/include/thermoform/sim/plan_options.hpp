@@ -29,6 +29,8 @@ struct PlanOptions {
   // The stages after forming: air pockets, vents, the vented model, the pattern and the pictures.
   double vent_threshold_mm3 = 1.0;
   bool vents = true;
+  /// The user's vents (DIR/vents.json's layout, model coordinates) instead of the placed ones.
+  std::string vents_file;
   std::string texture;  ///< PNG or JPEG, overrides the model's material
   std::string color;    ///< "#rrggbb" or "r,g,b", instead of a texture
   bool grid_texture = false;
