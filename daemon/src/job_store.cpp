@@ -285,6 +285,24 @@ std::vector<AuditEntry> JobStore::audit_log() const
   return out;
 }
 
+double JobStore::heater_on_seconds(const std::string& job_id) const
+{
+  Statement s(db_, path_,
+              "SELECT clock_ns, is_on FROM audit WHERE output = 'heater' AND job_id = ?1 ORDER BY seq");
+  s.bind(1, job_id);
+  std::optional<std::int64_t> on_since;
+  std::int64_t total_ns = 0;
+  while (s.step()) {
+    if (s.integer(1) != 0) {
+      on_since = on_since.value_or(s.integer(0));
+    } else if (on_since) {
+      total_ns += s.integer(0) - *on_since;
+      on_since.reset();
+    }
+  }
+  return static_cast<double>(total_ns) / 1e9;
+}
+
 Recovery JobStore::recover()
 {
   Recovery recovery;

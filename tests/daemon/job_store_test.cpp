@@ -61,6 +61,8 @@ TEST_F(Store, JobsHistoryAndAuditSurviveReopening)
   ASSERT_EQ(audit.size(), 2U);
   EXPECT_EQ(audit[1].clock_ns - audit[0].clock_ns, 300'000'000'000);
   EXPECT_FALSE(audit[1].on);
+  EXPECT_DOUBLE_EQ(store.heater_on_seconds("j1"), 300.0) << "from the audit log's on and off";
+  EXPECT_DOUBLE_EQ(store.heater_on_seconds("j2"), 0.0);
   EXPECT_EQ(store.create(spec()).id, "j3") << "ids are never reused";
   EXPECT_FALSE(store.get("j99"));
 }

@@ -106,7 +106,7 @@ TEST(Dashboard, TheWholeJobFromThePageThenTheEstopButtonFaultsTheMachine)
   const std::string heater_seconds =
       browser.eval("document.querySelector('#history tbody tr').cells[5].textContent");
   ASSERT_FALSE(heater_seconds.empty()) << "the history shows the heater's on-time";
-  EXPECT_NEAR(std::stod(heater_seconds), 3.0, 0.5) << "heater on-time as the page saw it";
+  EXPECT_NEAR(std::stod(heater_seconds), 3.0, 0.5) << "heater on-time from the daemon's audit log";
 
   // The pattern shows as a picture and downloads through the job's output table.
   browser.eval("document.querySelector('[data-view=jobs]').click()");

@@ -7,8 +7,6 @@ const progress = new Map();       // id -> last job.progress params
 let status = null;                // last machine status
 let prompt = null;                // the open operator prompt
 let selected = null;              // job shown in the detail pane
-let heaterSince = null;           // when the read-back turned on (ms), for the observed on-time
-const heaterOn = JSON.parse(localStorage.getItem('heaterOnSeconds') || '{}');
 
 const rpc = new Rpc(onNotification, onLink);
 window.dashboard = { rpc, jobs, state: () => ({ status, prompt }) };  // for the HIL test and the console
@@ -71,24 +69,8 @@ function showStatus(s) {
   $('countdown').textContent = typeof s.remaining_seconds === 'number' ? s.remaining_seconds.toFixed(0) : '-';
   $('fault').hidden = !s.faulted;
   $('fault-reason').textContent = s.fault_reason || '';
-  trackHeater(s);
   if (s.prompt !== undefined) showPrompt(s.prompt);
   if (s.step !== 'transfer') stopAlarm();
-}
-
-// machine.state comes on every output change, so the commanded heater's edges time it; the read-back
-// (inputs.heater_on) lags a scan and changes without a notification of its own.
-function trackHeater(s) {
-  const on = Boolean(s.heater);
-  if (on && heaterSince === null) heaterSince = { t: performance.now(), job: s.job };
-  if (!on && heaterSince !== null) {
-    if (heaterSince.job) {
-      heaterOn[heaterSince.job] = (heaterOn[heaterSince.job] || 0) + (performance.now() - heaterSince.t) / 1000;
-      localStorage.setItem('heaterOnSeconds', JSON.stringify(heaterOn));
-    }
-    heaterSince = null;
-    showHistory();
-  }
 }
 
 function showCountdown(p) {
@@ -292,15 +274,15 @@ function showHistory() {
   for (const job of finished()) {
     const row = body.insertRow();
     for (const v of [job.id, job.job?.name || '', job.state, time(job.created_unix_ms), time(job.updated_unix_ms),
-      heaterOn[job.id]?.toFixed(1) ?? '', job.reason || '']) row.insertCell().textContent = v;
+      job.heater_on_seconds?.toFixed(1) ?? '', job.reason || '']) row.insertCell().textContent = v;
   }
 }
 $('export-csv').addEventListener('click', () => {
   const quote = (v) => `"${String(v).replaceAll('"', '""')}"`;
-  const lines = [['id', 'name', 'outcome', 'created_utc', 'finished_utc', 'heater_on_seconds_observed', 'reason']];
+  const lines = [['id', 'name', 'outcome', 'created_utc', 'finished_utc', 'heater_on_seconds', 'reason']];
   for (const job of finished()) {
     lines.push([job.id, job.job?.name || '', job.state, time(job.created_unix_ms), time(job.updated_unix_ms),
-      heaterOn[job.id]?.toFixed(1) ?? '', job.reason || '']);
+      job.heater_on_seconds?.toFixed(1) ?? '', job.reason || '']);
   }
   const blob = new Blob([lines.map((l) => l.map(quote).join(',')).join('\n') + '\n'], { type: 'text/csv' });
   const a = document.createElement('a');

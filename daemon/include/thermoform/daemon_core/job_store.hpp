@@ -101,6 +101,9 @@ class JobStore {
   void audit(const AuditEntry& entry);
   /// The audit log, oldest first.
   [[nodiscard]] std::vector<AuditEntry> audit_log() const;
+  /// Seconds on the daemon's clock the heater was on for `job_id`: the sum of the audit log's on-to-off
+  /// intervals recorded for the job (an interval still open is not counted).
+  [[nodiscard]] double heater_on_seconds(const std::string& job_id) const;
   /// After a restart: forming -> interrupted, planning -> submitted (resumes). Returns what changed.
   Recovery recover();
 
