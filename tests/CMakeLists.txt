@@ -15,6 +15,8 @@ function(thermoform_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} thermoform::warnings GTest::gtest GTest::gtest_main
                                         GTest::gmock)
+  # tests/shared/: what the components' tests share ("shared/...").
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     THERMOFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     THERMOFORM_BINARY_DIR="${PROJECT_BINARY_DIR}"

@@ -9,28 +9,17 @@
 
 #include <gtest/gtest.h>
 
+#include "shared/run_command.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Output {
-  int status = -1;
-  std::string text;
-};
+using Output = thermoform::testing::CommandOutput;
 
 Output run(const std::string& command)
 {
-  Output out;
-  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) {
-    return out;
-  }
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) {
-    out.text += buffer.data();
-  }
-  out.status = ::pclose(pipe);
-  return out;
+  return thermoform::testing::run_command(command);
 }
 
 const std::string unit = THERMOFORM_SOURCE_DIR "/systemd/thermoformd.service";

@@ -45,12 +45,7 @@ TEST(EstopBench, ClickOnThePageToHeaterOffAtTheDevice)
   ASSERT_TRUE(rig.start_mockdev()) << slurp(rig.dir / "mockdev.log");
   ASSERT_TRUE(rig.start_daemon()) << slurp(rig.dir / "thermoformd.log");
   // A coarse plan per run: each e-stop fails its job, and forming needs a planned one.
-  std::ofstream(rig.dir / "job.json")
-      << nlohmann::json{{"model", std::string(THERMOFORM_SOURCE_DIR) + "/config/examples/tile.obj"},
-                        {"material", "test-fast"},
-                        {"machine", "paper-former"},
-                        {"plan", {{"max_triangle_area_mm2", 20.0}, {"kit", false}, {"dpi", 50.0}}}}
-             .dump();
+  write_coarse_tile_job(rig.dir / "job.json");
   std::vector<std::string> ids;
   for (int i = 0; i < runs; ++i) {
     auto [code, id] = rig.ctl("submit " + (rig.dir / "job.json").string());

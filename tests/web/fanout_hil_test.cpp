@@ -25,12 +25,7 @@ TEST(Fanout, SixtyFourBrowsersReceiveEveryNotificationWhileAJobForms)
   ASSERT_TRUE(rig.start_mockdev()) << slurp(rig.dir / "mockdev.log");
   ASSERT_TRUE(rig.start_daemon()) << slurp(rig.dir / "thermoformd.log");
   // A coarse plan: this test is about the notifications, not the pattern.
-  std::ofstream(rig.dir / "job.json")
-      << nlohmann::json{{"model", std::string(THERMOFORM_SOURCE_DIR) + "/config/examples/tile.obj"},
-                        {"material", "test-fast"},
-                        {"machine", "paper-former"},
-                        {"plan", {{"max_triangle_area_mm2", 20.0}, {"kit", false}, {"dpi", 50.0}}}}
-             .dump();
+  write_coarse_tile_job(rig.dir / "job.json");
   auto [code, id] = rig.ctl("submit " + (rig.dir / "job.json").string());
   ASSERT_EQ(code, 0) << id;
   id.erase(id.find_last_not_of('\n') + 1);
