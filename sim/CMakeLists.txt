@@ -28,8 +28,10 @@ add_executable(thermoform-sim ${THERMOFORM_SIM_APP_SOURCES})
 target_link_libraries(thermoform-sim PRIVATE thermoform::sim thermoform::warnings CLI11::CLI11 fmt::fmt
   nlohmann_json::nlohmann_json)
 install(TARGETS thermoform-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# Where default_config_dir() looks when THERMOFORM_CONFIG_DIR is unset.
-target_compile_definitions(thermoform_sim PRIVATE
+# Where default_config_dir() looks when THERMOFORM_CONFIG_DIR is unset. On its one source file only: a
+# definition naming the source tree on every file made every object differ between checkouts, so no
+# other checkout (a worktree, CI's clone) got a ccache hit for any sim object.
+set_property(SOURCE src/profiles/profile_loader.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   THERMOFORM_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   THERMOFORM_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/thermoform/config")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/machines ${PROJECT_SOURCE_DIR}/config/materials
