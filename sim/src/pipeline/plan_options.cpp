@@ -77,7 +77,7 @@ const std::vector<PlanOptionSpec>& table()
 {
   static const std::vector<PlanOptionSpec> rows = [] {
     std::vector<PlanOptionSpec> r;
-    // material, machine and texture are fields of the job itself, so they have no plan key.
+    // material, machine, texture and the vent file are fields of the job itself, so they have no plan key.
     r.push_back(text_row("--material", "", "material profile name or path", &PlanOptions::material));
     r.push_back(text_row("--machine", "", "machine profile name or path", &PlanOptions::machine));
     r.push_back(text_row("--units", "units", "unit of the model's coordinates: mm, cm, m, in",

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -71,10 +72,11 @@ TEST(PlanOptionTable, EveryRowHasOneFieldOfItsTypeAndUniqueNames)
     }
   }
   // The job's own fields carry these; everything else must be sayable in a job's plan object.
-  for (std::string_view job_field : {"--material", "--machine", "--texture"}) {
+  const std::vector<std::string_view> job_fields = {"--material", "--machine", "--texture", "--vents-file"};
+  for (std::string_view job_field : job_fields) {
     EXPECT_TRUE(cli.contains(job_field)) << job_field;
   }
-  EXPECT_EQ(keys.size() + 3, cli.size());
+  EXPECT_EQ(keys.size() + job_fields.size(), cli.size());
 }
 
 TEST(PlanOptionTable, TheDefaultsAreValid)
