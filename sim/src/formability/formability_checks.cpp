@@ -14,6 +14,7 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <string_view>
 #include <utility>
 
@@ -90,19 +91,11 @@ class VerticalRayGrid {
       if (f == skip_face) {
         continue;
       }
-      const Eigen::Vector3d a = mold_.vertices_mm.row(mold_.faces(f, 0)).transpose();
-      const Eigen::Vector3d b = mold_.vertices_mm.row(mold_.faces(f, 1)).transpose();
-      const Eigen::Vector3d cc = mold_.vertices_mm.row(mold_.faces(f, 2)).transpose();
-      const double det = (b.x() - a.x()) * (cc.y() - a.y()) - (cc.x() - a.x()) * (b.y() - a.y());
-      if (det == 0.0) {
+      const std::optional<double> hit = height_on_face(f, x, y, 0.0);
+      if (!hit) {
         continue;
       }
-      const double u = ((x - a.x()) * (cc.y() - a.y()) - (cc.x() - a.x()) * (y - a.y())) / det;
-      const double v = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / det;
-      if (u < 0.0 || v < 0.0 || u + v > 1.0) {
-        continue;
-      }
-      const double z = a.z() + u * (b.z() - a.z()) + v * (cc.z() - a.z());
+      const double z = *hit;
       if (z > z_mm && z < best) {
         best = z;
       }
@@ -120,25 +113,32 @@ class VerticalRayGrid {
     double best = 0.0;
     for (int e = start_[c]; e < start_[c + 1]; ++e) {
       const int f = entries_[static_cast<std::size_t>(e)];
-      const Eigen::Vector3d a = mold_.vertices_mm.row(mold_.faces(f, 0)).transpose();
-      const Eigen::Vector3d b = mold_.vertices_mm.row(mold_.faces(f, 1)).transpose();
-      const Eigen::Vector3d cc = mold_.vertices_mm.row(mold_.faces(f, 2)).transpose();
-      const double det = (b.x() - a.x()) * (cc.y() - a.y()) - (cc.x() - a.x()) * (b.y() - a.y());
-      if (det == 0.0) {
-        continue;
-      }
-      const double u = ((x - a.x()) * (cc.y() - a.y()) - (cc.x() - a.x()) * (y - a.y())) / det;
-      const double v = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / det;
-      constexpr double slack = 1e-9;
-      if (u < -slack || v < -slack || u + v > 1.0 + slack) {
-        continue;
-      }
-      best = std::max(best, a.z() + u * (b.z() - a.z()) + v * (cc.z() - a.z()));
+      // Corners count as inside, so a line through a shared edge does not fall between faces.
+      best = std::max(best, height_on_face(f, x, y, 1e-9).value_or(0.0));
     }
     return best;
   }
 
  private:
+  /// Height of face `f` on the vertical line through (x, y), or nothing where the line misses it (by more
+  /// than `slack` in barycentric coordinates) or the face is vertical.
+  [[nodiscard]] std::optional<double> height_on_face(int f, double x, double y, double slack) const
+  {
+    const Eigen::Vector3d a = mold_.vertices_mm.row(mold_.faces(f, 0)).transpose();
+    const Eigen::Vector3d b = mold_.vertices_mm.row(mold_.faces(f, 1)).transpose();
+    const Eigen::Vector3d c = mold_.vertices_mm.row(mold_.faces(f, 2)).transpose();
+    const double det = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+    if (det == 0.0) {
+      return std::nullopt;
+    }
+    const double u = ((x - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (y - a.y())) / det;
+    const double v = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / det;
+    if (u < -slack || v < -slack || u + v > 1.0 + slack) {
+      return std::nullopt;
+    }
+    return a.z() + u * (b.z() - a.z()) + v * (c.z() - a.z());
+  }
+
   std::array<int, 4> cell_range(int f) const
   {
     double x0 = std::numeric_limits<double>::infinity();
