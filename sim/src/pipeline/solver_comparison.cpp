@@ -97,6 +97,9 @@ SimulationSettings reference_settings(SimulationSettings settings)
   settings.linear_solve = LinearSolve::direct;
   settings.residual_relative /= 100.0;
   settings.max_newton_iterations = 1000;
+  const SimulationSettings defaults;
+  settings.loading_step_mm = defaults.loading_step_mm;
+  settings.pressure_ramp_steps = defaults.pressure_ramp_steps;
   return settings;
 }
 

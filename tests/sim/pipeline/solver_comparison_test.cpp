@@ -91,5 +91,15 @@ TEST(SolverComparison, ReferenceIsDirectTighterAndUncapped)
   EXPECT_EQ(ref.membrane, fast.membrane);
 }
 
+TEST(SolverComparison, ReferenceFollowsTheDefaultLoadingPath)
+{
+  SimulationSettings coarse;
+  coarse.loading_step_mm = 4.0;
+  coarse.pressure_ramp_steps = 8;
+  const SimulationSettings ref = reference_settings(coarse);
+  EXPECT_DOUBLE_EQ(ref.loading_step_mm, SimulationSettings{}.loading_step_mm);
+  EXPECT_EQ(ref.pressure_ramp_steps, SimulationSettings{}.pressure_ramp_steps);
+}
+
 }  // namespace
 }  // namespace thermoform::sim

@@ -90,7 +90,9 @@ struct SolverComparisonRow {
 };
 
 /// The tight reference for `settings`: a direct solve every iteration, a Newton tolerance 100 times
-/// tighter and an iteration cap that does not bind.
+/// tighter and an iteration cap that does not bind, along the default loading path (loading step and
+/// pressure ramp of SimulationSettings{}), so a coarser or finer path is measured against the model
+/// every plan uses (docs/notes/quasi-static-path-steps.md).
 [[nodiscard]] SimulationSettings reference_settings(SimulationSettings settings);
 
 /// Forms each case with `settings` and with reference_settings(settings) on the same sheet mesh and
