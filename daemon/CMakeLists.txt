@@ -60,3 +60,6 @@ install(FILES ${PROJECT_SOURCE_DIR}/docs/protocol.md ${PROJECT_SOURCE_DIR}/docs/
 add_executable(thermoform-daemon-bench apps/daemon_bench_main.cpp)
 target_link_libraries(thermoform-daemon-bench PRIVATE thermoform::daemon_core thermoform::warnings
   CLI11::CLI11 fmt::fmt)
+# The reference server `status --reference-rounds` compares thermoformd with, from the source tree.
+target_compile_definitions(thermoform-daemon-bench PRIVATE
+  THERMOFORM_REFERENCE_STATUS_SERVER="${CMAKE_CURRENT_SOURCE_DIR}/apps/reference_status_server.py")

@@ -5,7 +5,10 @@
 //   estop-input: e-stop pressed at the (in-process mock) device -> the machine loop commands the heater off
 // Each prints the machine thread's scan period deviation and scan duration over the run.
 #include <fmt/format.h>
+#include <signal.h>
+#include <spawn.h>
 #include <spdlog/spdlog.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +17,7 @@
 #include <asio/post.hpp>
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <future>
 #include <random>
 #include <thread>
@@ -191,16 +195,87 @@ std::vector<double> poll_status(const std::filesystem::path& socket, int clients
   return all;
 }
 
-int bench_status(const std::string& device, double scan_period_ms, int clients, int calls, double interval_ms)
+/// The reference server (reference_status_server.py) as a child process on `socket`, answering with
+/// `result`; killed and reaped when this goes out of scope.
+class ReferenceServer {
+ public:
+  ReferenceServer(const std::filesystem::path& socket, const std::filesystem::path& result_file)
+  {
+    const std::string script = THERMOFORM_REFERENCE_STATUS_SERVER;
+    const std::string socket_arg = socket.string();
+    const std::string result_arg = result_file.string();
+    std::vector<char*> argv{const_cast<char*>("python3"),
+                            const_cast<char*>(script.c_str()),
+                            const_cast<char*>("--socket"),
+                            const_cast<char*>(socket_arg.c_str()),
+                            const_cast<char*>("--result-file"),
+                            const_cast<char*>(result_arg.c_str()),
+                            nullptr};
+    if (::posix_spawnp(&pid_, "python3", nullptr, nullptr, argv.data(), environ) != 0) {
+      throw std::runtime_error("cannot start python3 " + script);
+    }
+    const auto deadline = Clock::now() + std::chrono::seconds(10);
+    while (!std::filesystem::exists(socket)) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = 0;
+        throw std::runtime_error(script + " exited before listening on " + socket_arg);
+      }
+      if (Clock::now() > deadline) {
+        throw std::runtime_error(script + " did not listen on " + socket_arg + " within 10 s");
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  ~ReferenceServer()
+  {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      int status = 0;
+      ::waitpid(pid_, &status, 0);
+    }
+  }
+  ReferenceServer(const ReferenceServer&) = delete;
+  ReferenceServer& operator=(const ReferenceServer&) = delete;
+
+ private:
+  pid_t pid_ = 0;
+};
+
+int bench_status(const std::string& device, double scan_period_ms, int clients, int calls, double interval_ms,
+                 int reference_rounds)
 {
   BenchDaemon bench(device, scan_period_ms);
   std::atomic<bool> stop{false};
-  auto all = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop);
-  print_stats(interval_ms > 0
-                  ? fmt::format("machine.status round trip, {} clients each polling every {} ms", clients,
-                                interval_ms)
-                  : fmt::format("machine.status round trip, {} concurrent clients back to back", clients),
-              all);
+  const std::string load = interval_ms > 0
+                               ? fmt::format("{} clients each polling every {} ms", clients, interval_ms)
+                               : fmt::format("{} concurrent clients back to back", clients);
+  if (reference_rounds == 0) {
+    auto all = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop);
+    print_stats("machine.status round trip, " + load, all);
+    print_scan_timing(bench.daemon->machine());
+    return 0;
+  }
+  // The same clients against thermoformd and against the reference server, alternately, so both
+  // meet the same load on this shared machine; the reference sends thermoformd's own status.
+  const std::filesystem::path result_file = bench.dir / "status.json";
+  {
+    td::RpcClient client(bench.config.socket.path);
+    std::ofstream(result_file) << client.call("machine.status").dump();
+  }
+  ReferenceServer reference(bench.dir / "reference.sock", result_file);
+  std::vector<double> daemon_us;
+  std::vector<double> reference_us;
+  for (int round = 0; round < reference_rounds; ++round) {
+    auto d = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop);
+    daemon_us.insert(daemon_us.end(), d.begin(), d.end());
+    auto r = poll_status(bench.dir / "reference.sock", clients, calls, interval_ms, stop);
+    reference_us.insert(reference_us.end(), r.begin(), r.end());
+  }
+  const std::string rounds = fmt::format(", {} alternating rounds", reference_rounds);
+  print_stats("machine.status round trip, thermoformd, " + load + rounds, daemon_us);
+  print_stats("machine.status round trip, reference asyncio server (one Python thread), " + load + rounds,
+              reference_us);
   print_scan_timing(bench.daemon->machine());
   return 0;
 }
@@ -324,6 +399,13 @@ int main(int argc, char** argv)
       ->add_option("--interval-ms", interval_ms,
                    "each client polls at this interval (0: back to back, which measures saturation)")
       ->capture_default_str();
+  int reference_rounds = 0;
+  status
+      ->add_option("--reference-rounds", reference_rounds,
+                   "alternate this many rounds against thermoformd and a single-threaded Python asyncio "
+                   "server answering the same status (0: thermoformd only)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   auto* estop = app.add_subcommand("estop", "machine.estop over the socket -> outputs off at the device");
   int estop_clients = 0;
   double estop_interval_ms = 10.0;
@@ -337,7 +419,7 @@ int main(int argc, char** argv)
   spdlog::set_level(spdlog::level::warn);
   try {
     if (status->parsed()) {
-      return bench_status(device, scan_period_ms, clients, calls, interval_ms);
+      return bench_status(device, scan_period_ms, clients, calls, interval_ms, reference_rounds);
     }
     if (estop->parsed()) {
       return bench_estop(device, scan_period_ms, runs, estop_clients, estop_interval_ms);
