@@ -8,6 +8,7 @@
 #include <signal.h>
 #include <spawn.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -153,6 +154,10 @@ constexpr int warmup_calls = 10;
 /// `clients` threads polling machine.status every `interval_ms` (0: back to back) until `stop`, or
 /// `calls` times each when calls > 0. Returns the round trips in us, without each client's first
 /// warmup_calls.
+/// The nice value of the client threads: thermoformd runs at Nice=-10 (systemd/thermoformd.service)
+/// and its clients at 0, so `--client-nice 10` gives the in-process daemon the same lead here.
+int client_nice = 0;
+
 std::vector<double> poll_status(const std::filesystem::path& socket, int clients, int calls,
                                 double interval_ms, const std::atomic<bool>& stop)
 {
@@ -161,6 +166,9 @@ std::vector<double> poll_status(const std::filesystem::path& socket, int clients
   std::atomic<int> ready{0};
   for (int c = 0; c < clients; ++c) {
     threads.emplace_back([&, c] {
+      if (client_nice != 0) {
+        (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), client_nice);
+      }
       td::RpcClient client(socket);
       ++ready;
       while (ready < clients) {
@@ -392,6 +400,10 @@ int main(int argc, char** argv)
   app.require_subcommand(1);
   app.add_option("--device", device, "a device config (docs/drivers.md); default: the in-process mock");
   app.add_option("--scan-period-ms", scan_period_ms)->capture_default_str();
+  app.add_option("--client-nice", client_nice,
+                 "nice value of the polling client threads (10: the daemon's lead under its systemd unit)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 19));
   auto* status = app.add_subcommand("status", "machine.status round trip with concurrent clients");
   status->add_option("--clients", clients)->capture_default_str();
   status->add_option("--calls", calls, "calls per client")->capture_default_str();
