@@ -42,4 +42,9 @@ PostFormingResult PlanPipeline::write_post_forming(const std::filesystem::path& 
   return post_->write(dir, setup_->mold, *setup_->distance, result.formed, setup_->machine, material_);
 }
 
+PostFormingResult PlanPipeline::pockets_and_vents(const SimulationResult& result)
+{
+  return post_->pockets_and_vents(setup_->mold, *setup_->distance, result.formed, setup_->machine, material_);
+}
+
 }  // namespace thermoform::sim

@@ -52,6 +52,10 @@ class PlanPipeline {
   [[nodiscard]] PostFormingResult write_post_forming(const std::filesystem::path& dir,
                                                      const SimulationResult& result);
 
+  /// The pockets and vents of a simulate() result, no files (PostFormingStages::pockets_and_vents).
+  /// Only with post_forming.
+  [[nodiscard]] PostFormingResult pockets_and_vents(const SimulationResult& result);
+
   /// The stages after forming, or nullptr when not asked for.
   [[nodiscard]] PostFormingStages* post_forming() { return post_.get(); }
 

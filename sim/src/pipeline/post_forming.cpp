@@ -81,15 +81,13 @@ const PatternTexture& PostFormingStages::texture(const Mold& mold)
   return *texture_;
 }
 
-PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, const Mold& mold,
-                                           const CollisionTarget& target, const FormedSheet& formed,
-                                           const MachineProfile& machine, const MaterialProfile& material)
+PostFormingResult PostFormingStages::pockets_and_vents(const Mold& mold, const CollisionTarget& target,
+                                                       const FormedSheet& formed,
+                                                       const MachineProfile& machine,
+                                                       const MaterialProfile& material)
 {
   PostFormingResult r;
-  const PatternTexture& tex = texture(mold);
-  r.warnings.insert(r.warnings.end(), tex.notes.begin(), tex.notes.end());
   Stopwatch watch;
-
   r.forest = tracker_.forest(formed.positions_mm);
   mark_plate_vented(r.forest, sheet_.triangles, formed.positions_mm, machine.plate_hole_pitch_mm,
                     machine.working_area_x_mm, machine.working_area_y_mm, target);
@@ -98,15 +96,27 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
   r.pockets_seconds = tracker_.seconds() + watch.lap();
   r.pockets_raw = r.forest.raw_count();
   r.pockets_kept = r.forest.kept_count();
-  const auto pockets_json = dir / "air_pockets.json";
-  write_air_pockets_json(pockets_json.string(), r.forest, options_.vent_threshold_mm3);
-  r.files.push_back(pockets_json.string());
-
   r.vent_plan = options_.user_vents ? plan_user_vents(*options_.user_vents, r.forest, formed, target, machine,
                                                       mold.placement, options_.vent)
                                     : place_vents(r.forest, formed.positions_mm, target, machine,
                                                   mold.placement, options_.vent);
   r.pockets_plate_vented = r.vent_plan.plate_vented_pockets;
+  r.vents_seconds = watch.lap();
+  return r;
+}
+
+PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, const Mold& mold,
+                                           const CollisionTarget& target, const FormedSheet& formed,
+                                           const MachineProfile& machine, const MaterialProfile& material)
+{
+  const PatternTexture& tex = texture(mold);
+  PostFormingResult r = pockets_and_vents(mold, target, formed, machine, material);
+  r.warnings.insert(r.warnings.end(), tex.notes.begin(), tex.notes.end());
+  Stopwatch watch;
+  const auto pockets_json = dir / "air_pockets.json";
+  write_air_pockets_json(pockets_json.string(), r.forest, options_.vent_threshold_mm3);
+  r.files.push_back(pockets_json.string());
+
   if (!options_.vents) {
     if (!r.vent_plan.vents.empty()) {
       r.warnings.push_back(
@@ -119,7 +129,7 @@ PostFormingResult PostFormingStages::write(const std::filesystem::path& dir, con
   const auto vents_json = dir / "vents.json";
   write_vents_json(vents_json.string(), r.vent_plan, machine);
   r.files.push_back(vents_json.string());
-  r.vents_seconds = watch.lap();
+  r.vents_seconds += watch.lap();
   const std::string kit_title = options_.title.empty() ? mold.source_path : options_.title;
 
   if (options_.vents) {

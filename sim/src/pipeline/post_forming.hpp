@@ -53,6 +53,12 @@ class PostFormingStages {
 
   [[nodiscard]] StepObserver& observer() { return tracker_; }
 
+  /// The air pockets (merged, plate-vented marked) and the vents they need, writing nothing: the
+  /// first stage of write(), and what `bench --compare` compares.
+  PostFormingResult pockets_and_vents(const Mold& mold, const CollisionTarget& target,
+                                      const FormedSheet& formed, const MachineProfile& machine,
+                                      const MaterialProfile& material);
+
   /// Resolves the texture first (so a bad texture fails before long work
   /// when called early), then writes DIR/air_pockets.json, vents.json,
   /// vented_model.stl (unless vents are off), pattern.png, pattern_pass_N.tiff,

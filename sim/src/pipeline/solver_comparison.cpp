@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "thermoform/sim/plan_options.hpp"
@@ -92,6 +94,31 @@ FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet&
   return out;
 }
 
+VentDifference compare_vents(const std::vector<VentPoint>& tested, const std::vector<VentPoint>& reference)
+{
+  VentDifference out;
+  out.vents = static_cast<int>(tested.size());
+  out.reference_vents = static_cast<int>(reference.size());
+  for (const VentPoint& r : reference) {
+    const VentPoint* nearest = nullptr;
+    double distance = std::numeric_limits<double>::infinity();
+    for (const VentPoint& t : tested) {
+      const double d = (t.position_mm - r.position_mm).norm();
+      if (d < distance) {
+        distance = d;
+        nearest = &t;
+      }
+    }
+    out.max_moved_mm = std::max(out.max_moved_mm, distance);
+    out.max_volume_relative =
+        nearest == nullptr
+            ? std::numeric_limits<double>::infinity()
+            : std::max(out.max_volume_relative, std::abs(nearest->pocket_volume_mm3 - r.pocket_volume_mm3) /
+                                                    std::max(r.pocket_volume_mm3, 1e-12));
+  }
+  return out;
+}
+
 SimulationSettings reference_settings(SimulationSettings settings)
 {
   settings.linear_solve = LinearSolve::direct;
@@ -117,14 +144,25 @@ std::vector<SolverComparisonRow> run_solver_comparison(
     SolverComparisonRow row;
     row.case_name = name;
     row.triangles = static_cast<int>(setup->sheet.triangles.rows());
-    const auto form = [&](const SimulationSettings& s, double& seconds) {
+    // The air-pocket tracker follows each forming, so the vents can be compared too.
+    PostFormingOptions post;
+    post.texture.grid = true;
+    const auto form = [&](const SimulationSettings& s, double& seconds, std::vector<VentPoint>& vents) {
+      PlanPipeline pipeline(setup, material, s, post);
       const auto started = Clock::now();
-      SimulationResult result = PlanPipeline(setup, material, s).simulate();
+      SimulationResult result = pipeline.simulate();
       seconds = std::chrono::duration<double>(Clock::now() - started).count();
+      for (const Vent& v : pipeline.pockets_and_vents(result).vent_plan.vents) {
+        vents.push_back(VentPoint{v.position_mm, v.pocket_volume_mm3});
+      }
       return result;
     };
-    const SimulationResult tested = form(settings, row.seconds);
-    const SimulationResult reference = form(reference_settings(settings), row.reference_seconds);
+    std::vector<VentPoint> tested_vents;
+    std::vector<VentPoint> reference_vents;
+    const SimulationResult tested = form(settings, row.seconds, tested_vents);
+    const SimulationResult reference =
+        form(reference_settings(settings), row.reference_seconds, reference_vents);
+    row.vents = compare_vents(tested_vents, reference_vents);
     row.newton_iterations = tested.loading.newton_iterations + tested.vacuum.newton_iterations;
     row.reference_newton_iterations =
         reference.loading.newton_iterations + reference.vacuum.newton_iterations;
@@ -161,8 +199,10 @@ std::string solver_comparison_header()
   return "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on "
          "model "
          "max / "
-         "p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | attached (ref.) |\n"
-         "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|\n";
+         "p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | attached (ref.) | vents "
+         "(ref.) "
+         "| vent moved mm | pocket volume % |\n"
+         "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 }
 
 std::string solver_comparison_row(const SolverComparisonRow& r)
@@ -172,12 +212,13 @@ std::string solver_comparison_row(const SolverComparisonRow& r)
       "| {} | {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.4f} / {:.4f} | "
       "{:.3f} / "
       "{:.3f} "
-      "| {:.3f} | {:.4f} ({:.4f}) |\n",
+      "| {:.3f} | {:.4f} ({:.4f}) | {} ({}) | {:.2f} | {:.2f} |\n",
       r.case_name, r.triangles, r.seconds, r.reference_seconds, r.newton_iterations,
       r.reference_newton_iterations, r.factorizations, r.reference_factorizations, r.converged ? "yes" : "no",
       r.reference_converged ? "yes" : "no", d.on_model.max_mm, d.on_model.p99_mm, d.on_bed.max_mm,
       d.on_bed.p99_mm, d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.attached_fraction,
-      d.reference_attached_fraction);
+      d.reference_attached_fraction, r.vents.vents, r.vents.reference_vents, r.vents.max_moved_mm,
+      100.0 * r.vents.max_volume_relative);
 }
 
 }  // namespace thermoform::sim

@@ -23,6 +23,10 @@ void expect_within_the_gate(const SolverComparisonRow& row)
   EXPECT_LE(d.on_model.max_mm, 0.1);
   EXPECT_LE(d.thickness_p99_of_h0, 0.005);
   EXPECT_NEAR(d.attached_fraction, d.reference_attached_fraction, 0.001);
+  // The same vents within 1 mm, their pockets' volumes within 1 %.
+  EXPECT_EQ(row.vents.vents, row.vents.reference_vents);
+  EXPECT_LE(row.vents.max_moved_mm, 1.0);
+  EXPECT_LE(row.vents.max_volume_relative, 0.01);
 }
 
 TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSmallConeTheDentBlockAndTheTile)
@@ -32,6 +36,8 @@ TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSmallConeTheDentB
   for (const SolverComparisonRow& row : rows) {
     expect_within_the_gate(row);
   }
+  EXPECT_EQ(rows[0].vents.reference_vents, 0) << "a convex cone needs no vent";
+  EXPECT_EQ(rows[1].vents.reference_vents, 1) << "the one dent gets one vent";
 }
 
 TEST(SolverAccuracy, LaggedFactorPcgMatchesTheTightReferenceOnTheSmallCone)

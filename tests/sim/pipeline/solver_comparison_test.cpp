@@ -1,6 +1,7 @@
 // The accuracy gate's arithmetic: regions from the reference, distances per region, thickness, attachment.
 #include "pipeline/solver_comparison.hpp"
 
+#include <cmath>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -89,6 +90,23 @@ TEST(SolverComparison, ReferenceIsDirectTighterAndUncapped)
   EXPECT_DOUBLE_EQ(ref.residual_relative, fast.residual_relative / 100.0);
   EXPECT_GE(ref.max_newton_iterations, 10 * fast.max_newton_iterations);
   EXPECT_EQ(ref.membrane, fast.membrane);
+}
+
+TEST(SolverComparison, VentsAreMatchedToTheNearestWithTheirPocketVolumes)
+{
+  const std::vector<VentPoint> reference{{Eigen::Vector3d(0, 0, 5), 10.0}, {Eigen::Vector3d(20, 0, 5), 4.0}};
+  const std::vector<VentPoint> tested{{Eigen::Vector3d(20.3, 0.4, 5), 4.2},
+                                      {Eigen::Vector3d(0, 0.1, 5), 10.0}};
+  const VentDifference d = compare_vents(tested, reference);
+  EXPECT_EQ(d.vents, 2);
+  EXPECT_EQ(d.reference_vents, 2);
+  EXPECT_NEAR(d.max_moved_mm, 0.5, 1e-12);
+  EXPECT_NEAR(d.max_volume_relative, 0.05, 1e-12);
+  const VentDifference none = compare_vents({}, reference);
+  EXPECT_TRUE(std::isinf(none.max_moved_mm));
+  EXPECT_TRUE(std::isinf(none.max_volume_relative));
+  const VentDifference both_empty = compare_vents({}, {});
+  EXPECT_EQ(both_empty.max_moved_mm, 0.0);
 }
 
 TEST(SolverComparison, ReferenceFollowsTheDefaultLoadingPath)

@@ -1,6 +1,7 @@
 #pragma once
 // `thermoform-sim bench`: the paper's truncated cone at several sheet resolutions.
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -74,6 +75,24 @@ struct FormingDifference {
   double reference_attached_fraction = 0.0;
 };
 
+/// A vent as the accuracy gate compares it: where it opens and the pocket volume it exhausts.
+struct VentPoint {
+  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();  ///< machine frame
+  double pocket_volume_mm3 = 0.0;
+};
+
+/// The vents of a forming against those of the reference: each reference vent matched with the
+/// nearest tested vent (none tested: infinite).
+struct VentDifference {
+  int vents = 0;
+  int reference_vents = 0;
+  double max_moved_mm = 0.0;         ///< the largest distance of a reference vent to its match
+  double max_volume_relative = 0.0;  ///< the largest |V - V_ref| / V_ref of a matched pocket
+};
+
+[[nodiscard]] VentDifference compare_vents(const std::vector<VentPoint>& tested,
+                                           const std::vector<VentPoint>& reference);
+
 /// One size of `bench --compare`: the settings under test against the reference.
 struct SolverComparisonRow {
   std::string case_name;  ///< "cone", "dent block", "example tile"
@@ -87,6 +106,7 @@ struct SolverComparisonRow {
   bool converged = false;
   bool reference_converged = false;
   FormingDifference difference;
+  VentDifference vents;
 };
 
 /// The tight reference for `settings`: a direct solve every iteration, a Newton tolerance 100 times
