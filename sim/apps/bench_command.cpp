@@ -22,6 +22,7 @@ struct BenchCommandOptions {
   thermoform::sim::BenchOptions bench;
   bool no_plan_stages = false;
   bool compare = false;
+  std::vector<std::string> compare_models;
 };
 
 }  // namespace
@@ -67,6 +68,11 @@ void add_bench_command(CLI::App& app, int& exit_code)
   cmd->add_flag("--compare", options->compare,
                 "form each size also with the tight reference (direct solve, tolerance / 100, no binding "
                 "iteration cap) and print how far the formed sheets are apart");
+  cmd->add_option(
+         "--compare-model", options->compare_models,
+         "with --compare: also this model file (mm, +Z up, as plan reads it by default), at the plan's "
+         "default mesh")
+      ->check(CLI::ExistingFile);
   cmd->add_flag("--no-plan-stages", options->no_plan_stages,
                 "time the simulation only (no air pockets, vents, vented model or pattern)");
   cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")
@@ -86,13 +92,13 @@ void add_bench_command(CLI::App& app, int& exit_code)
       if (options->compare) {
         fmt::print("{}", solver_comparison_header());
         std::fflush(stdout);
-        run_solver_comparison(
-            options->sizes, config,
-            [](const SolverComparisonRow& row) {
-              fmt::print("{}", solver_comparison_row(row));
-              std::fflush(stdout);
-            },
-            options->settings);
+        run_solver_comparison(options->sizes, config,
+                              [](const SolverComparisonRow& row) {
+                                fmt::print("{}", solver_comparison_row(row));
+                                std::fflush(stdout);
+                              },
+                              options->settings, true,
+                              {options->compare_models.begin(), options->compare_models.end()});
         exit_code = 0;
         return;
       }

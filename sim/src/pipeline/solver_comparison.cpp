@@ -133,7 +133,7 @@ SimulationSettings reference_settings(SimulationSettings settings)
 std::vector<SolverComparisonRow> run_solver_comparison(
     const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir,
     const std::function<void(const SolverComparisonRow&)>& on_row, const SimulationSettings& settings,
-    bool other_cases)
+    bool other_cases, const std::vector<std::filesystem::path>& models)
 {
   using Clock = std::chrono::steady_clock;
   const MaterialProfile material = resolve_material("pe-1mm", config_dir);
@@ -190,6 +190,10 @@ std::vector<SolverComparisonRow> run_solver_comparison(
     if (std::filesystem::exists(tile)) {
       compare("example tile", load_mold(tile, MoldLoadOptions{}, machine), plan_mesh_mm2);
     }
+  }
+  for (const std::filesystem::path& model : models) {
+    compare(model.filename().string(), load_mold(model, MoldLoadOptions{}, machine),
+            PlanOptions{}.max_triangle_area_mm2);
   }
   return rows;
 }

@@ -118,11 +118,13 @@ struct SolverComparisonRow {
 /// Forms each case with `settings` and with reference_settings(settings) on the same sheet mesh and
 /// compares them (simulation only, no plan stages): the bench cone at each size, then, with
 /// `other_cases`, a block with one 8 mm dent and the example tile (<config_dir>/examples/tile.obj,
-/// when there) at the plan's default mesh (2 mm^2).
+/// when there) at the plan's default mesh (2 mm^2), then each of `models` (read as `plan` reads a model
+/// by default) at that mesh.
 std::vector<SolverComparisonRow> run_solver_comparison(
     const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir,
     const std::function<void(const SolverComparisonRow&)>& on_row = {},
-    const SimulationSettings& settings = {}, bool other_cases = true);
+    const SimulationSettings& settings = {}, bool other_cases = true,
+    const std::vector<std::filesystem::path>& models = {});
 
 [[nodiscard]] std::string solver_comparison_header();
 [[nodiscard]] std::string solver_comparison_row(const SolverComparisonRow& row);
