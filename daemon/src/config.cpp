@@ -76,6 +76,9 @@ DaemonConfig parse_config(const nlohmann::json& document, const std::string& nam
   config.time_scale = top.number_or("time_scale", config.time_scale, {1.0, 1000.0});
   config.prompt_timeout_seconds =
       top.number_or("prompt_timeout_seconds", config.prompt_timeout_seconds, {1.0, 86400.0});
+  if (auto nice = top.optional_integer("planning_nice", {-20, 19})) {
+    config.planning_nice = static_cast<int>(*nice);
+  }
   if (auto clip = top.optional_object("clip")) {
     // Clip positions come from the device config (drivers' ClipGeometry); only the
     // "moved while heating" tolerance is the daemon's.

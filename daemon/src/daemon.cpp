@@ -2,12 +2,14 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <asio/post.hpp>
 #include <cmath>
+#include <cstring>
 #include <future>
 #include <string_view>
 
@@ -390,6 +392,13 @@ void Daemon::enqueue_plan(const std::string& id)
 
 void Daemon::planning_loop()
 {
+  if (config_.planning_nice) {
+    // Raising the nice value needs no privilege; a filtered setpriority leaves planning where it was.
+    if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), *config_.planning_nice) != 0) {
+      spdlog::warn("planning_nice {}: setpriority: {}; planning runs at the daemon's priority",
+                   *config_.planning_nice, std::strerror(errno));
+    }
+  }
   for (;;) {
     std::string id;
     {

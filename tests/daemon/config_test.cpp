@@ -31,6 +31,7 @@ TEST(DaemonConfig, TheShippedConfigLoads)
   EXPECT_EQ(config.socket.group, "thermoform");
   EXPECT_EQ(config.time_scale, 1.0) << "the shipped config runs the recipe in real time";
   EXPECT_FALSE(config.allowed_roots.empty());
+  EXPECT_EQ(config.planning_nice, 10) << "planning runs below the clients of a daemon at Nice=-10";
 }
 
 TEST(DaemonConfig, RejectsUnknownKeysAndBadValuesNamingThem)
@@ -48,6 +49,7 @@ TEST(DaemonConfig, RejectsUnknownKeysAndBadValuesNamingThem)
       "thermoformd.json: log_level: \"loud\" is not one of trace, debug, info, warn, error, critical, off");
   EXPECT_EQ(error_of({{"allowed_roots", {"/srv", 3}}}),
             "thermoformd.json: allowed_roots[1]: expected a string, got number");
+  EXPECT_EQ(error_of({{"planning_nice", 20}}), "thermoformd.json: planning_nice: 20 is outside [-20, 19]");
   EXPECT_EQ(error_of(json::array()), "thermoformd.json: expected an object, got array");
 }
 

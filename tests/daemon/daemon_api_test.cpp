@@ -1,5 +1,7 @@
 // The daemon behind its socket, in-process: every bad message kind, many clients, a client that
 // stops reading, and the job lifecycle through the API.
+#include <algorithm>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -135,6 +137,21 @@ TEST(DaemonApi, AClientThatStopsReadingIsDroppedAndStallsNobody)
   }
   EXPECT_TRUE(disconnected) << "the daemon kept queueing for a client that never reads";
   EXPECT_EQ(other->call("server.info")["name"], "thermoformd");
+}
+
+TEST(DaemonApi, PlanningRunsAtTheConfiguredNiceValueAndOtherwiseAtTheDaemons)
+{
+  const int own = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
+  for (const std::optional<int> nice : {std::optional<int>{}, std::optional<int>{std::min(own + 5, 19)}}) {
+    DaemonFixture f(test_name());
+    f.config.planning_nice = nice;
+    f.start();
+    auto c = f.client();
+    auto job = c->call("job.submit", {{"job", f.job_object()}, {"base_dir", f.dir.string()}});
+    ASSERT_TRUE(f.wait_state(*c, job["id"], "planned"));
+    EXPECT_EQ(f.planner.plan_nice, nice.value_or(own));
+    EXPECT_EQ(::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid())), own) << "only the planning thread";
+  }
 }
 
 TEST(DaemonApi, SubmitPlanFormThroughTheSocketWithTheRecipeEnforced)

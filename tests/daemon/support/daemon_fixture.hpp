@@ -1,6 +1,7 @@
 #pragma once
 // An in-process thermoformd on a temporary socket, over the fake machine and a fake planner.
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <asio/io_context.hpp>
@@ -27,6 +28,7 @@ class FakePlanner final : public PlanningBackend {
   std::string hash = "hash-1";
   HeatRecipe recipe{0.3, 5.0, 0.1};
   nlohmann::json findings = nlohmann::json::array();  ///< the plan's formability findings
+  std::atomic<int> plan_nice{-100};                   ///< the planning thread's nice value in plan()
 
   MaterialInfo material(const std::string& name) override
   {
@@ -46,6 +48,7 @@ class FakePlanner final : public PlanningBackend {
     if (cancel) {
       throw std::runtime_error("cancelled");
     }
+    plan_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
     progress(0.5, "halfway");
     std::filesystem::create_directories(out_dir);
     std::ofstream(out_dir / "pattern.pdf") << "%PDF-1.4\n";

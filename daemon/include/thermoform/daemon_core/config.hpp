@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,9 @@ struct DaemonConfig {
   double scan_period_ms = 10.0;
   double time_scale = 1.0;  ///< > 1 only on simulated backends
   double prompt_timeout_seconds = 600.0;
+  /// Nice value of the planning thread (and the simulation threads it starts): planning is
+  /// background work, behind the API and the machine thread. Absent: the daemon's own.
+  std::optional<int> planning_nice;
   ClipLimits clip;
   std::string log_level = "info";
 };
