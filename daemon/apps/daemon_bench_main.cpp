@@ -36,6 +36,7 @@ namespace {
 class NoPlanner final : public td::PlanningBackend {
  public:
   td::MaterialInfo material(const std::string&) override { return {"h", {}}; }
+  td::ProfileCatalog profiles() override { return {}; }  // the benchmark submits no jobs
   td::PlanOutcome plan(const td::JobRecord&, const std::filesystem::path&,
                        const std::function<void(double, const std::string&)>&,
                        const std::atomic<bool>&) override

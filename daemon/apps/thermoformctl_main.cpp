@@ -56,6 +56,9 @@ void print_status(const Json& s)
       in["connected"].get<bool>() ? "connected," : "NOT CONNECTED (" + in["error"].get<std::string>() + "),",
       in["clip_height_mm"].get<double>(), in["container_present"].get<bool>() ? "in" : "out",
       in["estop_pressed"].get<bool>() ? "PRESSED" : "released");
+  if (in.contains("sheet_temperature_c")) {
+    fmt::print("sheet:   {:.1f} C\n", in["sheet_temperature_c"].get<double>());
+  }
   if (s["prompt"].is_object()) {
     fmt::print("prompt:  {} {}: {}\n", s["prompt"]["id"].get<std::string>(),
                s["prompt"]["step"].get<std::string>(), s["prompt"]["text"].get<std::string>());
@@ -92,6 +95,27 @@ void print_job(const Json& j)
       fmt::print("  - {}{}\n", h["state"].get<std::string>(),
                  h["reason"].get<std::string>().empty() ? "" : ": " + h["reason"].get<std::string>());
     }
+  }
+}
+
+void print_profiles(const Json& r)
+{
+  fmt::print("materials:\n");
+  for (const auto& m : r["materials"]) {
+    fmt::print("  {:<16} {:.2f} mm sheet, heat {:.0f} s, transfer <= {:.0f} s, vacuum {:.0f} s\n",
+               m["name"].get<std::string>(), m["thickness_mm"].get<double>(), m["heat_seconds"].get<double>(),
+               m["transfer_limit_seconds"].get<double>(), m["vacuum_hold_seconds"].get<double>());
+  }
+  fmt::print("machines:\n");
+  for (const auto& m : r["machines"]) {
+    fmt::print(
+        "  {:<16} working area {:.0f} x {:.0f} mm, sheet {:.0f} x {:.0f} mm, draw depth <= {:.0f} mm\n",
+        m["name"].get<std::string>(), m["working_area_x_mm"].get<double>(),
+        m["working_area_y_mm"].get<double>(), m["sheet_x_mm"].get<double>(), m["sheet_y_mm"].get<double>(),
+        m["max_draw_depth_mm"].get<double>());
+  }
+  for (const auto& p : r["problems"]) {
+    fmt::print("not loadable: {}\n", p["message"].get<std::string>());
   }
 }
 
@@ -247,6 +271,7 @@ int main(int argc, char** argv)
                         "only this job; exit when it ends (0 done, 4 failed/cancelled/interrupted)");
   watch_cmd->add_option("--until", until,
                         "with ID: also exit 0 when the job reaches this state (e.g. planned)");
+  auto* profiles = app.add_subcommand("profiles", "the material and machine profiles a job may name");
   auto* ports = app.add_subcommand("ports", "list serial ports (for the clip sensor / Modbus RTU)");
   CLI11_PARSE(app, argc, argv);
 
@@ -277,6 +302,10 @@ int main(int argc, char** argv)
           std::cout << "no jobs\n";
         }
       });
+    }
+    if (profiles->parsed()) {
+      auto r = client.call("profiles.list");
+      return show_result(r, [&] { print_profiles(r); });
     }
     if (submit->parsed()) {
       Json job;

@@ -310,6 +310,10 @@ Json Daemon::machine_status() const
                 {"pump_on", in.pump_on},
                 {"error", in.error}}},
               {"prompt", snapshot->prompt ? prompt_json(*snapshot->prompt) : Json(nullptr)}};
+  if (in.sheet_temperature_c) {
+    // Only a device with the input reports it: an absent key, never a made-up value.
+    status["inputs"]["sheet_temperature_c"] = *in.sheet_temperature_c;
+  }
   if (snapshot->timed_step_end) {
     status["remaining_seconds"] = std::max(0.0, base::to_seconds(*snapshot->timed_step_end - clock_.now()));
   } else {

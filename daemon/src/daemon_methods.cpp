@@ -50,6 +50,10 @@ const std::vector<Daemon::Method>& Daemon::methods()
        "the operator confirms a step of the forming job",
        {{"id", JsonType::string, true}, {"step", JsonType::string, true}},
        &Daemon::on_operator_confirm},
+      {"profiles.list",
+       "the material and machine profiles a job may name, with their recipe and sizes",
+       {},
+       &Daemon::on_profiles_list},
       {"events.subscribe",
        "this connection receives the notifications of these topics (and job)",
        {{"topics", JsonType::string_array, false}, {"job", JsonType::string, false}},
@@ -199,6 +203,34 @@ Json Daemon::on_events_subscribe(ClientSession& session, ObjectReader& params)
   session.topics = topics;
   session.job_filter = params.optional_string("job");
   return Json{{"topics", topics}, {"job", session.job_filter ? Json(*session.job_filter) : Json(nullptr)}};
+}
+
+Json Daemon::on_profiles_list(ClientSession& /*session*/, ObjectReader& /*params*/)
+{
+  const auto catalog = planner_.profiles();
+  Json materials = Json::array();
+  for (const auto& m : catalog.materials) {
+    materials.push_back({{"name", m.name},
+                         {"thickness_mm", m.thickness_mm},
+                         {"heat_seconds", m.recipe.heat_seconds},
+                         {"transfer_limit_seconds", m.recipe.transfer_limit_seconds},
+                         {"vacuum_hold_seconds", m.recipe.vacuum_hold_seconds},
+                         {"content_hash", m.content_hash}});
+  }
+  Json machines = Json::array();
+  for (const auto& m : catalog.machines) {
+    machines.push_back({{"name", m.name},
+                        {"working_area_x_mm", m.working_area_x_mm},
+                        {"working_area_y_mm", m.working_area_y_mm},
+                        {"sheet_x_mm", m.sheet_x_mm},
+                        {"sheet_y_mm", m.sheet_y_mm},
+                        {"max_draw_depth_mm", m.max_draw_depth_mm}});
+  }
+  Json problems = Json::array();
+  for (const auto& p : catalog.problems) {
+    problems.push_back({{"file", p.file}, {"message", p.message}});
+  }
+  return Json{{"materials", materials}, {"machines", machines}, {"problems", problems}};
 }
 
 }  // namespace thermoform::daemon_core

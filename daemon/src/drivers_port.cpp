@@ -25,6 +25,7 @@ MachineInputs DriversMachinePort::scan()
   in.estop_pressed = snapshot->estop_pressed;
   in.heater_on = snapshot->heater_on;
   in.pump_on = snapshot->pump_on;
+  in.sheet_temperature_c = snapshot->sheet_temp_c;
   if (snapshot->watchdog_tripped) {
     in.device_fault = "the device's watchdog cut the outputs (the host fell silent)";
   } else if (snapshot->pulse_limit_reached) {

@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <stdexcept>
+#include <vector>
 
 #include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/formability.hpp"
@@ -23,6 +25,20 @@ MaterialInfo SimPlanner::material(const std::string& name)
 
 namespace {
 
+/// The *.json files of dir, sorted (a missing directory has none).
+std::vector<std::filesystem::path> profile_files(const std::filesystem::path& dir)
+{
+  std::vector<std::filesystem::path> files;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    if (entry.path().extension() == ".json" && entry.is_regular_file(ec)) {
+      files.push_back(entry.path());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 /// The job's plan: its own fields, then its "plan" object read through the plan-option table, the
 /// same one `thermoform-sim plan` takes its command line from.
 sim::PlanRequest plan_request(const JobRecord& job, const std::filesystem::path& out_dir,
@@ -41,6 +57,33 @@ sim::PlanRequest plan_request(const JobRecord& job, const std::filesystem::path&
 }
 
 }  // namespace
+
+ProfileCatalog SimPlanner::profiles()
+{
+  ProfileCatalog catalog;
+  // Each file is loaded by the name a job would use, so the list holds exactly what a job may name.
+  for (const auto& file : profile_files(profiles_dir_ / "materials")) {
+    try {
+      const auto m = sim::resolve_material(file.stem().string(), profiles_dir_);
+      catalog.materials.push_back(MaterialSummary{
+          file.stem().string(), m.thickness_mm,
+          HeatRecipe{m.heat_seconds, m.transfer_limit_seconds, m.vacuum_hold_seconds}, m.content_hash});
+    } catch (const std::exception& e) {
+      catalog.problems.push_back({file.string(), e.what()});
+    }
+  }
+  for (const auto& file : profile_files(profiles_dir_ / "machines")) {
+    try {
+      const auto m = sim::resolve_machine(file.stem().string(), profiles_dir_);
+      catalog.machines.push_back(MachineSummary{file.stem().string(), m.working_area_x_mm,
+                                                m.working_area_y_mm, m.sheet_x_mm, m.sheet_y_mm,
+                                                m.max_draw_depth_mm});
+    } catch (const std::exception& e) {
+      catalog.problems.push_back({file.string(), e.what()});
+    }
+  }
+  return catalog;
+}
 
 void SimPlanner::check_plan_options(const JobRecord& job)
 {

@@ -284,6 +284,54 @@ TEST(DaemonApi, SubmitRejectsBadJobsNamingTheField)
   EXPECT_EQ(c->call("job.list")["jobs"].size(), 0U);
 }
 
+TEST(DaemonApi, ProfilesListShowsWhatAJobMayNameWithItsRecipeAndSizes)
+{
+  DaemonFixture f(test_name());
+  f.start();
+  auto c = f.client();
+  {
+    std::lock_guard lock(f.planner.mutex);
+    f.planner.recipe = HeatRecipe{42.0, 12.0, 7.0};
+    f.planner.hash = "hash-now";
+  }
+  const auto list = c->call("profiles.list");
+  ASSERT_EQ(list["materials"].size(), 1U) << list.dump();
+  const auto& pvc = list["materials"][0];
+  EXPECT_EQ(pvc["name"], "pvc");
+  EXPECT_EQ(pvc["heat_seconds"], 42.0) << "the recipe as the planner reads it now";
+  EXPECT_EQ(pvc["transfer_limit_seconds"], 12.0);
+  EXPECT_EQ(pvc["vacuum_hold_seconds"], 7.0);
+  EXPECT_EQ(pvc["thickness_mm"], 0.5);
+  EXPECT_EQ(pvc["content_hash"], "hash-now");
+  ASSERT_EQ(list["machines"].size(), 1U);
+  EXPECT_EQ(list["machines"][0]["name"], "bench-former");
+  EXPECT_EQ(list["machines"][0]["working_area_x_mm"], 110.0);
+  EXPECT_EQ(list["machines"][0]["working_area_y_mm"], 100.0);
+  EXPECT_EQ(list["machines"][0]["max_draw_depth_mm"], 50.0);
+  ASSERT_EQ(list["problems"].size(), 1U);
+  EXPECT_EQ(list["problems"][0]["file"], "materials/broken.json");
+  EXPECT_EQ(call_error(*c, "profiles.list", {{"kind", "material"}}), -32602) << "it takes no params";
+}
+
+TEST(DaemonApi, MachineStatusCarriesTheSheetTemperatureOnlyWhenTheDeviceHasOne)
+{
+  DaemonFixture f(test_name());
+  f.start();
+  auto c = f.client();
+  EXPECT_FALSE(c->call("machine.status")["inputs"].contains("sheet_temperature_c"))
+      << "no input, no key (never a made-up value)";
+  f.on_machine([&] { f.machine.inputs.sheet_temperature_c = 87.5; });
+  Json status;
+  for (int i = 0; i < 100; ++i) {
+    status = c->call("machine.status");
+    if (status["inputs"].contains("sheet_temperature_c")) {
+      break;
+    }
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_EQ(status["inputs"]["sheet_temperature_c"], 87.5) << status.dump();
+}
+
 TEST(DaemonApi, CancelWhilePlanningAndEstopWhileHeating)
 {
   DaemonFixture f(test_name());

@@ -1,12 +1,17 @@
 #include "thermoform/daemon_core/sim_planner.hpp"
 
+#include <unistd.h>
+
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "thermoform/base/strict_json.hpp"
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/profile_loader.hpp"
 
 namespace {
 
@@ -78,4 +83,42 @@ TEST(SimPlanner, MaterialMachineAndTextureAreJobFieldsNotPlanKeys)
 {
   EXPECT_EQ(plan_error({{"material", "pe-1mm"}}).rfind("job.plan.material: unknown key", 0), 0u);
   EXPECT_EQ(plan_error({{"texture", "t.png"}}).rfind("job.plan.texture: unknown key", 0), 0u);
+}
+
+// profiles.list's source: every profile file, loaded by the name a job would give, with its numbers; a
+// file that does not load is listed as a problem, not dropped silently and not fatal.
+TEST(SimPlanner, ProfilesListsEveryLoadableProfileAndNamesTheBrokenOnes)
+{
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("tf_profiles_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "materials");
+  fs::create_directories(dir / "machines");
+  const fs::path config = fs::path(THERMOFORM_SOURCE_DIR) / "config";
+  auto material = thermoform::base::read_json_file(config / "materials/pe-1mm.json");
+  material["name"] = "slow-pe";
+  material["heat_seconds"] = 123.0;
+  material["thickness_mm"] = 0.75;
+  std::ofstream(dir / "materials/slow-pe.json") << material.dump(2);
+  std::ofstream(dir / "materials/broken.json") << R"({"schema": 1, "thickness_mm": -1})";
+  std::ofstream(dir / "materials/notes.txt") << "not a profile";
+  fs::copy(config / "machines/paper-former.json", dir / "machines/paper-former.json");
+
+  const auto catalog = SimPlanner(dir).profiles();
+  ASSERT_EQ(catalog.materials.size(), 1U);
+  EXPECT_EQ(catalog.materials[0].name, "slow-pe");
+  EXPECT_EQ(catalog.materials[0].recipe.heat_seconds, 123.0);
+  EXPECT_EQ(catalog.materials[0].thickness_mm, 0.75);
+  EXPECT_EQ(catalog.materials[0].content_hash,
+            thermoform::sim::resolve_material("slow-pe", dir).content_hash);
+  ASSERT_EQ(catalog.machines.size(), 1U);
+  const auto machine = thermoform::sim::load_machine_profile(config / "machines/paper-former.json");
+  EXPECT_EQ(catalog.machines[0].name, "paper-former");
+  EXPECT_EQ(catalog.machines[0].working_area_x_mm, machine.working_area_x_mm);
+  EXPECT_EQ(catalog.machines[0].max_draw_depth_mm, machine.max_draw_depth_mm);
+  ASSERT_EQ(catalog.problems.size(), 1U);
+  EXPECT_EQ(catalog.problems[0].file, (dir / "materials/broken.json").string());
+  EXPECT_NE(catalog.problems[0].message.find("broken.json"), std::string::npos)
+      << catalog.problems[0].message;
+  fs::remove_all(dir);
 }

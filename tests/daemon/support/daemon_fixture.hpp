@@ -36,6 +36,16 @@ class FakePlanner final : public PlanningBackend {
     std::lock_guard lock(mutex);
     return {hash, recipe};
   }
+  /// pvc (with the test's recipe and hash), one machine, and one profile that does not load.
+  ProfileCatalog profiles() override
+  {
+    std::lock_guard lock(mutex);
+    ProfileCatalog catalog;
+    catalog.materials.push_back({"pvc", 0.5, recipe, hash});
+    catalog.machines.push_back({"bench-former", 110.0, 100.0, 130.0, 120.0, 50.0});
+    catalog.problems.push_back({"materials/broken.json", "materials/broken.json: schema: missing"});
+    return catalog;
+  }
   PlanOutcome plan(const JobRecord& job, const std::filesystem::path& out_dir,
                    const std::function<void(double, const std::string&)>& progress,
                    const std::atomic<bool>& cancel) override

@@ -169,7 +169,14 @@ class MachineRig {
                             {"pump", {{"device", "io"}, {"coil", 1}}},
                             {"estop", {{"device", "io"}, {"discrete_input", 0}}},
                             {"container_present", {{"device", "io"}, {"discrete_input", 1}}},
-                            {"clip_height_mm", {{"device", "io"}, {"input_register", 0}, {"scale", 0.1}}}}}};
+                            {"clip_height_mm", {{"device", "io"}, {"input_register", 0}, {"scale", 0.1}}},
+                            // mockdev's sheet sensor (docs/modbus.md): 20.0 C at rest.
+                            {"sheet_temp_c",
+                             {{"device", "io"},
+                              {"input_register", 3},
+                              {"scale", 0.1},
+                              {"signed", true},
+                              {"absent_value", 32768}}}}}};
     nlohmann::json config{{"socket", {{"path", socket().string()}, {"mode", "0600"}, {"group", ""}}},
                           {"state_dir", (dir / "state").string()},
                           {"output_dir", (dir / "jobs").string()},

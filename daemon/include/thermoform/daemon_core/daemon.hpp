@@ -41,12 +41,46 @@ struct PlanOutcome {
   nlohmann::json findings = nlohmann::json::array();  ///< formability findings: kind, severity, message
 };
 
+/// A material profile the daemon can load, with the numbers an operator chooses it by.
+struct MaterialSummary {
+  std::string name;          ///< what a job's "material" says: the file's stem
+  double thickness_mm = 0;   ///< the sheet's thickness h0
+  HeatRecipe recipe;         ///< heat, transfer limit and vacuum hold in seconds
+  std::string content_hash;  ///< the hash a plan records (job.form compares it)
+};
+
+/// A machine profile the daemon can load, with its sizes in mm.
+struct MachineSummary {
+  std::string name;  ///< what a job's "machine" says: the file's stem
+  double working_area_x_mm = 0;
+  double working_area_y_mm = 0;
+  double sheet_x_mm = 0;
+  double sheet_y_mm = 0;
+  double max_draw_depth_mm = 0;
+};
+
+/// A profile file that does not load: the file and the loader's one-line message.
+struct ProfileProblem {
+  std::string file;
+  std::string message;
+};
+
+/// Every profile in the profiles directory, sorted by name; the ones that fail to load in `problems`.
+struct ProfileCatalog {
+  std::vector<MaterialSummary> materials;
+  std::vector<MachineSummary> machines;
+  std::vector<ProfileProblem> problems;
+};
+
 /// Resolves profiles and runs plans; the daemon's seam to thermoform::sim.
 class PlanningBackend {
  public:
   virtual ~PlanningBackend() = default;
   /// The material profile `name` as it is now. Throws std::exception with a one-line message.
   [[nodiscard]] virtual MaterialInfo material(const std::string& name) = 0;
+  /// The material and machine profiles a job may name, as they are on disk now. Never throws for a
+  /// profile that does not load: it is listed in `problems`.
+  [[nodiscard]] virtual ProfileCatalog profiles() = 0;
   /// Checks what can be checked before planning (plan options, machine profile). Throws
   /// std::exception with a one-line message naming the field.
   virtual void check_plan_options(const JobRecord& /*job*/) {}
@@ -112,6 +146,7 @@ class Daemon {
   protocol::Json on_job_form(ClientSession& session, base::ObjectReader& params);
   protocol::Json on_operator_confirm(ClientSession& session, base::ObjectReader& params);
   protocol::Json on_events_subscribe(ClientSession& session, base::ObjectReader& params);
+  protocol::Json on_profiles_list(ClientSession& session, base::ObjectReader& params);
 
   protocol::Json server_info() const;
   protocol::Json machine_status() const;

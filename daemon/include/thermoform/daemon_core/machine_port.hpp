@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <optional>
 #include <string>
 
 namespace thermoform::daemon_core {
@@ -15,8 +16,10 @@ struct MachineInputs {
   double clip_height_mm = 0.0;     ///< sheet clip height above the bed
   bool container_present = false;  ///< model container on the bed
   bool estop_pressed = false;
-  bool heater_on = false;    ///< readback of the heater output
-  bool pump_on = false;      ///< readback of the pump output
+  bool heater_on = false;  ///< readback of the heater output
+  bool pump_on = false;    ///< readback of the pump output
+  /// The sheet temperature in degrees C; nullopt when the device has no such input or reports "no sensor".
+  std::optional<double> sheet_temperature_c;
   std::string error;         ///< why the scan failed, when !connected
   std::string device_fault;  ///< a latched device-side cut (watchdog, pulse limit), "" if none
   bool interrupted = false;  ///< the scan was given up for the e-stop behind it: no reading at all

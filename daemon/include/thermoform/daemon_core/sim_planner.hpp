@@ -13,6 +13,8 @@ class SimPlanner final : public PlanningBackend {
   explicit SimPlanner(std::filesystem::path profiles_dir);
   /// The material profile as it is on disk now (its content hash and heat recipe). Throws sim::InputError.
   [[nodiscard]] MaterialInfo material(const std::string& name) override;
+  /// Every profiles_dir/materials/*.json and profiles_dir/machines/*.json, loaded as a job would.
+  [[nodiscard]] ProfileCatalog profiles() override;
   /// Checks the job's plan options and machine profile (at submit time). Throws sim::InputError.
   void check_plan_options(const JobRecord& job) override;
   /// Runs the simulation for the job and writes its outputs to out_dir.
