@@ -30,8 +30,17 @@ string(REPLACE "/usr/local/share/thermoform/web" "${CMAKE_INSTALL_FULL_DATADIR}/
        "${THERMOFORM_WEB_UNIT}")
 string(REPLACE "/usr/local/share/doc/thermoform" "${CMAKE_INSTALL_FULL_DOCDIR}" THERMOFORM_WEB_UNIT
        "${THERMOFORM_WEB_UNIT}")
+string(REPLACE "/usr/local/etc/thermoform" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/thermoform" THERMOFORM_WEB_UNIT
+       "${THERMOFORM_WEB_UNIT}")
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/thermoform-web.service "${THERMOFORM_WEB_UNIT}")
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/systemd/thermoform-web.service)
+# The unit reads web.json from sysconfdir; its page_dir follows the install prefix.
+file(READ ${PROJECT_SOURCE_DIR}/config/web.json THERMOFORM_WEB_CONFIG)
+string(REPLACE "/usr/local/share/thermoform/web" "${CMAKE_INSTALL_FULL_DATADIR}/thermoform/web" THERMOFORM_WEB_CONFIG
+       "${THERMOFORM_WEB_CONFIG}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/web.json "${THERMOFORM_WEB_CONFIG}")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/web.json DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/thermoform)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/systemd/thermoform-web.service
+             ${PROJECT_SOURCE_DIR}/config/web.json)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/thermoform-web.service DESTINATION lib/systemd/system)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/thermoform-web.sysusers DESTINATION lib/sysusers.d
         RENAME thermoform-web.conf)

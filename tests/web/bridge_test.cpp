@@ -242,6 +242,71 @@ TEST(Bridge, UploadsHaveSafeNamesALimitAndLandInTheUploadDirectory)
   EXPECT_EQ(files, 2U) << "only the two accepted uploads, no temporaries";
 }
 
+TEST(Bridge, AnUploadJoinsAnEarlierFolderOnlyByItsGeneratedName)
+{
+  WebRig rig(test_name());
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto job = rig.request(http::verb::post, "/api/upload?name=job.json", same_origin, R"({"model":"m.stl"})");
+  ASSERT_EQ(job.result(), http::status::created) << job.body();
+  const auto folder = nlohmann::json::parse(job.body())["folder"].get<std::string>();
+  auto model =
+      rig.request(http::verb::post, "/api/upload?name=m.stl&folder=" + folder, same_origin, "solid m\n");
+  ASSERT_EQ(model.result(), http::status::created) << model.body();
+  EXPECT_EQ(fs::path(nlohmann::json::parse(model.body())["path"].get<std::string>()),
+            rig.options.upload_dir / folder / "m.stl");
+  fs::create_directories(rig.dir / "outside");
+  fs::create_directory_symlink(rig.dir / "outside", rig.options.upload_dir / "upload-00000000000000ff");
+  for (const std::string bad :
+       {"..", "upload-00000000000000ee", "upload-00000000000000ff", "%2E%2E%2Foutside"}) {
+    EXPECT_EQ(
+        rig.request(http::verb::post, "/api/upload?name=m.stl&folder=" + bad, same_origin, "solid").result(),
+        http::status::bad_request)
+        << bad;
+  }
+  EXPECT_TRUE(fs::is_empty(rig.dir / "outside"));
+}
+
+TEST(Bridge, DeletingAnUploadAsksTheDaemonWhetherAJobUsesIt)
+{
+  WebRig rig(test_name());
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto up = [&] {
+    auto r = rig.request(http::verb::post, "/api/upload?name=m.stl", same_origin, "solid m\n");
+    return nlohmann::json::parse(r.body());
+  };
+  const auto used = up();
+  const auto rejected = up();
+  EXPECT_EQ(
+      rig.request(http::verb::delete_, "/api/uploads/" + rejected["folder"].get<std::string>(), same_origin)
+          .result(),
+      http::status::conflict)
+      << "an answer without a job list removes nothing";
+  EXPECT_TRUE(fs::exists(rejected["path"].get<std::string>()));
+  {
+    std::lock_guard lock(rig.daemon->mutex);
+    rig.daemon->job_list = Json{
+        {"jobs",
+         {{{"id", "j1"}, {"state", "planned"}, {"job", {{"model", used["path"]}}}, {"updated_unix_ms", 0}}}}};
+  }
+  EXPECT_EQ(rig.request(http::verb::delete_, "/api/uploads/" + used["folder"].get<std::string>(), same_origin)
+                .result(),
+            http::status::conflict);
+  EXPECT_TRUE(fs::exists(used["path"].get<std::string>()));
+  EXPECT_EQ(
+      rig.request(http::verb::delete_, "/api/uploads/" + rejected["folder"].get<std::string>(), {}).result(),
+      http::status::forbidden)
+      << "a state-changing request needs the page's Origin";
+  EXPECT_EQ(
+      rig.request(http::verb::delete_, "/api/uploads/" + rejected["folder"].get<std::string>(), same_origin)
+          .result(),
+      http::status::ok);
+  EXPECT_FALSE(fs::exists(rig.options.upload_dir / rejected["folder"].get<std::string>()));
+  EXPECT_EQ(rig.request(http::verb::delete_, "/api/uploads/..", same_origin).result(),
+            http::status::not_found);
+}
+
 TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
 {
   WebRig rig(test_name());

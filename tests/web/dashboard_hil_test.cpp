@@ -58,6 +58,8 @@ TEST(Dashboard, TheWholeJobFromThePageThenTheEstopButtonFaultsTheMachine)
 
   // Submit by upload, as the operator would: the model file chosen in the form.
   browser.eval("document.querySelector('[data-view=jobs]').click()");
+  ASSERT_TRUE(browser.wait_for("document.querySelector('#material option[value=\"test-fast\"]')", 10s))
+      << "the rig's material comes from profiles.list";
   browser.set_file("#model-file", fs::path(THERMOFORM_SOURCE_DIR) / "config/examples/tile.obj");
   browser.eval("document.getElementById('material').value = 'test-fast'");
   browser.eval("document.getElementById('job-name').value = 'page job'");
@@ -133,4 +135,103 @@ TEST(Dashboard, TheWholeJobFromThePageThenTheEstopButtonFaultsTheMachine)
   ASSERT_TRUE(browser.wait_for("document.getElementById('link').classList.contains('up')", 20s));
   EXPECT_TRUE(browser.wait_for("window.dashboard.jobs.get(" + js_string(id) + ")?.state === 'done'", 5s))
       << "the job list is read again after the reconnect";
+}
+
+// A job file from the page: the daemon's list fills the choices, a good job file (with the model it names
+// beside it) is listed, a bad one shows the daemon's error in one line and leaves no upload behind, and
+// the mock device's sheet sensor shows.
+TEST(Dashboard, JobFilesProfilesAndTheSheetTemperature)
+{
+  MachineRig rig(test_name(), 3.0, 1.0);
+  if (!rig.binaries_exist() || chromium_binary().empty()) {
+    GTEST_SKIP() << "needs thermoform-mockdev, thermoformd, thermoformctl and chromium";
+  }
+  ASSERT_TRUE(rig.start_mockdev()) << slurp(rig.dir / "mockdev.log");
+  ASSERT_TRUE(rig.start_daemon()) << slurp(rig.dir / "thermoformd.log");
+  const auto uploads = rig.dir / "uploads";
+  WebProcess web(rig.dir, rig.socket(), uploads);
+  Chromium browser(rig.dir);
+  browser.open(web.url);
+  ASSERT_TRUE(browser.wait_for("document.getElementById('link').classList.contains('up')", 20s))
+      << slurp(rig.dir / "thermoform-web.log");
+
+  // mockdev's sheet sensor: 20.0 C at rest (input register 3).
+  ASSERT_TRUE(browser.wait_for("document.getElementById('sheet-temp').textContent === '20.0 °C'", 10s))
+      << browser.eval("document.getElementById('sheet-temp').textContent");
+
+  // The choices are the daemon's profiles (the rig has test-fast, not the shipped pe-1mm), with numbers.
+  browser.eval("document.querySelector('[data-view=jobs]').click()");
+  ASSERT_TRUE(browser.wait_for("document.querySelector('#material option')", 10s));
+  EXPECT_EQ(browser.eval("[...document.querySelectorAll('#material option')].map(o => o.value).join(',')"),
+            "test-fast");
+  EXPECT_EQ(browser.eval("[...document.querySelectorAll('#machine option')].map(o => o.value).join(',')"),
+            "paper-former");
+  EXPECT_EQ(browser.eval("document.getElementById('material-info').textContent"),
+            "1.00 mm sheet, heat 3 s, transfer ≤ 20 s");
+  EXPECT_EQ(browser.eval("document.getElementById('machine-info').textContent"),
+            "working area 110 × 110 mm, draw ≤ 50 mm");
+
+  // A good job file naming its model by a relative path, chosen together with that model.
+  const auto files = rig.dir / "chosen";
+  fs::create_directories(files);
+  fs::copy_file(fs::path(THERMOFORM_SOURCE_DIR) / "config/examples/tile.obj", files / "tile.obj");
+  std::ofstream(files / "tile-job.json") << nlohmann::json{
+      {"name", "job file"},
+      {"model", "tile.obj"},
+      {"material", "test-fast"},
+      {"machine", "paper-former"},
+      {"plan",
+       {{"max_triangle_area_mm2", 20.0}}}}.dump();
+  browser.set_files("#job-file", {files / "tile-job.json", files / "tile.obj"});
+  browser.eval("document.getElementById('submit-jobfile').click()");
+  ASSERT_TRUE(
+      browser.wait_for("document.getElementById('jobfile-status').textContent.startsWith('submitted')", 20s))
+      << browser.eval("document.getElementById('jobfile-status').textContent");
+  ASSERT_TRUE(browser.wait_for(
+      "[...document.querySelectorAll('#jobs tbody tr')].some(r => r.cells[1].textContent === 'job file')",
+      10s));
+  const std::string id = browser.eval("document.querySelector('#jobs tbody tr').dataset.job");
+  const auto record = rig.ctl_json("show " + id);
+  const auto model = fs::path(record["job"]["model"].get<std::string>());
+  EXPECT_EQ(model.filename(), "tile.obj");
+  EXPECT_EQ(model.parent_path().parent_path(), fs::weakly_canonical(uploads))
+      << "the uploaded copy, beside the job file";
+  browser.screenshot(artefacts / "dashboard-12-job-file.png");
+  (void)rig.ctl("cancel " + id);  // the plan is not what this test is about
+
+  // A bad job file: the daemon's own error, one line, and its upload removed at once.
+  std::ofstream(files / "bad-job.json") << nlohmann::json{
+      {"model", "tile.obj"},
+      {"material", "unobtainium"},
+      {"machine", "paper-former"}}.dump();
+  browser.set_files("#job-file", {files / "bad-job.json", files / "tile.obj"});
+  browser.eval("document.getElementById('submit-jobfile').click()");
+  ASSERT_TRUE(browser.wait_for(
+      "document.getElementById('jobfile-status').textContent.startsWith('bad-job.json: job.material')", 20s))
+      << browser.eval("document.getElementById('jobfile-status').textContent");
+  const std::string error = browser.eval("document.getElementById('jobfile-status').textContent");
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  EXPECT_NE(error.find("unobtainium"), std::string::npos) << error;
+  browser.screenshot(artefacts / "dashboard-13-bad-job-file.png");
+  // Not JSON at all: said by the page before anything is uploaded.
+  std::ofstream(files / "broken.json") << "{\"model\": ";
+  browser.set_files("#job-file", {files / "broken.json"});
+  browser.eval("document.getElementById('submit-jobfile').click()");
+  ASSERT_TRUE(browser.wait_for(
+      "document.getElementById('jobfile-status').textContent.startsWith('broken.json: not JSON')", 10s))
+      << browser.eval("document.getElementById('jobfile-status').textContent");
+
+  std::vector<std::string> folders;
+  for (int i = 0; i < 100; ++i) {
+    folders.clear();
+    for (const auto& entry : fs::directory_iterator(uploads)) {
+      folders.push_back(entry.path().filename().string());
+    }
+    if (folders.size() == 1) {
+      break;
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_EQ(folders.size(), 1U) << "only the accepted job's upload stays";
+  EXPECT_EQ(fs::path(folders[0]), model.parent_path().filename());
 }

@@ -33,6 +33,7 @@ async function onLink(up, why) {
   await act(rpc.call('events.subscribe', {}));
   const s = await act(rpc.call('machine.status'));
   if (s) showStatus(s);
+  await showProfiles();
   const list = await act(rpc.call('job.list'));
   if (list) { jobs.clear(); for (const j of list.jobs) jobs.set(j.id, j); showJobs(); }
 }
@@ -64,7 +65,7 @@ function showStatus(s) {
   $('pump-rb').textContent = onOff(s.inputs?.pump_on);
   $('clip').textContent = s.inputs?.clip_height_mm?.toFixed(1) ?? '-';
   $('container').textContent = s.inputs?.container_present ? 'in' : 'out';
-  if (typeof s.sheet_temperature_c === 'number') $('sheet-temp').textContent = `${s.sheet_temperature_c.toFixed(0)} °C`;
+  showSheetTemperature(s);
   $('heater-cap').textContent = s.heater_cap_seconds ?? '-';
   $('countdown').textContent = typeof s.remaining_seconds === 'number' ? s.remaining_seconds.toFixed(0) : '-';
   $('fault').hidden = !s.faulted;
@@ -72,6 +73,17 @@ function showStatus(s) {
   if (s.prompt !== undefined) showPrompt(s.prompt);
   if (s.step !== 'transfer') stopAlarm();
 }
+
+// Only a device with a sheet sensor reports it (inputs.sheet_temperature_c); a temperature change alone
+// sends no machine.state, so the page reads the status every 2 s for it.
+function showSheetTemperature(s) {
+  const t = s.inputs?.sheet_temperature_c;
+  $('sheet-temp').textContent = typeof t === 'number' ? `${t.toFixed(1)} °C` : 'n/a';
+}
+setInterval(async () => {
+  if (!$('link').classList.contains('up')) return;
+  try { showSheetTemperature(await rpc.call('machine.status')); } catch (e) { /* the link handler says it */ }
+}, 2000);
 
 function showCountdown(p) {
   if (typeof p.remaining_seconds === 'number') $('countdown').textContent = p.remaining_seconds.toFixed(0);
@@ -157,27 +169,113 @@ for (const step of ['sheet_loaded', 'removed']) {
   });
 }
 
+// --- profiles ------------------------------------------------------------------------------------
+// The material and machine choices are the daemon's (profiles.list), with the numbers they differ by.
+const profiles = { materials: new Map(), machines: new Map() };
+const materialInfo = (m) => `${m.thickness_mm.toFixed(2)} mm sheet, heat ${m.heat_seconds.toFixed(0)} s, transfer ≤ ${m.transfer_limit_seconds.toFixed(0)} s`;
+const machineInfo = (m) => `working area ${m.working_area_x_mm.toFixed(0)} × ${m.working_area_y_mm.toFixed(0)} mm, draw ≤ ${m.max_draw_depth_mm.toFixed(0)} mm`;
+function fillChoices(select, entries, describe) {
+  const keep = select.value;
+  select.replaceChildren(...entries.map((e) => {
+    const option = document.createElement('option');
+    option.value = e.name;
+    option.textContent = e.name;
+    option.title = describe(e);
+    return option;
+  }));
+  if (entries.some((e) => e.name === keep)) select.value = keep;
+}
+function showProfileInfo() {
+  const m = profiles.materials.get($('material').value);
+  const k = profiles.machines.get($('machine').value);
+  $('material-info').textContent = m ? materialInfo(m) : '';
+  $('machine-info').textContent = k ? machineInfo(k) : '';
+}
+async function showProfiles() {
+  const list = await act(rpc.call('profiles.list'));
+  if (!list) return;
+  profiles.materials = new Map(list.materials.map((m) => [m.name, m]));
+  profiles.machines = new Map(list.machines.map((m) => [m.name, m]));
+  fillChoices($('material'), list.materials, materialInfo);
+  fillChoices($('machine'), list.machines, machineInfo);
+  $('profile-problems').textContent = list.problems.map((p) => `not loadable: ${p.message}`).join('; ');
+  showProfileInfo();
+}
+$('material').addEventListener('change', showProfileInfo);
+$('machine').addEventListener('change', showProfileInfo);
+
 // --- jobs ----------------------------------------------------------------------------------------
-async function upload(file) {
-  const response = await fetch(`/api/upload?name=${encodeURIComponent(file.name)}`, { method: 'POST', body: file });
+// Uploads go to one folder per submission (the first file makes it, the others join it with ?folder=).
+async function upload(file, folder) {
+  const query = `name=${encodeURIComponent(file.name)}${folder ? `&folder=${folder}` : ''}`;
+  const response = await fetch(`/api/upload?${query}`, { method: 'POST', body: file });
   if (!response.ok) throw new Error(`${file.name}: ${(await response.text()).trim()}`);
-  return (await response.json()).path;
+  return response.json();
+}
+// An upload the daemon did not take is removed at once (the bridge checks that no job uses it).
+async function dropUpload(folder) {
+  if (folder) await fetch(`/api/uploads/${folder}`, { method: 'DELETE' }).catch(() => {});
+}
+const oneLine = (text) => String(text).replace(/\s+/g, ' ').trim();
+
+async function submitJob(job, baseDir, folder) {
+  try {
+    const record = await rpc.call('job.submit', baseDir ? { job, base_dir: baseDir } : { job });
+    jobs.set(record.id, record);
+    showJobs();
+    return record;
+  } catch (e) {
+    await dropUpload(folder);
+    throw e;
+  }
 }
 
 $('submit-form').addEventListener('submit', async (event) => {
   event.preventDefault();
   $('submit-status').textContent = 'uploading...';
+  let folder = null;
   try {
     const model = await upload($('model-file').files[0]);
-    const job = { model, material: $('material').value, machine: $('machine').value };
-    if ($('texture-file').files[0]) job.texture = await upload($('texture-file').files[0]);
+    folder = model.folder;
+    const job = { model: model.path, material: $('material').value, machine: $('machine').value };
+    if ($('texture-file').files[0]) job.texture = (await upload($('texture-file').files[0], folder)).path;
     if ($('job-name').value) job.name = $('job-name').value;
-    const record = await rpc.call('job.submit', { job });
-    jobs.set(record.id, record);
+    const record = await submitJob(job, null, folder);
     $('submit-status').textContent = `submitted ${record.id}`;
-    showJobs();
   } catch (e) {
-    $('submit-status').textContent = e.message;
+    $('submit-status').textContent = oneLine(e.message);
+  }
+});
+
+// A job file (docs/jobs.md) with the files it names beside it: its relative paths resolve against the
+// upload folder, and the daemon validates it as any other job; its error is shown as it says it.
+$('jobfile-form').addEventListener('submit', async (event) => {
+  event.preventDefault();
+  const files = [...$('job-file').files];
+  const jobFiles = files.filter((f) => f.name.toLowerCase().endsWith('.json'));
+  const say = (text) => { $('jobfile-status').textContent = oneLine(text); };
+  if (jobFiles.length !== 1) { say('choose one job file (.json) and the files it names'); return; }
+  const jobFile = jobFiles[0];
+  let job;
+  try {
+    job = JSON.parse(await jobFile.text());
+  } catch (e) {
+    say(`${jobFile.name}: not JSON: ${e.message}`);
+    return;
+  }
+  say('uploading...');
+  let folder = null;
+  try {
+    const stored = await upload(jobFile);
+    folder = stored.folder;
+    for (const f of files.filter((f) => f !== jobFile)) await upload(f, folder);
+    const baseDir = stored.path.slice(0, stored.path.lastIndexOf('/'));
+    const record = await submitJob(job, baseDir, folder);
+    say(`submitted ${record.id} from ${jobFile.name}`);
+    // A job that names nothing in the folder (absolute paths) leaves only the job file there.
+    if (!['model', 'texture', 'vents_file'].some((k) => record.job?.[k]?.startsWith(`${baseDir}/`))) await dropUpload(folder);
+  } catch (e) {
+    say(`${jobFile.name}: ${e.message}`);
   }
 });
 

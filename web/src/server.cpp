@@ -26,6 +26,7 @@
 #include "thermoform/protocol/jsonrpc.hpp"
 #include "thermoform/web/access.hpp"
 #include "thermoform/web/files.hpp"
+#include "thermoform/web/uploads.hpp"
 
 namespace thermoform::web {
 
@@ -186,10 +187,13 @@ class ServerCore : public std::enable_shared_from_this<ServerCore> {
   void start();
   void stop();
   void accept_more();
+  void sweep_uploads();
+  void arm_upload_sweep();
 
   net::io_context& io_;
   WebOptions options_;
   tcp::acceptor acceptor_;
+  net::steady_timer sweep_timer_{io_};
   std::optional<StaticFiles> files_;
   std::set<std::shared_ptr<WsSession>> sessions_;
   std::uint64_t next_client_ = 0;
@@ -517,9 +521,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       session->run(std::move(request));
       return;
     }
-    static const std::array<Route, 3> routes = {
+    static const std::array<Route, 4> routes = {
         Route{http::verb::get, "/api/jobs/", &HttpSession::on_download},
         Route{http::verb::post, "/api/upload", &HttpSession::on_upload},
+        Route{http::verb::delete_, "/api/uploads/", &HttpSession::on_delete_upload},
         Route{http::verb::get, "/api/info", &HttpSession::on_info},
     };
     for (const auto& route : routes) {
@@ -618,19 +623,73 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       reply(plain(request, http::status::bad_request, *problem));
       return;
     }
+    // ?folder= adds a file to an earlier upload's folder (a job file and the files it names side by side);
+    // only an existing folder directly in the upload directory, by its generated name.
+    std::string folder_name;
+    if (const auto given = query_value(request.target(), "folder")) {
+      folder_name = std::string(*given);
+      std::error_code ec;
+      if (!is_upload_folder_name(folder_name) ||
+          !std::filesystem::is_directory(std::filesystem::symlink_status(dir / folder_name, ec))) {
+        reply(plain(request, http::status::bad_request,
+                    fmt::format("folder \"{}\": not an upload folder of this server", folder_name)));
+        return;
+      }
+    }
     try {
-      const auto folder = dir / ("upload-" + generate_token().substr(0, 16));
-      std::filesystem::create_directories(folder);
+      if (folder_name.empty()) {
+        folder_name = new_upload_folder_name();
+        std::filesystem::create_directories(dir / folder_name);
+      }
+      const auto folder = dir / folder_name;
       write_file_atomically(folder, std::string(name), request.body());
       Response response{http::status::created, request.version()};
       response.set(http::field::content_type, "application/json");
-      response.body() =
-          Json{{"path", (folder / std::string(name)).string()}, {"bytes", request.body().size()}}.dump();
+      response.body() = Json{{"path", (folder / std::string(name)).string()},
+                             {"folder", folder_name},
+                             {"bytes", request.body().size()}}
+                            .dump();
       finish(request, response);
     } catch (const std::exception& e) {
       spdlog::error("upload: {}", e.what());
       reply(plain(request, http::status::internal_server_error, e.what()));
     }
+  }
+
+  /// DELETE /api/uploads/NAME: the page drops an upload whose job the daemon rejected. Refused while a job
+  /// names a file in it (the daemon's job.list decides, not the client).
+  void on_delete_upload(Request& request)
+  {
+    const auto& dir = server_->options_.upload_dir;
+    const auto name = url_path(request.target()).substr(std::string_view("/api/uploads/").size());
+    if (dir.empty() || !is_upload_folder_name(name)) {
+      reply(plain(request, http::status::not_found, "not found: /api/uploads/upload-XXXXXXXXXXXXXXXX"));
+      return;
+    }
+    auto call = std::make_shared<DaemonCall>(
+        server_->io_, server_->options_.socket, "job.list", Json::object(),
+        [self = shared_from_this(), request = std::move(request), name, dir](std::optional<Json> list,
+                                                                             const std::string& error) {
+          if (!list) {
+            self->reply(self->plain(request, http::status::service_unavailable, error));
+            return;
+          }
+          if (upload_folder_in_use(*list, dir, name)) {
+            self->reply(self->plain(request, http::status::conflict, fmt::format("{}: a job uses it", name)));
+            return;
+          }
+          if (!remove_upload_folder(dir, name)) {
+            self->reply(
+                self->plain(request, http::status::not_found, fmt::format("{}: no such upload", name)));
+            return;
+          }
+          spdlog::info("upload {} removed (no job uses it)", name);
+          Response response{http::status::ok, request.version()};
+          response.set(http::field::content_type, "application/json");
+          response.body() = Json{{"removed", name}}.dump();
+          self->finish(request, response);
+        });
+    call->start();
   }
 
   Response plain(const Request& request, http::status status, std::string_view text)
@@ -705,6 +764,44 @@ void ServerCore::start()
   }
   acceptor_.listen(net::socket_base::max_listen_connections);
   accept_more();
+  if (!options_.upload_dir.empty()) {
+    arm_upload_sweep();
+  }
+}
+
+void ServerCore::arm_upload_sweep()
+{
+  sweep_timer_.expires_after(options_.upload_sweep_period);
+  sweep_timer_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
+    if (!ec && !self->stopped_) {
+      self->sweep_uploads();
+    }
+  });
+}
+
+/// Removes the upload folders whose time is up (uploads.hpp says when), then waits a period again.
+void ServerCore::sweep_uploads()
+{
+  auto call = std::make_shared<DaemonCall>(
+      io_, options_.socket, "job.list", Json::object(),
+      [self = shared_from_this()](std::optional<Json> list, const std::string& error) {
+        if (self->stopped_) {
+          return;
+        }
+        if (list) {
+          const auto& dir = self->options_.upload_dir;
+          for (const auto& name : upload_folders_to_remove(
+                   list_upload_folders(dir), *list, dir, WallClock::now(), self->options_.upload_retention)) {
+            if (remove_upload_folder(dir, name)) {
+              spdlog::info("upload {} removed (its jobs ended, or no job names it)", name);
+            }
+          }
+        } else {
+          spdlog::debug("upload sweep skipped: {}", error);
+        }
+        self->arm_upload_sweep();
+      });
+  call->start();
 }
 
 void ServerCore::accept_more()
@@ -726,6 +823,7 @@ void ServerCore::stop()
   stopped_ = true;
   boost::system::error_code ignored;
   acceptor_.close(ignored);
+  sweep_timer_.cancel();
   auto sessions = sessions_;
   for (const auto& s : sessions) {
     s->close();

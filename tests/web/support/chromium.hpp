@@ -136,11 +136,17 @@ class Chromium {
   }
 
   /// Sets an <input type=file> (by CSS selector) to a file on disk, as if the operator had chosen it.
-  void set_file(const std::string& selector, const fs::path& file)
+  void set_file(const std::string& selector, const fs::path& file) { set_files(selector, {file}); }
+  /// Sets an <input type=file multiple> to these files.
+  void set_files(const std::string& selector, const std::vector<fs::path>& files)
   {
     const auto root = call("DOM.getDocument", nlohmann::json::object())["root"]["nodeId"];
     const auto node = call("DOM.querySelector", {{"nodeId", root}, {"selector", selector}})["nodeId"];
-    call("DOM.setFileInputFiles", {{"nodeId", node}, {"files", {file.string()}}});
+    nlohmann::json paths = nlohmann::json::array();
+    for (const auto& f : files) {
+      paths.push_back(f.string());
+    }
+    call("DOM.setFileInputFiles", {{"nodeId", node}, {"files", paths}});
   }
 
   /// Saves a PNG screenshot of the page.

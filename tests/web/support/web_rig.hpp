@@ -24,6 +24,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -83,6 +84,7 @@ class FakeDaemon {
 
   std::mutex mutex;
   std::map<std::string, Json> jobs;  ///< job.get answers, by id
+  std::optional<Json> job_list;      ///< job.list's answer when set (otherwise the echo)
   std::atomic<int> accepted{0};
 
   /// Sends one notification line to every connection (from the test thread).
@@ -212,6 +214,8 @@ class FakeDaemon {
         reply = it == jobs.end()
                     ? protocol::make_error(*request.id, protocol::ErrorCode::job_not_found, "no job")
                     : protocol::make_result(*request.id, it->second);
+      } else if (request.method == "job.list" && request.id && job_list_answer()) {
+        reply = protocol::make_result(*request.id, *job_list_answer());
       } else if (request.id) {
         reply = protocol::make_result(*request.id, {{"method", request.method}, {"params", request.params}});
       }
@@ -221,6 +225,12 @@ class FakeDaemon {
     if (!reply.empty()) {
       c.send(reply);
     }
+  }
+
+  std::optional<Json> job_list_answer()
+  {
+    std::lock_guard lock(mutex);
+    return job_list;
   }
 
   fs::path path_;
