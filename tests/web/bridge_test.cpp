@@ -307,6 +307,41 @@ TEST(Bridge, DeletingAnUploadAsksTheDaemonWhetherAJobUsesIt)
             http::status::not_found);
 }
 
+TEST(Bridge, TheSweepRemovesUploadsWhoseTimeIsUpAndKeepsTheOthers)
+{
+  WebRig rig(test_name());
+  rig.options.upload_sweep_period = std::chrono::milliseconds(50);
+  rig.options.upload_retention =
+      thermoform::web::UploadRetention{std::chrono::hours(1), std::chrono::seconds(0)};
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto up = [&] {
+    return nlohmann::json::parse(
+        rig.request(http::verb::post, "/api/upload?name=m.stl", same_origin, "solid m\n").body());
+  };
+  const auto running = up();
+  const auto ended = up();
+  const auto unclaimed = up();
+  const auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  {
+    std::lock_guard lock(rig.daemon->mutex);
+    rig.daemon->job_list =
+        Json{{"jobs",
+              {{{"state", "forming"}, {"job", {{"model", running["path"]}}}, {"updated_unix_ms", 0}},
+               {{"state", "done"},
+                {"job", {{"model", ended["path"]}}},
+                {"updated_unix_ms", now_ms - 2 * 3600 * 1000}}}}};
+  }
+  const auto gone = [&](const nlohmann::json& u) {
+    return !fs::exists(rig.options.upload_dir / u["folder"].get<std::string>());
+  };
+  EXPECT_TRUE(eventually([&] { return gone(ended) && gone(unclaimed); }))
+      << "ended two hours ago with a one-hour retention; no job names the third";
+  EXPECT_FALSE(gone(running)) << "its job still forms";
+}
+
 TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
 {
   WebRig rig(test_name());

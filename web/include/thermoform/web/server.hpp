@@ -27,11 +27,11 @@ struct WebOptions {
   std::filesystem::path page_dir;            ///< index.html, app.js, ...
   std::filesystem::path three_dir;           ///< Debian's three.js ("" or missing: no 3D view)
   std::filesystem::path upload_dir;          ///< inside the daemon's allowed_roots; "" = no uploads
-  std::size_t max_upload_bytes = std::size_t{64} << 20;                 ///< per upload
-  std::size_t max_client_queue_bytes = std::size_t{4} << 20;            ///< per browser, then it is dropped
-  std::size_t max_clients = 256;                                        ///< WebSocket clients at once
-  UploadRetention upload_retention;                                     ///< when upload folders are removed
-  std::chrono::seconds upload_sweep_period = std::chrono::minutes(10);  ///< how often that is checked
+  std::size_t max_upload_bytes = std::size_t{64} << 20;       ///< per upload
+  std::size_t max_client_queue_bytes = std::size_t{4} << 20;  ///< per browser, then it is dropped
+  std::size_t max_clients = 256;                              ///< WebSocket clients at once
+  UploadRetention upload_retention;                           ///< when upload folders are removed
+  std::chrono::milliseconds upload_sweep_period = std::chrono::minutes(10);  ///< how often that is checked
 };
 
 /// Checks the options: a non-loopback listen address needs a token; upload_dir, when set, must be an
