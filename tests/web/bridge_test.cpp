@@ -242,6 +242,106 @@ TEST(Bridge, UploadsHaveSafeNamesALimitAndLandInTheUploadDirectory)
   EXPECT_EQ(files, 2U) << "only the two accepted uploads, no temporaries";
 }
 
+TEST(Bridge, AnUploadJoinsAnEarlierFolderOnlyByItsGeneratedName)
+{
+  WebRig rig(test_name());
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto job = rig.request(http::verb::post, "/api/upload?name=job.json", same_origin, R"({"model":"m.stl"})");
+  ASSERT_EQ(job.result(), http::status::created) << job.body();
+  const auto folder = nlohmann::json::parse(job.body())["folder"].get<std::string>();
+  auto model =
+      rig.request(http::verb::post, "/api/upload?name=m.stl&folder=" + folder, same_origin, "solid m\n");
+  ASSERT_EQ(model.result(), http::status::created) << model.body();
+  EXPECT_EQ(fs::path(nlohmann::json::parse(model.body())["path"].get<std::string>()),
+            rig.options.upload_dir / folder / "m.stl");
+  fs::create_directories(rig.dir / "outside");
+  fs::create_directory_symlink(rig.dir / "outside", rig.options.upload_dir / "upload-00000000000000ff");
+  for (const std::string bad :
+       {"..", "upload-00000000000000ee", "upload-00000000000000ff", "%2E%2E%2Foutside"}) {
+    EXPECT_EQ(
+        rig.request(http::verb::post, "/api/upload?name=m.stl&folder=" + bad, same_origin, "solid").result(),
+        http::status::bad_request)
+        << bad;
+  }
+  EXPECT_TRUE(fs::is_empty(rig.dir / "outside"));
+}
+
+TEST(Bridge, DeletingAnUploadAsksTheDaemonWhetherAJobUsesIt)
+{
+  WebRig rig(test_name());
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto up = [&] {
+    auto r = rig.request(http::verb::post, "/api/upload?name=m.stl", same_origin, "solid m\n");
+    return nlohmann::json::parse(r.body());
+  };
+  const auto used = up();
+  const auto rejected = up();
+  EXPECT_EQ(
+      rig.request(http::verb::delete_, "/api/uploads/" + rejected["folder"].get<std::string>(), same_origin)
+          .result(),
+      http::status::conflict)
+      << "an answer without a job list removes nothing";
+  EXPECT_TRUE(fs::exists(rejected["path"].get<std::string>()));
+  {
+    std::lock_guard lock(rig.daemon->mutex);
+    rig.daemon->job_list = Json{
+        {"jobs",
+         {{{"id", "j1"}, {"state", "planned"}, {"job", {{"model", used["path"]}}}, {"updated_unix_ms", 0}}}}};
+  }
+  EXPECT_EQ(rig.request(http::verb::delete_, "/api/uploads/" + used["folder"].get<std::string>(), same_origin)
+                .result(),
+            http::status::conflict);
+  EXPECT_TRUE(fs::exists(used["path"].get<std::string>()));
+  EXPECT_EQ(
+      rig.request(http::verb::delete_, "/api/uploads/" + rejected["folder"].get<std::string>(), {}).result(),
+      http::status::forbidden)
+      << "a state-changing request needs the page's Origin";
+  EXPECT_EQ(
+      rig.request(http::verb::delete_, "/api/uploads/" + rejected["folder"].get<std::string>(), same_origin)
+          .result(),
+      http::status::ok);
+  EXPECT_FALSE(fs::exists(rig.options.upload_dir / rejected["folder"].get<std::string>()));
+  EXPECT_EQ(rig.request(http::verb::delete_, "/api/uploads/..", same_origin).result(),
+            http::status::not_found);
+}
+
+TEST(Bridge, TheSweepRemovesUploadsWhoseTimeIsUpAndKeepsTheOthers)
+{
+  WebRig rig(test_name());
+  rig.options.upload_sweep_period = std::chrono::milliseconds(50);
+  rig.options.upload_retention =
+      thermoform::web::UploadRetention{std::chrono::hours(1), std::chrono::seconds(0)};
+  rig.start();
+  const std::map<std::string, std::string> same_origin{{"Origin", rig.origin()}};
+  auto up = [&] {
+    return nlohmann::json::parse(
+        rig.request(http::verb::post, "/api/upload?name=m.stl", same_origin, "solid m\n").body());
+  };
+  const auto running = up();
+  const auto ended = up();
+  const auto unclaimed = up();
+  const auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  {
+    std::lock_guard lock(rig.daemon->mutex);
+    rig.daemon->job_list =
+        Json{{"jobs",
+              {{{"state", "forming"}, {"job", {{"model", running["path"]}}}, {"updated_unix_ms", 0}},
+               {{"state", "done"},
+                {"job", {{"model", ended["path"]}}},
+                {"updated_unix_ms", now_ms - 2 * 3600 * 1000}}}}};
+  }
+  const auto gone = [&](const nlohmann::json& u) {
+    return !fs::exists(rig.options.upload_dir / u["folder"].get<std::string>());
+  };
+  EXPECT_TRUE(eventually([&] { return gone(ended) && gone(unclaimed); }))
+      << "ended two hours ago with a one-hour retention; no job names the third";
+  EXPECT_FALSE(gone(running)) << "its job still forms";
+}
+
 TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
 {
   WebRig rig(test_name());

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "thermoform/web/uploads.hpp"
+
 namespace boost::asio {
 class io_context;
 }
@@ -28,6 +30,8 @@ struct WebOptions {
   std::size_t max_upload_bytes = std::size_t{64} << 20;       ///< per upload
   std::size_t max_client_queue_bytes = std::size_t{4} << 20;  ///< per browser, then it is dropped
   std::size_t max_clients = 256;                              ///< WebSocket clients at once
+  UploadRetention upload_retention;                           ///< when upload folders are removed
+  std::chrono::milliseconds upload_sweep_period = std::chrono::minutes(10);  ///< how often that is checked
 };
 
 /// Checks the options: a non-loopback listen address needs a token; upload_dir, when set, must be an
