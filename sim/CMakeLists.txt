@@ -14,7 +14,8 @@ target_link_libraries(thermoform_sim
   PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL fmt::fmt
           PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO ${LIB3MF_LIBRARY}
           PkgConfig::LCMS2 TinyGLTF::TinyGLTF PkgConfig::OSMESA)
-set_source_files_properties(src/kit/kit_files.cpp PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
+set_source_files_properties(src/kit/kit_files.cpp src/mesh/threemf_model_file.cpp
+  PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
 
 # sim's own tests reach past the API into the concern folders; nothing else may.
 add_library(thermoform_sim_internals INTERFACE)

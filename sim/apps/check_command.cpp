@@ -43,15 +43,19 @@ void add_check_command(CLI::App& app, int& exit_code)
       "check",
       "the geometric formability checks alone (fit, undercuts, draft): DIR/formability.json; exit 1 "
       "when a finding is an error");
-  cmd->add_option("model", request->model_path, "the mold: STL, OBJ, PLY or OFF")->required();
+  cmd->add_option("model", request->model_path, "the mold: STL, OBJ, PLY, OFF, glTF (.gltf, .glb) or 3MF")
+      ->required();
   cmd->add_option("--machine", options.machine, "machine profile name or path")->capture_default_str();
   cmd->add_option("--material", options.material, "material profile name or path")->capture_default_str();
-  cmd->add_option("--units", options.units, "unit of the model's coordinates: mm, cm, m or in")
-      ->capture_default_str();
+  cmd->add_option_function<std::string>(
+      "--units", [&options](const std::string& v) { options.units = v; },
+      "unit of the model's coordinates: mm, cm, m or in (default: the format's, mm; glTF m)");
   cmd->add_option_function<double>(
       "--fit-mm", [&options](const double& v) { options.fit_mm = v; },
       "scale so the larger horizontal extent is this many mm");
-  cmd->add_option("--up", options.up, "the model's up axis: z or y")->capture_default_str();
+  cmd->add_option_function<std::string>(
+      "--up", [&options](const std::string& v) { options.up = v; },
+      "the model's up axis: z or y (default: the format's, z; glTF y)");
   cmd->add_option("--config-dir", request->config_dir, "profile directory (default: the installed config)");
   cmd->add_option("--out", request->out_dir, "output directory")->required();
   cmd->callback([request, &exit_code] { exit_code = run(*request); });

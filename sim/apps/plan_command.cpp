@@ -71,7 +71,13 @@ void add_plan_options(CLI::App& cmd, PlanOptions& options)
         cmd.add_option(name, options.*row.integer, help)->capture_default_str();
         break;
       case PlanOptionType::text:
-        cmd.add_option(name, options.*row.text, help)->capture_default_str();
+        if (row.optional_text != nullptr) {
+          cmd.add_option_function<std::string>(
+              name, [&options, field = row.optional_text](const std::string& v) { options.*field = v; },
+              help);
+        } else {
+          cmd.add_option(name, options.*row.text, help)->capture_default_str();
+        }
         break;
       case PlanOptionType::flag:
         cmd.add_flag_callback(
@@ -90,7 +96,8 @@ void add_plan_command(CLI::App& app, int& exit_code)
   CLI::App* cmd = app.add_subcommand("plan",
                                      "simulate forming MODEL and write DIR/summary.json, the formed sheet, "
                                      "air pockets, vents, the vented model and the pattern");
-  cmd->add_option("model", request.model_path, "the mold: STL, OBJ, PLY or OFF")->required();
+  cmd->add_option("model", request.model_path, "the mold: STL, OBJ, PLY, OFF, glTF (.gltf, .glb) or 3MF")
+      ->required();
   add_plan_options(*cmd, request.options);
   cmd->add_option("--config-dir", request.config_dir, "profile directory (default: the installed config)");
   cmd->add_option("--out", request.out_dir, "output directory")->required();

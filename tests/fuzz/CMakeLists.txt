@@ -7,6 +7,8 @@ set(THERMOFORM_FUZZ_LINK_FLAGS -fsanitize=fuzzer,address,undefined)
 
 add_library(thermoform_fuzz_sim_parsers STATIC
   ${PROJECT_SOURCE_DIR}/sim/src/mesh/model_files.cpp
+  ${PROJECT_SOURCE_DIR}/sim/src/mesh/gltf_model_file.cpp
+  ${PROJECT_SOURCE_DIR}/sim/src/mesh/threemf_model_file.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/mesh/mesh_repair.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/mesh/model_file_checks.cpp
   ${PROJECT_SOURCE_DIR}/sim/src/pattern/texture.cpp
@@ -20,7 +22,10 @@ target_compile_definitions(thermoform_fuzz_sim_parsers PRIVATE
   THERMOFORM_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/thermoform/config")
 target_link_libraries(thermoform_fuzz_sim_parsers
   PUBLIC thermoform::base Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE thermoform::warnings OpenMeshCore fmt::fmt PNG::PNG JPEG::JPEG)
+  PRIVATE thermoform::warnings OpenMeshCore fmt::fmt PNG::PNG JPEG::JPEG TinyGLTF::TinyGLTF
+          ${LIB3MF_LIBRARY})
+set_source_files_properties(${PROJECT_SOURCE_DIR}/sim/src/mesh/threemf_model_file.cpp
+  PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
 
 add_library(thermoform_fuzz_daemon_config STATIC ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp)
 target_include_directories(thermoform_fuzz_daemon_config PUBLIC ${PROJECT_SOURCE_DIR}/daemon/include)
@@ -66,6 +71,9 @@ foreach(format stl obj ply off)
   thermoform_add_fuzzer(fuzz_mesh_${format} SOURCE fuzz_mesh.cpp LIBS thermoform_fuzz_sim_parsers
     DICT ${format}.dict CORPUS mesh_${format} DEFINES THERMOFORM_FUZZ_MESH_EXTENSION=".${format}")
 endforeach()
+# glTF's binary container: a JSON chunk (hence the JSON dictionary) and a binary chunk.
+thermoform_add_fuzzer(fuzz_mesh_gltf SOURCE fuzz_mesh.cpp LIBS thermoform_fuzz_sim_parsers
+  DICT json.dict CORPUS mesh_glb DEFINES THERMOFORM_FUZZ_MESH_EXTENSION=".glb")
 thermoform_add_fuzzer(fuzz_texture SOURCE fuzz_texture.cpp LIBS thermoform_fuzz_sim_parsers CORPUS texture)
 thermoform_add_fuzzer(fuzz_modbus_replies SOURCE fuzz_modbus_replies.cpp LIBS thermoform::drivers
   CORPUS modbus_replies)

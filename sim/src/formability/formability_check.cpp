@@ -76,11 +76,8 @@ CheckReport run_check(const CheckRequest& request)
   (void)resolve_material(request.options.material, config);  // the same profile errors as the plan
   CheckReport report;
   report.machine = resolve_machine(request.options.machine, config);
-  MoldLoadOptions load;
-  load.units = request.options.units;
-  load.fit_mm = request.options.fit_mm;
-  load.up = request.options.up.front();  // validate_plan_options: "z" or "y"
-  load.check_machine_fit = false;        // the fit is a finding here, not an input error
+  MoldLoadOptions load = mold_load_options(request.options);
+  load.check_machine_fit = false;  // the fit is a finding here, not an input error
   const Mold mold = load_mold(request.model_path, load, report.machine);
   report.mold_triangles = static_cast<int>(mold.faces.rows());
 

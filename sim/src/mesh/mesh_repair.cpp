@@ -512,10 +512,13 @@ namespace detail {
 Mold build_mold(MeshSoup soup, const MoldLoadOptions& options, const MachineProfile& machine,
                 const std::string& name)
 {
-  const double unit_mm = millimetres_per_unit(options.units);
-  const char up = static_cast<char>(std::tolower(static_cast<unsigned char>(options.up)));
+  // The user's --units / --up, else the format's own convention (glTF: metres, +Y up).
+  const std::string units = options.units.value_or(soup.units);
+  const double unit_mm = millimetres_per_unit(units);
+  const char given_up = options.up.value_or(soup.up);
+  const char up = static_cast<char>(std::tolower(static_cast<unsigned char>(given_up)));
   if (up != 'z' && up != 'y') {
-    throw InputError(fmt::format("--up: unknown axis '{}' (use z or y)", options.up));
+    throw InputError(fmt::format("--up: unknown axis '{}' (use z or y)", given_up));
   }
   if (options.fit_mm && (!std::isfinite(*options.fit_mm) || *options.fit_mm <= 0.0)) {
     throw InputError(fmt::format("--fit-mm: must be a positive size in mm, got {}", *options.fit_mm));
@@ -565,6 +568,8 @@ Mold build_mold(MeshSoup soup, const MoldLoadOptions& options, const MachineProf
   // Placement: rotate (--up), scale (--units or --fit-mm), centre on x = y = 0, lowest point on the bed.
   Placement placement;
   placement.rotation = up_rotation(up);
+  placement.units = units;
+  placement.up = up;
   Eigen::Vector3d low = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d high = -low;
   for (auto& p : mesh.positions) {
@@ -672,6 +677,10 @@ Mold build_mold(MeshSoup soup, const MoldLoadOptions& options, const MachineProf
       best = count;
       mold.texture_path = texture;
     }
+  }
+  if (const auto embedded = soup.embedded_textures.find(mold.texture_path);
+      embedded != soup.embedded_textures.end()) {
+    mold.texture_bytes = std::move(embedded->second);
   }
   if (texture_use.size() > 1) {
     notes.push_back(

@@ -3,6 +3,9 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
+#include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -17,11 +20,25 @@ struct MeshSoup {
   std::vector<int> triangle_material;
   /// Resolved texture file per material (empty string: the material has no map_Kd).
   std::vector<std::string> material_textures;
+  /// Encoded images (PNG or JPEG) stored inside the model file (glTF), by the name `material_textures`
+  /// gives them ("model.glb#image0"); textures in files of their own are named by their path instead.
+  std::map<std::string, std::vector<std::uint8_t>> embedded_textures;
+  /// The format's convention, used when the user gives no --units / --up.
+  std::string units = "mm";
+  char up = 'z';
   std::vector<std::string> notes;
 };
 
 /// Reads `path` by extension; throws InputError "<file>: <problem>".
 MeshSoup read_mesh_file(const std::string& path);
+
+/// Reads a glTF 2.0 file (`binary`: .glb, else .gltf with its external files), in the file's frame
+/// (metres, +Y up; node transforms applied); gltf_model_file.cpp. Throws InputError "<file>: <problem>".
+MeshSoup read_gltf_file(const std::filesystem::path& path, bool binary);
+
+/// Reads a 3MF package in its unit attribute's unit, +Z up (build item and component transforms
+/// applied); threemf_model_file.cpp. Throws InputError "<file>: <problem>".
+MeshSoup read_3mf_file(const std::filesystem::path& path);
 
 }  // namespace thermoform::sim::detail
 

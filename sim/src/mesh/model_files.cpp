@@ -431,11 +431,29 @@ MeshSoup read_mesh_file(const std::string& path_text)
   if (extension == ".stl" || extension == ".ply" || extension == ".off") {
     return read_with_openmesh(path, extension.substr(1));
   }
-  throw InputError(fmt::format("{}: unknown model format '{}' (use .stl, .obj, .ply or .off)", path_text,
-                               path.extension().string()));
+  if (extension == ".glb" || extension == ".gltf") {
+    return read_gltf_file(path, extension == ".glb");
+  }
+  if (extension == ".3mf") {
+    return read_3mf_file(path);
+  }
+  throw InputError(
+      fmt::format("{}: unknown model format '{}' (use .stl, .obj, .ply, .off, .gltf, .glb or .3mf)",
+                  path_text, path.extension().string()));
 }
 
 }  // namespace detail
+
+MoldLoadOptions mold_load_options(const PlanOptions& options)
+{
+  MoldLoadOptions load;
+  load.units = options.units;
+  load.fit_mm = options.fit_mm;
+  if (options.up && !options.up->empty()) {
+    load.up = options.up->front();
+  }
+  return load;
+}
 
 Mold load_mold(const std::filesystem::path& path, const MoldLoadOptions& options,
                const MachineProfile& machine)
@@ -448,7 +466,9 @@ std::vector<std::string> model_texture_paths(const std::filesystem::path& path)
   const detail::MeshSoup soup = detail::read_mesh_file(path.string());
   std::vector<std::string> textures;
   for (const auto& texture : soup.material_textures) {
-    if (!texture.empty() && std::find(textures.begin(), textures.end(), texture) == textures.end()) {
+    const bool is_file = !texture.empty() && (!soup.embedded_textures.contains(texture) ||
+                                              std::filesystem::is_regular_file(texture));
+    if (is_file && std::find(textures.begin(), textures.end(), texture) == textures.end()) {
       textures.push_back(texture);
     }
   }

@@ -8,19 +8,26 @@
 #include <vector>
 
 #include "thermoform/sim/geometry.hpp"
+#include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profiles.hpp"
 
 namespace thermoform::sim {
 
-/// How to interpret a model's coordinates (the CLI's --units, --fit-mm, --up).
+/// How to interpret a model's coordinates (the CLI's --units, --fit-mm, --up). Unset units and up take
+/// the format's own convention: mm and +Z for STL, OBJ, PLY, OFF and 3MF (its unit attribute), metres and
+/// +Y for glTF (docs/sim-inputs.md).
 struct MoldLoadOptions {
-  std::string units = "mm";      ///< unit of the file's coordinates: mm, cm, m or in
+  std::optional<std::string> units;  ///< unit of the file's coordinates: mm, cm, m or in
   std::optional<double> fit_mm;  ///< if set: uniform scale so the larger horizontal extent is this many mm
-  char up = 'z';                 ///< the model's up axis: 'z' or 'y' (y up is rotated to z up)
+  std::optional<char> up;        ///< the model's up axis: 'z' or 'y' (y up is rotated to z up)
   /// false: a footprint larger than the working area or a height beyond the draw depth is not an error
   /// (`thermoform-sim check` reports them as findings instead).
   bool check_machine_fit = true;
 };
+
+/// The load options a plan's (or a check's) options ask for: --units, --fit-mm, --up. `options` must be
+/// validated (validate_plan_options: up is "z" or "y").
+[[nodiscard]] MoldLoadOptions mold_load_options(const PlanOptions& options);
 
 /// Millimetres per unit for "mm", "cm", "m", "in"; throws InputError naming `units` otherwise.
 [[nodiscard]] double millimetres_per_unit(const std::string& units);

@@ -81,7 +81,8 @@ PatternTexture choose_pattern_texture(const Mold& mold, const TextureRequest& re
   }
   if (!mold.texture_path.empty()) {
     need_uv(mold.texture_path);
-    result.texture = load_texture(mold.texture_path);
+    result.texture = mold.texture_bytes.empty() ? load_texture(mold.texture_path)
+                                                : decode_texture(mold.texture_bytes, mold.texture_path);
     return result;
   }
   result.texture = solid_texture(request.default_color);

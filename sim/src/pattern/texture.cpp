@@ -7,10 +7,11 @@
 #include <array>
 #include <cmath>
 #include <csetjmp>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
+#include <span>
 
 #include "thermoform/sim/errors.hpp"
 
@@ -63,11 +64,11 @@ void check_texture_size(const std::string& path, std::uint64_t width, std::uint6
   }
 }
 
-Texture load_png(const std::string& path)
+Texture decode_png(std::span<const std::uint8_t> bytes, const std::string& path)
 {
   png_image image{};
   image.version = PNG_IMAGE_VERSION;
-  if (png_image_begin_read_from_file(&image, path.c_str()) == 0) {
+  if (png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()) == 0) {
     throw InputError(fmt::format("{}: unreadable PNG ({})", path, image.message));
   }
   image.format = PNG_FORMAT_RGB;
@@ -102,8 +103,8 @@ void jpeg_error_exit(j_common_ptr info)
 }
 
 // Kept free of C++ objects with destructors between setjmp and longjmp.
-bool decode_jpeg(std::FILE* file, JpegError& error, jpeg_decompress_struct& info,
-                 std::vector<std::uint8_t>& rgb, int& width, int& height)
+bool read_jpeg_rows(std::span<const std::uint8_t> bytes, JpegError& error, jpeg_decompress_struct& info,
+                    std::vector<std::uint8_t>& rgb, int& width, int& height)
 {
   info.err = jpeg_std_error(&error.manager);
   error.manager.error_exit = jpeg_error_exit;
@@ -113,7 +114,7 @@ bool decode_jpeg(std::FILE* file, JpegError& error, jpeg_decompress_struct& info
     return false;
   }
   jpeg_create_decompress(&info);
-  jpeg_stdio_src(&info, file);
+  jpeg_mem_src(&info, bytes.data(), static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(&info, TRUE);
   if (static_cast<std::uint64_t>(info.image_width) * info.image_height > max_texture_pixels) {
     width = static_cast<int>(info.image_width);
@@ -135,18 +136,14 @@ bool decode_jpeg(std::FILE* file, JpegError& error, jpeg_decompress_struct& info
   return true;
 }
 
-Texture load_jpeg(const std::string& path)
+Texture decode_jpeg(std::span<const std::uint8_t> bytes, const std::string& path)
 {
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
-  if (!file) {
-    throw InputError(fmt::format("{}: cannot open texture", path));
-  }
   JpegError error{};
   jpeg_decompress_struct info{};
   std::vector<std::uint8_t> rgb;
   int width = 0;
   int height = 0;
-  if (!decode_jpeg(file.get(), error, info, rgb, width, height)) {
+  if (!read_jpeg_rows(bytes, error, info, rgb, width, height)) {
     throw InputError(fmt::format("{}: unreadable JPEG ({})", path, error.message.data()));
   }
   check_texture_size(path, static_cast<std::uint64_t>(width), static_cast<std::uint64_t>(height));
@@ -158,6 +155,20 @@ Texture load_jpeg(const std::string& path)
 
 }  // namespace
 
+Texture decode_texture(std::span<const std::uint8_t> bytes, const std::string& name)
+{
+  if (bytes.empty()) {
+    throw InputError(fmt::format("{}: texture file is empty", name));
+  }
+  if (bytes.size() >= 4 && bytes[0] == 0x89 && bytes[1] == 'P' && bytes[2] == 'N' && bytes[3] == 'G') {
+    return decode_png(bytes, name);
+  }
+  if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) {
+    return decode_jpeg(bytes, name);
+  }
+  throw InputError(fmt::format("{}: texture is neither PNG nor JPEG", name));
+}
+
 Texture load_texture(const std::string& path)
 {
   std::error_code error;
@@ -167,21 +178,12 @@ Texture load_texture(const std::string& path)
   if (std::filesystem::file_size(path, error) == 0) {
     throw InputError(fmt::format("{}: texture file is empty", path));
   }
-  std::array<unsigned char, 8> magic{};
-  {
-    std::ifstream in(path, std::ios::binary);
-    in.read(reinterpret_cast<char*>(magic.data()), magic.size());
-    if (!in && in.gcount() < 3) {
-      throw InputError(fmt::format("{}: cannot read texture", path));
-    }
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<std::uint8_t> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  if (in.bad()) {
+    throw InputError(fmt::format("{}: cannot read texture", path));
   }
-  if (magic[0] == 0x89 && magic[1] == 'P' && magic[2] == 'N' && magic[3] == 'G') {
-    return load_png(path);
-  }
-  if (magic[0] == 0xFF && magic[1] == 0xD8 && magic[2] == 0xFF) {
-    return load_jpeg(path);
-  }
-  throw InputError(fmt::format("{}: texture is neither PNG nor JPEG", path));
+  return decode_texture(bytes, path);
 }
 
 Texture solid_texture(const Eigen::Vector3d& rgb)

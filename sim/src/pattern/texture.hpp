@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,10 @@ inline constexpr std::uint64_t max_texture_pixels = std::uint64_t{64} * 1024 * 1
 /// Throws InputError naming the file for a missing, unreadable, zero-size, larger
 /// than max_texture_pixels or undecodable image, or a format other than PNG and JPEG.
 [[nodiscard]] Texture load_texture(const std::string& path);
+
+/// Decodes an encoded PNG or JPEG held in memory (a texture embedded in a model file); `name` stands
+/// for the file in errors and in Texture::source(). Throws InputError as load_texture().
+[[nodiscard]] Texture decode_texture(std::span<const std::uint8_t> bytes, const std::string& name);
 
 /// A 1 x 1 texture of one color; `rgb` components in [0, 1].
 [[nodiscard]] Texture solid_texture(const Eigen::Vector3d& rgb);

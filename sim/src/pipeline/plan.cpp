@@ -52,15 +52,6 @@ nlohmann::json stage_json(const StageStats& s, bool with_timings)
   return j;
 }
 
-MoldLoadOptions mold_load_options(const PlanOptions& options)
-{
-  MoldLoadOptions load;
-  load.units = options.units;
-  load.fit_mm = options.fit_mm;
-  load.up = options.up.front();  // validate_plan_options: "z" or "y"
-  return load;
-}
-
 SimulationSettings simulation_settings(const PlanOptions& options)
 {
   SimulationSettings settings;
@@ -119,10 +110,10 @@ std::string summary_json(const PlanReport& report, bool with_timings)
   }
   nlohmann::json inputs = {
       {"model", report.request.model_path.string()},
-      {"units", report.request.options.units},
+      {"units", placement.units},  // as read: the user's --units or the format's
       {"fit_mm",
        report.request.options.fit_mm ? nlohmann::json(*report.request.options.fit_mm) : nlohmann::json()},
-      {"up", report.request.options.up},
+      {"up", std::string(1, placement.up)},
       {"scale", placement.scale},
       {"placement",
        {{"rotation", rotation},

@@ -64,6 +64,16 @@ PlanOptionSpec text_row(std::string_view cli, std::string_view key, std::string_
   return row;
 }
 
+PlanOptionSpec optional_text_row(std::string_view cli, std::string_view key, std::string_view help,
+                                 std::optional<std::string> PlanOptions::*field,
+                                 std::span<const std::string_view> choices)
+{
+  PlanOptionSpec row = make_row(cli, key, PlanOptionType::text, help);
+  row.optional_text = field;
+  row.choices = choices;
+  return row;
+}
+
 PlanOptionSpec flag_row(std::string_view cli, std::string_view key, std::string_view help,
                         bool PlanOptions::*field, bool flag_sets)
 {
@@ -80,15 +90,19 @@ const std::vector<PlanOptionSpec>& table()
     // material, machine, texture and the vent file are fields of the job itself, so they have no plan key.
     r.push_back(text_row("--material", "", "material profile name or path", &PlanOptions::material));
     r.push_back(text_row("--machine", "", "machine profile name or path", &PlanOptions::machine));
-    r.push_back(text_row("--units", "units", "unit of the model's coordinates: mm, cm, m, in",
-                         &PlanOptions::units, kUnits));
+    r.push_back(optional_text_row("--units", "units",
+                                  "unit of the model's coordinates: mm, cm, m, in (default: the format's, "
+                                  "mm; glTF m)",
+                                  &PlanOptions::units, kUnits));
     PlanOptionSpec fit = make_row("--fit-mm", "fit_mm", PlanOptionType::number,
                                   "scale so the larger horizontal extent is this many mm");
     fit.optional_number = &PlanOptions::fit_mm;
     fit.min = 0.0;
     fit.min_exclusive = true;
     r.push_back(fit);
-    r.push_back(text_row("--up", "up", "the model's up axis: z or y", &PlanOptions::up, kUpAxes));
+    r.push_back(optional_text_row("--up", "up",
+                                  "the model's up axis: z or y (default: the format's, z; glTF y)",
+                                  &PlanOptions::up, kUpAxes));
     r.push_back(number_row("--max-triangle-area", "max_triangle_area_mm2", "sheet mesh bound in mm^2",
                            &PlanOptions::max_triangle_area_mm2, 0.0, kUnbounded, true));
     r.push_back(number_row(
@@ -171,8 +185,8 @@ void validate(const PlanOptions& options, PlanOptionNaming naming, std::string_v
       }
     } else if (row.integer != nullptr) {
       check_range(row, options.*row.integer, name);
-    } else if (row.text != nullptr && !row.choices.empty()) {
-      const std::string& value = options.*row.text;
+    } else if (!row.choices.empty() && (row.text != nullptr || (options.*row.optional_text).has_value())) {
+      const std::string& value = row.text != nullptr ? options.*row.text : *(options.*row.optional_text);
       if (std::find(row.choices.begin(), row.choices.end(), value) == row.choices.end()) {
         throw InputError(
             fmt::format("{}: must be one of {}, got '{}'", name, fmt::join(row.choices, ", "), value));
@@ -224,7 +238,11 @@ void apply_plan_json(PlanOptions& options, const nlohmann::json& plan, std::stri
           break;
         case PlanOptionType::text:
           if (auto value = r.optional_string(row.json_key)) {
-            options.*row.text = std::move(*value);
+            if (row.optional_text != nullptr) {
+              options.*row.optional_text = std::move(*value);
+            } else {
+              options.*row.text = std::move(*value);
+            }
           }
           break;
         case PlanOptionType::flag:

@@ -354,8 +354,10 @@ TEST(MoldLoader, BadInputsGiveOneLineNamingTheFile)
   const auto folder = dir.path() / "folder.stl";
   std::filesystem::create_directory(folder);
   EXPECT_EQ(load_error(folder), folder.string() + ": not a regular file");
-  const auto text = dir.write("model.3mf", "PK");
-  EXPECT_EQ(load_error(text), text.string() + ": unknown model format '.3mf' (use .stl, .obj, .ply or .off)");
+  const auto text = dir.write("model.step", "ISO-10303-21;");
+  EXPECT_EQ(
+      load_error(text),
+      text.string() + ": unknown model format '.step' (use .stl, .obj, .ply, .off, .gltf, .glb or .3mf)");
   const auto empty = dir.write("empty.stl", "");
   EXPECT_EQ(load_error(empty), empty.string() + ": the file is empty");
   const auto garbage = dir.write("garbage.off", "this is not an OFF file\n");

@@ -40,7 +40,7 @@ std::string validate_error(const PlanOptions& options, PlanOptionNaming naming)
 int fields_set(const PlanOptionSpec& row)
 {
   return (row.number != nullptr) + (row.optional_number != nullptr) + (row.integer != nullptr) +
-         (row.text != nullptr) + (row.flag != nullptr);
+         (row.text != nullptr) + (row.optional_text != nullptr) + (row.flag != nullptr);
 }
 
 }  // namespace
@@ -64,7 +64,7 @@ TEST(PlanOptionTable, EveryRowHasOneFieldOfItsTypeAndUniqueNames)
         EXPECT_NE(row.integer, nullptr) << row.cli;
         break;
       case PlanOptionType::text:
-        EXPECT_NE(row.text, nullptr) << row.cli;
+        EXPECT_TRUE(row.text != nullptr || row.optional_text != nullptr) << row.cli;
         break;
       case PlanOptionType::flag:
         EXPECT_NE(row.flag, nullptr) << row.cli;
@@ -82,6 +82,20 @@ TEST(PlanOptionTable, EveryRowHasOneFieldOfItsTypeAndUniqueNames)
 TEST(PlanOptionTable, TheDefaultsAreValid)
 {
   EXPECT_EQ(validate_error(PlanOptions{}, PlanOptionNaming::command_line), "");
+}
+
+TEST(PlanOptionTable, UnitsAndUpStayUnsetUnlessGiven)
+{
+  // Unset, the model format's own convention applies (glTF: m, y); docs/sim-inputs.md.
+  PlanOptions o;
+  apply_plan_json(o, nlohmann::json::object());
+  EXPECT_FALSE(o.units.has_value());
+  EXPECT_FALSE(o.up.has_value());
+  apply_plan_json(o, {{"up", "z"}});
+  EXPECT_EQ(o.up, "z");
+  EXPECT_FALSE(o.units.has_value());
+  o.up = "x";
+  EXPECT_EQ(validate_error(o, PlanOptionNaming::job), "job.plan.up: must be one of z, y, got 'x'");
 }
 
 TEST(PlanOptionTable, JsonSetsEveryKeyedOption)

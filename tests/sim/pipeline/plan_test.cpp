@@ -17,6 +17,8 @@
 
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
+#include "pattern/texture.hpp"
+#include "support/gltf_models.hpp"
 #include "support/mold_test_meshes.hpp"
 #include "support/sim_cli.hpp"
 
@@ -212,6 +214,42 @@ TEST(Plan, CliSucceedsAndFailsWithOneLineErrors)
   }
   const Process usage = run_cli("plan");
   EXPECT_EQ(usage.exit_code, 2);
+}
+
+TEST(Plan, TexturedGlbGivesARedPatternWhereTheTopIs)
+{
+  // The fixture's cone as glTF (metres, +Y up, no flags): the top faces sample the texture's red row,
+  // the wall its blue row.
+  const Fixture f;
+  MachineProfile machine;
+  machine.working_area_x_mm = 40.0;
+  machine.working_area_y_mm = 40.0;
+  const Mold cone = make_truncated_cone(8.0, 4.0, 7.0, 48, machine);
+  const fs::path model = f.dir.path() / "cone.glb";
+  testing::write_gltf(testing::textured_gltf(testing::machine_mm_to_gltf(cone.vertices_mm), cone.faces),
+                      model, true);
+  const fs::path out = f.dir.path() / "glb";
+  const Process p =
+      run_cli("plan " + model.string() + " --machine test-small --config-dir " + f.config.string() +
+              " --max-triangle-area 4 --dpi 50 --no-kit --out " + out.string());
+  ASSERT_EQ(p.exit_code, 0) << p.output;
+  std::ifstream in(out / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["inputs"]["units"], "m") << "glTF's own unit, no --units given";
+  EXPECT_EQ(j["inputs"]["up"], "y");
+  const Texture pattern = load_texture((out / "pattern.png").string());
+  // The sheet's centre rests on the cone's top.
+  const Eigen::Vector3d centre = pattern.texel(pattern.width() / 2, pattern.height() / 2);
+  EXPECT_GT(centre.x(), 0.8) << centre.transpose();
+  EXPECT_LT(centre.z(), 0.3) << centre.transpose();
+  int blue = 0;
+  for (int y = 0; y < pattern.height(); ++y) {
+    for (int x = 0; x < pattern.width(); ++x) {
+      const Eigen::Vector3d c = pattern.texel(x, y);
+      blue += c.z() > 0.6 && c.x() < 0.4 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(blue, 20) << "the wall is blue";
 }
 
 TEST(Plan, BadInputThrowsInputErrorAndWritesNothing)

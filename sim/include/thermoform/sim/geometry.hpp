@@ -4,6 +4,7 @@
 // z points up.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,8 @@ struct Placement {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   double scale = 1.0;  ///< model units -> mm, including --units and --fit-mm
   Eigen::Vector3d offset_mm = Eigen::Vector3d::Zero();
+  std::string units = "mm";  ///< the unit the model's coordinates were read in (--units or the format's)
+  char up = 'z';             ///< the model's up axis as read: 'z' or 'y' (--up or the format's)
 
   [[nodiscard]] Eigen::Vector3d to_machine(const Eigen::Vector3d& model) const
   {
@@ -37,6 +40,9 @@ struct Mold {
   /// Per face corner UVs (rows 3*f .. 3*f+2), empty when the model has none.
   Positions2 corner_uv;
   std::string texture_path;  ///< resolved texture from the model's material, empty if none
+  /// The encoded texture (PNG or JPEG) when the model file embeds it (glTF); texture_path then names it
+  /// ("model.glb#image0") and is no file.
+  std::vector<std::uint8_t> texture_bytes;
   Placement placement;
   std::string source_path;
   int closing_faces_begin = -1;    ///< faces from here on were added to close an open boundary (-1: none)

@@ -16,9 +16,10 @@ struct PlanOptions {
   std::string material = "pe-1mm";       ///< profile name in <config>/materials or a path
   std::string machine = "paper-former";  ///< profile name in <config>/machines or a path
   // How to read the model (Mold loading).
-  std::string units = "mm";      ///< mm, cm, m or in
-  std::optional<double> fit_mm;  ///< scale so the larger horizontal extent is this many mm
-  std::string up = "z";          ///< the model's up axis, "z" or "y"
+  // Unset units and up: the model format's own (mm and z; glTF m and y; docs/sim-inputs.md).
+  std::optional<std::string> units;  ///< mm, cm, m or in
+  std::optional<double> fit_mm;      ///< scale so the larger horizontal extent is this many mm
+  std::optional<std::string> up;     ///< the model's up axis, "z" or "y"
   // The simulation.
   double max_triangle_area_mm2 = 2.0;
   double bending_stiffness_n_mm = 0.0;  ///< experimental hinge bending, 0: a pure membrane
@@ -61,6 +62,7 @@ struct PlanOptionSpec {
   std::optional<double> PlanOptions::*optional_number = nullptr;
   int PlanOptions::*integer = nullptr;
   std::string PlanOptions::*text = nullptr;
+  std::optional<std::string> PlanOptions::*optional_text = nullptr;  ///< text that may stay unset
   bool PlanOptions::*flag = nullptr;
 };
 
