@@ -17,23 +17,14 @@
 
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
-#include "pattern/texture.hpp"
-#include "support/gltf_models.hpp"
 #include "support/mold_test_meshes.hpp"
 #include "support/sim_cli.hpp"
+#include "support/small_machine.hpp"
 
 namespace thermoform::sim {
 namespace {
 
 namespace fs = std::filesystem;
-
-const char* small_machine_json = R"({
-  "schema": 1, "name": "test-small",
-  "working_area_x_mm": 40.0, "working_area_y_mm": 40.0, "sheet_x_mm": 50.0, "sheet_y_mm": 50.0,
-  "sheet_start_height_mm": 20.0, "max_draw_depth_mm": 15.0, "max_pressure_pa": 80000.0,
-  "plate_hole_pitch_mm": 10.0, "plate_hole_diameter_mm": 2.0, "vent_opening_mm": 1.0,
-  "vent_channel_mm": 3.0, "vent_channel_depth_mm": 3.0, "vent_flow_cm3_per_s": 100.0
-})";
 
 // A config dir with the small machine and the repository's materials, and a small cone as STL.
 struct Fixture {
@@ -42,9 +33,7 @@ struct Fixture {
   fs::path model;
   Fixture()
   {
-    config = dir.path() / "config";
-    dir.write("config/machines/test-small.json", small_machine_json);
-    fs::copy(fs::path(THERMOFORM_SOURCE_DIR) / "config" / "materials", config / "materials");
+    config = testing::write_small_machine_config(dir);
     MachineProfile machine;
     machine.working_area_x_mm = 40.0;
     machine.working_area_y_mm = 40.0;
@@ -214,42 +203,6 @@ TEST(Plan, CliSucceedsAndFailsWithOneLineErrors)
   }
   const Process usage = run_cli("plan");
   EXPECT_EQ(usage.exit_code, 2);
-}
-
-TEST(Plan, TexturedGlbGivesARedPatternWhereTheTopIs)
-{
-  // The fixture's cone as glTF (metres, +Y up, no flags): the top faces sample the texture's red row,
-  // the wall its blue row.
-  const Fixture f;
-  MachineProfile machine;
-  machine.working_area_x_mm = 40.0;
-  machine.working_area_y_mm = 40.0;
-  const Mold cone = make_truncated_cone(8.0, 4.0, 7.0, 48, machine);
-  const fs::path model = f.dir.path() / "cone.glb";
-  testing::write_gltf(testing::textured_gltf(testing::machine_mm_to_gltf(cone.vertices_mm), cone.faces),
-                      model, true);
-  const fs::path out = f.dir.path() / "glb";
-  const Process p =
-      run_cli("plan " + model.string() + " --machine test-small --config-dir " + f.config.string() +
-              " --max-triangle-area 4 --dpi 50 --no-kit --out " + out.string());
-  ASSERT_EQ(p.exit_code, 0) << p.output;
-  std::ifstream in(out / "summary.json");
-  const nlohmann::json j = nlohmann::json::parse(in);
-  EXPECT_EQ(j["inputs"]["units"], "m") << "glTF's own unit, no --units given";
-  EXPECT_EQ(j["inputs"]["up"], "y");
-  const Texture pattern = load_texture((out / "pattern.png").string());
-  // The sheet's centre rests on the cone's top.
-  const Eigen::Vector3d centre = pattern.texel(pattern.width() / 2, pattern.height() / 2);
-  EXPECT_GT(centre.x(), 0.8) << centre.transpose();
-  EXPECT_LT(centre.z(), 0.3) << centre.transpose();
-  int blue = 0;
-  for (int y = 0; y < pattern.height(); ++y) {
-    for (int x = 0; x < pattern.width(); ++x) {
-      const Eigen::Vector3d c = pattern.texel(x, y);
-      blue += c.z() > 0.6 && c.x() < 0.4 ? 1 : 0;
-    }
-  }
-  EXPECT_GT(blue, 20) << "the wall is blue";
 }
 
 TEST(Plan, BadInputThrowsInputErrorAndWritesNothing)

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cstring>
+#include <fstream>
 #include <stdexcept>
 
 namespace thermoform::sim::testing {
@@ -143,6 +144,34 @@ Positions3 machine_mm_to_gltf(const Positions3& vertices_mm)
     out.row(v) << vertices_mm(v, 0) / 1000.0, vertices_mm(v, 2) / 1000.0, -vertices_mm(v, 1) / 1000.0;
   }
   return out;
+}
+
+std::filesystem::path write_textured_obj(const std::filesystem::path& dir, const std::string& name,
+                                         const Positions3& vertices_mm, const Triangles& faces)
+{
+  const auto png = red_over_blue_png();
+  std::ofstream(dir / (name + ".png"), std::ios::binary)
+      .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  std::ofstream(dir / (name + ".mtl")) << "newmtl red_top\nmap_Kd " << name << ".png\n";
+  std::ofstream obj(dir / (name + ".obj"));
+  obj << "mtllib " << name << ".mtl\nvt 0.5 " << 1.0f - kRedV << "\nvt 0.5 " << 1.0f - kBlueV
+      << "\nusemtl red_top\n";
+  obj.precision(17);
+  for (Eigen::Index v = 0; v < vertices_mm.rows(); ++v) {
+    obj << "v " << vertices_mm(v, 0) << " " << vertices_mm(v, 1) << " " << vertices_mm(v, 2) << "\n";
+  }
+  for (Eigen::Index t = 0; t < faces.rows(); ++t) {
+    const Eigen::Vector3d a = vertices_mm.row(faces(t, 0));
+    const Eigen::Vector3d b = vertices_mm.row(faces(t, 1));
+    const Eigen::Vector3d c = vertices_mm.row(faces(t, 2));
+    const int uv = (b - a).cross(c - a).normalized().z() > 0.5 ? 1 : 2;
+    obj << "f";
+    for (int k = 0; k < 3; ++k) {
+      obj << " " << faces(t, k) + 1 << "/" << uv;
+    }
+    obj << "\n";
+  }
+  return dir / (name + ".obj");
 }
 
 void write_gltf(const tinygltf::Model& model, const std::filesystem::path& path, bool binary)

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "thermoform/sim/geometry.hpp"
@@ -31,6 +32,11 @@ void gltf_box(double sx, double sy, double sz, Positions3& vertices_m, Triangles
 
 /// A mold (machine mm, z up) as glTF coordinates: (x, z, -y) / 1000, the formed.glb writer's frame.
 Positions3 machine_mm_to_gltf(const Positions3& vertices_mm);
+
+/// The same colouring as OBJ: `vertices_mm` (z up) as DIR/NAME.obj with NAME.mtl and the PNG beside it
+/// (OBJ's v-up UVs); returns the .obj's path.
+std::filesystem::path write_textured_obj(const std::filesystem::path& dir, const std::string& name,
+                                         const Positions3& vertices_mm, const Triangles& faces);
 
 /// Writes `model` as .glb (`binary`) or .gltf with its buffers inline; images keep their uri or buffer
 /// view as set (nothing is re-encoded).
