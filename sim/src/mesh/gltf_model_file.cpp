@@ -22,10 +22,24 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// tinygltf's image callback: keep the file's bytes as they are (no decoding here).
-bool keep_encoded(tinygltf::Image* image, int, std::string*, std::string*, int, int,
-                  const unsigned char* bytes, int size, void*)
+/// tinygltf's image callback: keep the file's bytes as they are (no decoding here). `model` is the
+/// model being loaded. tinygltf 2.7 hands over an image's buffer view without checking that the view
+/// lies inside its buffer (a fuzz finding), so that is checked here before anything is read.
+bool keep_encoded(tinygltf::Image* image, int index, std::string* error, std::string*, int, int,
+                  const unsigned char* bytes, int size, void* model)
 {
+  if (image->bufferView >= 0) {
+    const auto* m = static_cast<const tinygltf::Model*>(model);
+    const tinygltf::BufferView& view = m->bufferViews[static_cast<std::size_t>(image->bufferView)];
+    const std::size_t buffer_size = m->buffers[static_cast<std::size_t>(view.buffer)].data.size();
+    if (view.byteOffset > buffer_size || view.byteLength > buffer_size - view.byteOffset || size < 0) {
+      *error += fmt::format(
+          "image {} lies outside its buffer (buffer view {}: {} bytes from offset {} in a "
+          "buffer of {})\n",
+          index, image->bufferView, view.byteLength, view.byteOffset, buffer_size);
+      return false;
+    }
+  }
   image->image.assign(bytes, bytes + std::max(size, 0));
   image->as_is = true;
   return true;
@@ -414,9 +428,9 @@ class SoupBuilder {
 
 MeshSoup read_gltf_file(const fs::path& path, bool binary)
 {
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&keep_encoded, nullptr);
   tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&keep_encoded, &model);
   std::string error;
   std::string warning;
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &error, &warning, path.string())

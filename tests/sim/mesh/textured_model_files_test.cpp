@@ -264,6 +264,9 @@ TEST(GltfModel, BadFilesGiveOneLineNamingTheFile)
                "mesh 0 primitive 0 has a base-colour texture but no TEXCOORD_0 attribute");
   expect_error(write("bad_texture.glb", [](tinygltf::Model& m) { m.textures[0].source = 4; }),
                "material 0 ('red top') texture 0 refers to image 4, but the file has 1");
+  expect_error(
+      write("image_view_outside.glb", [](tinygltf::Model& m) { m.bufferViews[2].byteOffset = 100000; }),
+      "image 0 lies outside its buffer (buffer view 2");
   expect_error(write("cycle.glb", [](tinygltf::Model& m) { m.nodes[1].children = {0}; }),
                "node 0 is its own ancestor");
   expect_error(dir.write("text.glb", "not a glb at all"), "cannot read the file as glTF 2.0");
