@@ -84,6 +84,9 @@ TEST(Files, UploadNames)
   EXPECT_FALSE(upload_name_problem("tile.obj"));
   EXPECT_FALSE(upload_name_problem("My_Part-2.STL"));
   EXPECT_FALSE(upload_name_problem("texture.png"));
+  EXPECT_FALSE(upload_name_problem("cone.glb"));
+  EXPECT_FALSE(upload_name_problem("part.3mf"));
+  EXPECT_TRUE(upload_name_problem("scene.gltf")) << "its buffers and images would be missing";
   EXPECT_TRUE(upload_name_problem("../etc/passwd.stl"));
   EXPECT_TRUE(upload_name_problem("a/b.stl"));
   EXPECT_TRUE(upload_name_problem(".hidden.stl"));

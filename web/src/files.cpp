@@ -101,7 +101,9 @@ std::optional<std::string> upload_name_problem(std::string_view name)
       return fmt::format("the file name \"{}\" may hold only letters, digits, '.', '_' and '-'", name);
     }
   }
-  static constexpr std::array extensions = {".stl", ".obj", ".ply", ".off", ".png", ".jpg", ".jpeg", ".json"};
+  // Self-contained model files only: a .gltf needs its .bin and images beside it, a single upload cannot.
+  static constexpr std::array extensions = {".stl", ".obj", ".ply", ".off",  ".glb",
+                                            ".3mf", ".png", ".jpg", ".jpeg", ".json"};
   std::string lower(name);
   for (auto& c : lower) {
     c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
@@ -111,7 +113,8 @@ std::optional<std::string> upload_name_problem(std::string_view name)
       return std::nullopt;
     }
   }
-  return fmt::format("\"{}\": not a model, texture or job file (.stl .obj .ply .off .png .jpg .json)", name);
+  return fmt::format(
+      "\"{}\": not a model, texture or job file (.stl .obj .ply .off .glb .3mf .png .jpg .json)", name);
 }
 
 bool is_plain_word(std::string_view s) noexcept
