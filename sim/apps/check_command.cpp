@@ -49,7 +49,8 @@ void add_check_command(CLI::App& app, int& exit_code)
   cmd->add_option("--material", options.material, "material profile name or path")->capture_default_str();
   cmd->add_option_function<std::string>(
       "--units", [&options](const std::string& v) { options.units = v; },
-      "unit of the model's coordinates: mm, cm, m or in (default: the format's, mm; glTF m)");
+      "unit of the model's coordinates: mm, cm, m or in (default: the format's: mm; glTF m; 3MF its unit "
+      "attribute)");
   cmd->add_option_function<double>(
       "--fit-mm", [&options](const double& v) { options.fit_mm = v; },
       "scale so the larger horizontal extent is this many mm");

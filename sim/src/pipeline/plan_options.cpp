@@ -90,10 +90,11 @@ const std::vector<PlanOptionSpec>& table()
     // material, machine, texture and the vent file are fields of the job itself, so they have no plan key.
     r.push_back(text_row("--material", "", "material profile name or path", &PlanOptions::material));
     r.push_back(text_row("--machine", "", "machine profile name or path", &PlanOptions::machine));
-    r.push_back(optional_text_row("--units", "units",
-                                  "unit of the model's coordinates: mm, cm, m, in (default: the format's, "
-                                  "mm; glTF m)",
-                                  &PlanOptions::units, kUnits));
+    r.push_back(optional_text_row(
+        "--units", "units",
+        "unit of the model's coordinates: mm, cm, m, in (default: the format's: mm; glTF m; 3MF "
+        "its unit attribute)",
+        &PlanOptions::units, kUnits));
     PlanOptionSpec fit = make_row("--fit-mm", "fit_mm", PlanOptionType::number,
                                   "scale so the larger horizontal extent is this many mm");
     fit.optional_number = &PlanOptions::fit_mm;
