@@ -34,19 +34,22 @@ struct MoldLoadOptions {
 
 /// Reads a model and makes it a mold for `machine`.
 /// Formats by extension (case-insensitive): .stl (ascii and binary), .obj (+ .mtl: map_Kd, also Windows
-/// paths like .\tex.jpg, resolved relative to the .mtl; per-corner UVs), .ply (UVs if present), .off.
+/// paths like .\tex.jpg, resolved relative to the .mtl; per-corner UVs), .ply (UVs if present), .off,
+/// .gltf/.glb (metres, +Y up; base-colour texture and its UVs) and .3mf (its unit, +Z up; texture2dgroup),
+/// each format's units and up applying unless `options` says otherwise (docs/sim-inputs.md).
 /// Then as place_mold(). An open mesh whose boundary is one loop is closed by extruding that loop straight
 /// down to the bed (Mold::notes says so, Mold::closing_faces_begin marks the added faces).
 /// Throws InputError with one line "<file>: <problem>" for: missing/unreadable file, unknown format,
 /// no triangles, NaN/inf coordinates, non-manifold edges (count and first vertex), an open mesh with several
 /// boundary loops, several separate parts, genus > 0, a footprint larger than the working area, a model
-/// taller than max_draw_depth_mm, a bad --units/--fit-mm/--up value.
+/// taller than max_draw_depth_mm, a bad --units/--fit-mm/--up value; for glTF and 3MF also a bad accessor,
+/// a missing texture image, a non-triangle primitive (docs/sim-inputs.md lists the messages).
 [[nodiscard]] Mold load_mold(const std::filesystem::path& path, const MoldLoadOptions& options,
                              const MachineProfile& machine);
 
 /// The texture files of the materials a model's faces use (OBJ: map_Kd of each `usemtl` material, resolved
-/// as load_mold() does; files not found are left out), in order of first use; empty for formats without
-/// materials.
+/// as load_mold() does; glTF: an image file beside the .gltf; files not found and images stored inside the
+/// model file are left out), in order of first use; empty for formats without materials.
 /// Reads the file but does not validate the mesh; throws InputError when it cannot be read.
 [[nodiscard]] std::vector<std::string> model_texture_paths(const std::filesystem::path& path);
 
