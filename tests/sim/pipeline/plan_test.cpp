@@ -19,19 +19,12 @@
 #include "mesh/mold_shapes.hpp"
 #include "support/mold_test_meshes.hpp"
 #include "support/sim_cli.hpp"
+#include "support/small_machine.hpp"
 
 namespace thermoform::sim {
 namespace {
 
 namespace fs = std::filesystem;
-
-const char* small_machine_json = R"({
-  "schema": 1, "name": "test-small",
-  "working_area_x_mm": 40.0, "working_area_y_mm": 40.0, "sheet_x_mm": 50.0, "sheet_y_mm": 50.0,
-  "sheet_start_height_mm": 20.0, "max_draw_depth_mm": 15.0, "max_pressure_pa": 80000.0,
-  "plate_hole_pitch_mm": 10.0, "plate_hole_diameter_mm": 2.0, "vent_opening_mm": 1.0,
-  "vent_channel_mm": 3.0, "vent_channel_depth_mm": 3.0, "vent_flow_cm3_per_s": 100.0
-})";
 
 // A config dir with the small machine and the repository's materials, and a small cone as STL.
 struct Fixture {
@@ -40,9 +33,7 @@ struct Fixture {
   fs::path model;
   Fixture()
   {
-    config = dir.path() / "config";
-    dir.write("config/machines/test-small.json", small_machine_json);
-    fs::copy(fs::path(THERMOFORM_SOURCE_DIR) / "config" / "materials", config / "materials");
+    config = testing::write_small_machine_config(dir);
     MachineProfile machine;
     machine.working_area_x_mm = 40.0;
     machine.working_area_y_mm = 40.0;
