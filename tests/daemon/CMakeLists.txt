@@ -17,7 +17,8 @@ if(hil_tests)
   add_dependencies(test_daemon_hil thermoformd thermoformctl thermoform-mockdev)
 endif()
 if(slow_tests)
+  # SQLite: the storage tests read the killed daemon's store themselves.
   thermoform_add_test(test_daemon_slow LABEL slow TIMEOUT 900 SOURCES ${slow_tests} ${support}
-    LIBS thermoform::daemon_core nlohmann_json::nlohmann_json)
+    LIBS thermoform::daemon_core nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(test_daemon_slow thermoformd thermoformctl thermoform-mockdev)
 endif()

@@ -4,10 +4,13 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -22,14 +25,14 @@ namespace thermoform::daemon_core::testing {
 
 namespace fs = std::filesystem;
 
-/// A child process with stdout and stderr in a file.
+/// A child process with stdout and stderr appended to a file (a restarted daemon's log follows the first).
 class ChildProcess {
  public:
   ChildProcess(const std::vector<std::string>& argv, const fs::path& log)
   {
     pid_ = ::fork();
     if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
       ::dup2(fd, 1);
       ::dup2(fd, 2);
       std::vector<char*> args;
@@ -84,6 +87,17 @@ inline std::string slurp(const fs::path& p)
   return s.str();
 }
 
+/// The rig's job: the example tile on the fast test material with a coarse plan (a few seconds, also under
+/// the sanitizers): the hil and slow tests are about the machine, the store and the notifications, not the
+/// pattern.
+inline nlohmann::json coarse_tile_job(const std::string& source_dir)
+{
+  return nlohmann::json{{"model", source_dir + "/config/examples/tile.obj"},
+                        {"material", "test-fast"},
+                        {"machine", "paper-former"},
+                        {"plan", {{"max_triangle_area_mm2", 20.0}, {"kit", false}, {"dpi", 50.0}}}};
+}
+
 /// mockdev + thermoformd with a fast test material (heat_seconds configurable), in a temp dir.
 class MachineRig {
  public:
@@ -94,6 +108,10 @@ class MachineRig {
   static constexpr double clip_down_max_mm = 2.0;       ///< drivers' ClipGeometry default
   std::unique_ptr<ChildProcess> mockdev;
   std::unique_ptr<ChildProcess> daemon;
+  /// Extra thermoform-mockdev options (faults, --time-scale ...), read by start_mockdev().
+  std::vector<std::string> mockdev_options;
+  /// Extra thermoformd configuration keys (spool_dir ...), merged in by start_daemon().
+  nlohmann::json daemon_options = nlohmann::json::object();
   const std::string bin = THERMOFORM_BINARY_DIR;
   const std::string src = THERMOFORM_SOURCE_DIR;
 
@@ -110,10 +128,7 @@ class MachineRig {
     material["vacuum_hold_seconds"] = vacuum_hold_seconds;
     std::ofstream(dir / "config" / "materials" / "test-fast.json") << material.dump(2);
     fs::copy(src + "/config/machines/paper-former.json", dir / "config" / "machines" / "paper-former.json");
-    std::ofstream(dir / "job.json") << nlohmann::json{
-        {"model", src + "/config/examples/tile.obj"},
-        {"material", "test-fast"},
-        {"machine", "paper-former"}}.dump();
+    std::ofstream(dir / "job.json") << coarse_tile_job(src).dump();
   }
   ~MachineRig()
   {
@@ -133,11 +148,19 @@ class MachineRig {
   /// Starts mockdev on a free port; returns false if it did not come up.
   bool start_mockdev()
   {
-    mockdev = std::make_unique<ChildProcess>(
-        std::vector<std::string>{bin + "/drivers/thermoform-mockdev", "--tcp", "127.0.0.1:0", "--record",
-                                 record.string(), "--operator", "auto", "--clip-speed",
-                                 std::to_string(clip_speed_mm_per_s)},
-        dir / "mockdev.log");
+    std::vector<std::string> argv{bin + "/drivers/thermoform-mockdev",
+                                  "--tcp",
+                                  "127.0.0.1:0",
+                                  "--record",
+                                  record.string(),
+                                  "--operator",
+                                  "auto",
+                                  "--clip-speed",
+                                  std::to_string(clip_speed_mm_per_s),
+                                  "--control",
+                                  mock_control().string()};
+    argv.insert(argv.end(), mockdev_options.begin(), mockdev_options.end());
+    mockdev = std::make_unique<ChildProcess>(argv, dir / "mockdev.log");
     const std::regex listening(R"(listening on .*:(\d+))");
     for (int i = 0; i < 200; ++i) {
       std::smatch m;
@@ -152,6 +175,42 @@ class MachineRig {
   }
 
   [[nodiscard]] fs::path socket() const { return dir / "d.sock"; }
+  [[nodiscard]] fs::path mock_control() const { return dir / "md.sock"; }
+
+  /// A connected Unix stream socket to `path`, or -1.
+  static int connect_unix(const fs::path& path)
+  {
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    const std::string p = path.string();
+    std::memcpy(address.sun_path, p.c_str(), std::min(p.size() + 1, sizeof(address.sun_path) - 1));
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd >= 0 && ::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0) {
+      ::close(fd);
+      return -1;
+    }
+    return fd;
+  }
+
+  /// One command on the mockdev's control socket (docs/drivers.md); its reply line, or "" if unreachable.
+  [[nodiscard]] std::string mock(const std::string& command) const
+  {
+    const int fd = connect_unix(mock_control());
+    std::string reply;
+    if (fd >= 0) {
+      const std::string line = command + "\n";
+      if (::send(fd, line.data(), line.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(line.size())) {
+        char c = 0;
+        while (::recv(fd, &c, 1, 0) == 1 && c != '\n') {
+          reply += c;
+        }
+      }
+    }
+    if (fd >= 0) {
+      ::close(fd);
+    }
+    return reply;
+  }
 
   /// Starts thermoformd against the mockdev (real time: Modbus TCP is not a simulated backend).
   bool start_daemon()
@@ -177,12 +236,16 @@ class MachineRig {
                           {"allowed_roots", {src + "/config", dir.string()}},
                           {"device", device},
                           {"log_level", "info"}};
+    config.update(daemon_options);
     std::ofstream(dir / "thermoformd.json") << config.dump(2);
+    fs::remove(socket());  // a killed daemon's socket file must not count as the new one listening
     daemon = std::make_unique<ChildProcess>(std::vector<std::string>{bin + "/daemon/thermoformd", "--config",
                                                                      (dir / "thermoformd.json").string()},
                                             dir / "thermoformd.log");
     for (int i = 0; i < 300; ++i) {
-      if (fs::exists(socket())) {
+      // The file appears at bind(), connections are accepted after listen().
+      if (const int fd = connect_unix(socket()); fd >= 0) {
+        ::close(fd);
         return true;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
