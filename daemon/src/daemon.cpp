@@ -369,9 +369,9 @@ protocol::JobSpec Daemon::validate_job(const nlohmann::json& job, const std::fil
   return spec;
 }
 
-JobRecord Daemon::submit(const protocol::JobSpec& resolved_spec)
+JobRecord Daemon::submit(const protocol::JobSpec& resolved_spec, const std::string& spool_file)
 {
-  auto record = store_->create(resolved_spec);
+  auto record = store_->create(resolved_spec, spool_file);
   spdlog::info("job {} submitted ({})", record.id, resolved_spec.model);
   server_.notify("job", "job.state", Json{{"id", record.id}, {"state", "submitted"}, {"reason", ""}},
                  record.id);

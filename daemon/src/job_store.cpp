@@ -127,10 +127,14 @@ JobStore::JobStore(const std::filesystem::path& path) : path_(path.string())
       " material_hash TEXT NOT NULL DEFAULT '', plan_dir TEXT NOT NULL DEFAULT '',"
       " plan_result TEXT NOT NULL DEFAULT '{}', progress REAL NOT NULL DEFAULT 0,"
       " created_ms INTEGER NOT NULL, updated_ms INTEGER NOT NULL)");
-  // Stores made before the findings column get it, empty for their jobs.
+  // Stores made before the findings and spool_file columns get them, empty for their jobs.
   if (!has_column("jobs", "findings")) {
     exec("ALTER TABLE jobs ADD COLUMN findings TEXT NOT NULL DEFAULT '[]'");
   }
+  if (!has_column("jobs", "spool_file")) {
+    exec("ALTER TABLE jobs ADD COLUMN spool_file TEXT NOT NULL DEFAULT ''");
+  }
+  exec("CREATE INDEX IF NOT EXISTS jobs_spool_file ON jobs (spool_file) WHERE spool_file != ''");
   exec(
       "CREATE TABLE IF NOT EXISTS job_history (seq INTEGER PRIMARY KEY AUTOINCREMENT,"
       " job_id TEXT NOT NULL REFERENCES jobs(id), state TEXT NOT NULL, reason TEXT NOT NULL,"
@@ -163,7 +167,7 @@ void JobStore::exec(const char* sql)
   }
 }
 
-JobRecord JobStore::create(const protocol::JobSpec& spec)
+JobRecord JobStore::create(const protocol::JobSpec& spec, const std::string& spool_file)
 {
   JobRecord r;
   r.spec = spec;
@@ -178,10 +182,14 @@ JobRecord JobStore::create(const protocol::JobSpec& spec)
       }
     }
     r.id = fmt::format("j{}", next);
-    Statement s(
-        db_, path_,
-        "INSERT INTO jobs (id, spec, state, created_ms, updated_ms) VALUES (?1, ?2, 'submitted', ?3, ?3)");
-    s.bind(1, r.id).bind(2, protocol::to_json(spec).dump()).bind(3, r.created_unix_ms).step();
+    Statement s(db_, path_,
+                "INSERT INTO jobs (id, spec, state, created_ms, updated_ms, spool_file)"
+                " VALUES (?1, ?2, 'submitted', ?3, ?3, ?4)");
+    s.bind(1, r.id)
+        .bind(2, protocol::to_json(spec).dump())
+        .bind(3, r.created_unix_ms)
+        .bind(4, spool_file)
+        .step();
     Statement h(db_, path_,
                 "INSERT INTO job_history (job_id, state, reason, unix_ms) VALUES (?1, 'submitted', '', ?2)");
     h.bind(1, r.id).bind(2, r.created_unix_ms).step();
@@ -236,6 +244,18 @@ std::optional<JobRecord> JobStore::get(const std::string& id) const
 {
   Statement s(db_, path_, fmt::format("SELECT {} FROM jobs WHERE id = ?1", job_columns).c_str());
   s.bind(1, id);
+  if (!s.step()) {
+    return std::nullopt;
+  }
+  return read_job(s);
+}
+
+std::optional<JobRecord> JobStore::find_spooled(const std::string& spool_file) const
+{
+  Statement s(db_, path_,
+              fmt::format("SELECT {} FROM jobs WHERE spool_file = ?1 ORDER BY seq DESC LIMIT 1", job_columns)
+                  .c_str());
+  s.bind(1, spool_file);
   if (!s.step()) {
     return std::nullopt;
   }

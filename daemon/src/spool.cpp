@@ -21,6 +21,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::uintmax_t max_job_file_bytes = 1 << 20;
+constexpr int retry_seconds = 2;
 
 /// A free name in `dir` for `name` (adds .1, .2 ... so nothing already there is overwritten).
 fs::path free_name(const fs::path& dir, const std::string& name)
@@ -48,7 +49,7 @@ void write_atomically(const fs::path& path, const std::string& text)
 }  // namespace
 
 Spool::Spool(asio::io_context& io, fs::path spool_dir, Daemon& daemon)
-    : io_(io), dir_(std::move(spool_dir)), daemon_(daemon)
+    : io_(io), dir_(std::move(spool_dir)), daemon_(daemon), retry_(io)
 {
 }
 
@@ -74,6 +75,12 @@ void Spool::start()
   }
   stream_.emplace(io_, inotify_fd_);
   // Files that arrived while the daemon was down were closed long ago.
+  process_waiting();
+  read_events();
+}
+
+void Spool::process_waiting()
+{
   std::vector<std::string> waiting;
   for (const auto& entry : fs::directory_iterator(dir_ / "incoming")) {
     const auto name = entry.path().filename().string();
@@ -85,11 +92,26 @@ void Spool::start()
   for (const auto& name : waiting) {
     (void)process(name);
   }
-  read_events();
+}
+
+void Spool::schedule_retry()
+{
+  if (retry_pending_ || !stream_) {
+    return;
+  }
+  retry_pending_ = true;
+  retry_.expires_after(std::chrono::seconds(retry_seconds));
+  retry_.async_wait([this](const std::error_code& ec) {
+    retry_pending_ = false;
+    if (!ec && stream_) {
+      process_waiting();
+    }
+  });
 }
 
 void Spool::stop()
 {
+  retry_.cancel();
   if (stream_) {
     std::error_code ignored;
     stream_->close(ignored);  // closes inotify_fd_ too
@@ -151,23 +173,37 @@ SpoolOutcome Spool::process(const std::string& name)
   }
   try {
     if (spec) {
+      // The job is committed under its accepted/ name before the file moves there: a daemon killed in
+      // between finds the file still in incoming/ and its job by that name, and only moves it; the other
+      // order would lose the job with the file already in accepted/.
       outcome.moved_to = free_name(dir_ / "accepted", name);
+      const std::string accepted_name = outcome.moved_to.filename().string();
+      auto earlier = daemon_.store().find_spooled(accepted_name);
+      if (earlier && protocol::to_json(earlier->spec) == protocol::to_json(*spec)) {
+        outcome.job_id = earlier->id;
+        spdlog::info("spool: {} was already accepted as job {} (the daemon stopped before moving it)", name,
+                     earlier->id);
+      } else {
+        outcome.job_id = daemon_.submit(*spec, accepted_name).id;
+        spdlog::info("spool: {} accepted as job {}", name, outcome.job_id);
+      }
       fs::rename(file, outcome.moved_to);
-      const auto record = daemon_.submit(*spec);
       outcome.accepted = true;
-      outcome.job_id = record.id;
-      spdlog::info("spool: {} accepted as job {}", name, record.id);
     } else {
+      // The reason first, then the file: a file in rejected/ always has its NAME.error.json.
       outcome.moved_to = free_name(dir_ / "rejected", name);
-      fs::rename(file, outcome.moved_to);
       write_atomically(outcome.moved_to.string() + ".error.json",
                        nlohmann::json{{"file", name}, {"error", outcome.error}}.dump(2) + "\n");
+      fs::rename(file, outcome.moved_to);
       spdlog::warn("spool: rejected {}", outcome.error);
     }
   } catch (const std::exception& e) {
-    spdlog::error("spool: {}: {}", name, e.what());
+    // The store or the disk refused (a full disk): the file stays in incoming/ and is tried again.
+    spdlog::error("spool: {}: {} (left in incoming/, retried in {} s)", name, e.what(), retry_seconds);
     outcome.accepted = false;
     outcome.error = e.what();
+    outcome.moved_to.clear();
+    schedule_retry();
   }
   return outcome;
 }

@@ -108,3 +108,26 @@ TEST_F(SpoolTest, APathEscapingTheRootsIsRejected)
   EXPECT_NE(error["error"].get<std::string>().find("outside the allowed roots"), std::string::npos)
       << error.dump();
 }
+
+// Regression (kill -9 test, tests/daemon/storage_kill_slow_test.cpp): the spool moved the file to
+// accepted/ before its job was committed, so a daemon killed in between lost the job for good.
+// Now the job is committed first under its accepted/ name; a restart that finds the file still in
+// incoming/ only moves it.
+TEST_F(SpoolTest, AFileWhoseJobWasCommittedBeforeAKillIsMovedNotSubmittedAgain)
+{
+  const std::string text = R"({"model": "../../models/m.stl", "material": "pvc", "machine": "test"})";
+  const auto committed = f.on_loop(
+      [&] { return f.daemon->submit(f.daemon->validate_job(Json::parse(text), incoming), "again.json").id; });
+  write(incoming / ".again.json", text);
+  fs::rename(incoming / ".again.json", incoming / "again.json");
+  ASSERT_TRUE(wait_for(f.config.spool_dir / "accepted" / "again.json"));
+  auto jobs = f.client()->call("job.list")["jobs"];
+  ASSERT_EQ(jobs.size(), 1U) << jobs.dump();
+  EXPECT_EQ(jobs[0]["id"], committed);
+  // A different file under the same name later is a new job.
+  fs::remove(f.config.spool_dir / "accepted" / "again.json");
+  write(incoming / "again.json", R"({"model": "../../models/m.stl", "material": "pvc", "machine": "test",
+                                     "name": "another"})");
+  ASSERT_TRUE(wait_for(f.config.spool_dir / "accepted" / "again.json"));
+  EXPECT_EQ(f.client()->call("job.list")["jobs"].size(), 2U);
+}

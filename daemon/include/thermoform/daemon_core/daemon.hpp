@@ -92,8 +92,9 @@ class Daemon {
   [[nodiscard]] MachineLoop& machine() noexcept { return machine_; }
   [[nodiscard]] JobStore& store() noexcept { return *store_; }
   [[nodiscard]] RpcServer& server() noexcept { return server_; }
-  /// Submits a validated job (spool and job.submit). Returns the new job's record.
-  JobRecord submit(const protocol::JobSpec& resolved_spec);
+  /// Submits a validated job (spool and job.submit). Returns the new job's record once it is committed
+  /// to the store. `spool_file`: see JobStore::create. Throws StoreError when the store cannot take it.
+  JobRecord submit(const protocol::JobSpec& resolved_spec, const std::string& spool_file = "");
   /// Checks and resolves a job object against base_dir and the allowed roots, and that its
   /// material exists. Throws protocol::RpcError(invalid_job).
   [[nodiscard]] protocol::JobSpec validate_job(const nlohmann::json& job,

@@ -84,8 +84,12 @@ class JobStore {
   JobStore(const JobStore&) = delete;
   JobStore& operator=(const JobStore&) = delete;
 
-  /// Stores a new job in state submitted and returns it with its id ("j1", "j2", ...).
-  JobRecord create(const protocol::JobSpec& spec);
+  /// Stores a new job in state submitted and returns it with its id ("j1", "j2", ...). `spool_file`: the
+  /// name the spool gives the job's file in accepted/ ("" from the socket), committed with the job so a
+  /// file the daemon died holding is taken once (find_spooled).
+  JobRecord create(const protocol::JobSpec& spec, const std::string& spool_file = "");
+  /// The job created from the spool file `spool_file` (its name in accepted/), if any; the newest.
+  [[nodiscard]] std::optional<JobRecord> find_spooled(const std::string& spool_file) const;
   /// Moves a job to `state` and appends the change to its history.
   void set_state(const std::string& id, JobState state, const std::string& reason = "");
   /// Records the planning result and its formability findings (a JSON array).

@@ -4,6 +4,7 @@
 #include <array>
 #include <asio/io_context.hpp>
 #include <asio/posix/stream_descriptor.hpp>
+#include <asio/steady_timer.hpp>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -25,6 +26,9 @@ struct SpoolOutcome {
 /// validated (job schema, paths resolved against incoming/ and kept inside the allowed roots,
 /// material exists) and moved atomically to accepted/ (and submitted) or to rejected/ with
 /// NAME.error.json beside it. Names starting with '.' are ignored (write to .NAME, then rename).
+/// A file is taken exactly once across a kill -9: its job is committed to the store under its accepted/
+/// name before the file moves. When the store or the disk refuses (a full disk) the file stays in
+/// incoming/ and the folder is scanned again a little later.
 class Spool {
  public:
   Spool(asio::io_context& io, std::filesystem::path spool_dir, Daemon& daemon);
@@ -38,6 +42,9 @@ class Spool {
 
  private:
   void read_events();
+  /// Processes the files in incoming/, oldest name first (on start and on a retry).
+  void process_waiting();
+  void schedule_retry();
 
   asio::io_context& io_;
   std::filesystem::path dir_;
@@ -45,6 +52,8 @@ class Spool {
   int inotify_fd_ = -1;
   std::optional<asio::posix::stream_descriptor> stream_;
   std::array<char, 16384> buffer_{};
+  asio::steady_timer retry_;
+  bool retry_pending_ = false;
 };
 
 }  // namespace thermoform::daemon_core
