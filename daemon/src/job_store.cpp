@@ -167,6 +167,15 @@ void JobStore::exec(const char* sql)
   }
 }
 
+void JobStore::rollback() noexcept
+{
+  // SQLite has already rolled back after some errors (SQLITE_FULL, SQLITE_IOERR): a second ROLLBACK
+  // would fail and its "no transaction is active" would hide the error that matters.
+  if (sqlite3_get_autocommit(db_) == 0) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  }
+}
+
 JobRecord JobStore::create(const protocol::JobSpec& spec, const std::string& spool_file)
 {
   JobRecord r;
@@ -195,7 +204,7 @@ JobRecord JobStore::create(const protocol::JobSpec& spec, const std::string& spo
     h.bind(1, r.id).bind(2, r.created_unix_ms).step();
     exec("COMMIT");
   } catch (...) {
-    exec("ROLLBACK");
+    rollback();
     throw;
   }
   return r;
@@ -213,7 +222,7 @@ void JobStore::set_state(const std::string& id, JobState state, const std::strin
     h.bind(1, id).bind(2, std::string(base::name_of(state))).bind(3, reason).bind(4, now).step();
     exec("COMMIT");
   } catch (...) {
-    exec("ROLLBACK");
+    rollback();
     throw;
   }
 }

@@ -230,6 +230,22 @@ void write_formability_json(PlanReport& report)
   }
 }
 
+/// Below this much free space on the output's filesystem a failed write is reported as the full disk it
+/// most likely is: cairo and the mesh writers say only "write error".
+constexpr std::uintmax_t low_disk_bytes = std::uintmax_t{1} << 20;
+
+/// `what`, followed by the disk's state when it is (nearly) full. Call before the temporary files go.
+std::string with_disk_state(const fs::path& dir, const std::string& what)
+{
+  std::error_code ec;
+  const auto space = fs::space(dir, ec);
+  if (ec || space.available >= low_disk_bytes) {
+    return what;
+  }
+  return fmt::format("{} (No space left on device: {} bytes free on the filesystem of {})", what,
+                     space.available, dir.string());
+}
+
 /// DIR/summary.json, formability.json, sheet_formed.ply and the stages' files, written into a fresh
 /// DIR/.tmp-* directory and renamed into place so DIR never holds half a result. Throws InputError when DIR
 /// cannot be created or written.
@@ -241,6 +257,13 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir)) {
     throw InputError(dir.string() + ": cannot create the output directory (" + ec.message() + ")");
+  }
+  // A run killed while writing (kill -9, power cut) left its temporary directory behind.
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir, ec)) {
+    if (entry.path().filename().string().starts_with(".tmp-")) {
+      std::error_code ignored;
+      fs::remove_all(entry.path(), ignored);
+    }
   }
   std::random_device random;
   const fs::path tmp = dir / fmt::format(".tmp-{:08x}", random());
@@ -292,6 +315,13 @@ void write_plan_outputs(PlanReport& report, PlanPipeline& pipeline, const Simula
   } catch (const fs::filesystem_error& e) {
     fs::remove_all(tmp, ec);
     throw InputError(dir.string() + ": " + e.code().message());
+  } catch (const std::runtime_error& e) {
+    const std::string why = with_disk_state(dir, e.what());
+    fs::remove_all(tmp, ec);
+    if (why != e.what()) {
+      throw InputError(why);
+    }
+    throw;
   } catch (...) {
     fs::remove_all(tmp, ec);
     throw;

@@ -113,6 +113,8 @@ class JobStore {
 
  private:
   void exec(const char* sql);
+  /// Ends a failed transaction, keeping the error that failed it.
+  void rollback() noexcept;
   [[nodiscard]] bool has_column(const char* table, const char* column) const;
   sqlite3* db_ = nullptr;
   std::string path_;
