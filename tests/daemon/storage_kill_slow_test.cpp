@@ -3,7 +3,7 @@
 // store on disk is checked with SQLite itself, then the daemon restarts and must have lost nothing it
 // accepted, taken no spool file twice, interrupted the forming job and left the heater off.
 //
-// THERMOFORM_KILL_CYCLES (default 24, about 90 s) and THERMOFORM_KILL_SEED (default: random, printed);
+// THERMOFORM_KILL_CYCLES (default 40, about 90 s) and THERMOFORM_KILL_SEED (default: random, printed);
 // `tools/soak --kills 100` runs the hundred in a row.
 #include <atomic>
 #include <map>
@@ -152,7 +152,7 @@ TEST(StorageKill, KillNineDuringSubmissionPlanningAndFormingLosesNothing)
   if (!rig.binaries_exist()) {
     GTEST_SKIP() << "thermoform-mockdev, thermoformd or thermoformctl not built";
   }
-  const unsigned cycles = env_or("THERMOFORM_KILL_CYCLES", 24);
+  const unsigned cycles = env_or("THERMOFORM_KILL_CYCLES", 40);
   const unsigned seed = env_or("THERMOFORM_KILL_SEED", std::random_device{}());
   std::cout << "kill -9 cycles " << cycles << ", seed " << seed << " (THERMOFORM_KILL_SEED=" << seed
             << " repeats the run)\n";
