@@ -20,7 +20,7 @@ std::string plan_and_heat(MachineRig& rig)
   auto [code, id] = rig.ctl("submit " + (rig.dir / "job.json").string());
   EXPECT_EQ(code, 0) << id;
   id.erase(id.find_last_not_of('\n') + 1);
-  auto [wcode, wout] = rig.ctl("watch " + id + " --until planned");
+  auto [wcode, wout] = rig.watch_until(id, "planned");
   EXPECT_EQ(wcode, 0) << wout;
   auto [fcode, fout] = rig.ctl("form " + id);
   EXPECT_EQ(fcode, 0) << fout;

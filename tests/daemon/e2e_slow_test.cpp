@@ -17,7 +17,7 @@ TEST(EndToEndSlow, TheFullThreeHundredSecondRecipeInRealTime)
   auto [code, id] = rig.ctl("submit " + (rig.dir / "job.json").string());
   ASSERT_EQ(code, 0) << id;
   id.erase(id.find_last_not_of('\n') + 1);
-  ASSERT_EQ(rig.ctl("watch " + id + " --until planned").first, 0);
+  ASSERT_EQ(rig.watch_until(id, "planned").first, 0);
   ASSERT_EQ(rig.ctl("form " + id).first, 0);
   ASSERT_EQ(rig.ctl("confirm " + id + " sheet_loaded").first, 0);
   ASSERT_TRUE(rig.wait_step("await_removal", 400s)) << slurp(rig.dir / "thermoformd.log");

@@ -140,6 +140,7 @@ TEST(Soak, JobsBackToBackUnderInjectedFaults)
   std::vector<std::string> ids;
   std::vector<std::pair<long, int>> samples;  // (RSS kB, fds) after each job
   int resets_refused_unsafe = 0;
+  std::size_t injections = 0;
   const auto started = std::chrono::steady_clock::now();
   std::string next = submit();
   for (int i = 0; i < jobs; ++i) {
@@ -194,8 +195,9 @@ TEST(Soak, JobsBackToBackUnderInjectedFaults)
     } catch (const RpcError& e) {
       std::cout << "  " << id << " did not start: " << e.what() << "\n";
     }
-    if (started_forming && std::bernoulli_distribution(0.7)(random)) {
-      const auto& fault = faults[std::uniform_int_distribution<std::size_t>(0, faults.size() - 1)(random)];
+    // Three jobs in four get a fault, the kinds in turn (each comes up), at a random moment.
+    if (started_forming && i % 4 != 3) {
+      const auto& fault = faults[injections++ % faults.size()];
       std::this_thread::sleep_for(std::chrono::duration<double>(
           std::uniform_real_distribution<double>(0.0, heat_seconds + 2.0)(random)));
       for (const auto& c : fault.apply) {
@@ -203,8 +205,12 @@ TEST(Soak, JobsBackToBackUnderInjectedFaults)
       }
       ++injected[fault.name];
       if (std::string(fault.name) == "e-stop") {
-        // Pressed: the latch must stay (an e-stop at any step faults the machine).
-        std::this_thread::sleep_for(100ms);
+        // Pressed: the machine latches, and the latch stays while it is pressed.
+        const auto latched_by = std::chrono::steady_clock::now() + 1s;
+        while (status()["faulted"] == false && std::chrono::steady_clock::now() < latched_by) {
+          std::this_thread::sleep_for(10ms);
+        }
+        EXPECT_EQ(status()["faulted"], true) << "e-stop pressed, machine not latched";
         try {
           client.call("machine.reset");
           ADD_FAILURE() << "machine.reset cleared the latch with the e-stop pressed";
@@ -327,5 +333,8 @@ TEST(Soak, JobsBackToBackUnderInjectedFaults)
   }
   EXPECT_LE(max_rss, warm.first + warm.first / 4 + 8192)
       << "RSS grows: " << warm.first << " -> " << max_rss << " kB";
+  if (injections >= faults.size()) {
+    EXPECT_GT(resets_refused_unsafe, 0) << "the e-stop came up: a reset while pressed must be refused";
+  }
   EXPECT_LE(max_fds, warm.second + 2) << "descriptors grow: " << warm.second << " -> " << max_fds;
 }

@@ -44,8 +44,7 @@ TEST(EstopBench, ClickOnThePageToHeaterOffAtTheDevice)
   }
   ASSERT_TRUE(rig.start_mockdev()) << slurp(rig.dir / "mockdev.log");
   ASSERT_TRUE(rig.start_daemon()) << slurp(rig.dir / "thermoformd.log");
-  // A coarse plan per run: each e-stop fails its job, and forming needs a planned one.
-  write_coarse_tile_job(rig.dir / "job.json");
+  // A (coarse) plan per run: each e-stop fails its job, and forming needs a planned one.
   std::vector<std::string> ids;
   for (int i = 0; i < runs; ++i) {
     auto [code, id] = rig.ctl("submit " + (rig.dir / "job.json").string());
@@ -59,7 +58,7 @@ TEST(EstopBench, ClickOnThePageToHeaterOffAtTheDevice)
 
   std::vector<double> latencies;
   for (const auto& id : ids) {
-    ASSERT_EQ(rig.ctl("watch " + id + " --until planned").first, 0);
+    ASSERT_EQ(rig.watch_until(id, "planned").first, 0);
     ASSERT_EQ(rig.ctl("form " + id).first, 0);
     ASSERT_EQ(rig.ctl("confirm " + id + " sheet_loaded").first, 0);
     // Heating at the device: the coil is on in the device's own read-back.

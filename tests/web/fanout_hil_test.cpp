@@ -24,12 +24,11 @@ TEST(Fanout, SixtyFourBrowsersReceiveEveryNotificationWhileAJobForms)
   }
   ASSERT_TRUE(rig.start_mockdev()) << slurp(rig.dir / "mockdev.log");
   ASSERT_TRUE(rig.start_daemon()) << slurp(rig.dir / "thermoformd.log");
-  // A coarse plan: this test is about the notifications, not the pattern.
-  write_coarse_tile_job(rig.dir / "job.json");
+  // The rig's job.json has a coarse plan: this test is about the notifications, not the pattern.
   auto [code, id] = rig.ctl("submit " + (rig.dir / "job.json").string());
   ASSERT_EQ(code, 0) << id;
   id.erase(id.find_last_not_of('\n') + 1);
-  ASSERT_EQ(rig.ctl("watch " + id + " --until planned").first, 0);
+  ASSERT_EQ(rig.watch_until(id, "planned").first, 0);
 
   WebProcess web(rig.dir, rig.socket(), rig.dir / "uploads");
   constexpr int clients = 64;

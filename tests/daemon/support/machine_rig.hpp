@@ -258,6 +258,15 @@ class MachineRig {
   {
     return run_command(bin + "/daemon/thermoformctl --socket " + socket().string() + " " + args);
   }
+  /// `thermoformctl watch ID --until STATE`, bounded: exit code 124 (coreutils timeout) if the job has not
+  /// got there in `timeout` (a plan that never ends fails the test instead of hanging it).
+  std::pair<int, std::string> watch_until(const std::string& id, const std::string& state,
+                                          std::chrono::seconds timeout = std::chrono::seconds(180)) const
+  {
+    return run_command("timeout " + std::to_string(timeout.count()) + " " + bin +
+                       "/daemon/thermoformctl --socket " + socket().string() + " watch " + id + " --until " +
+                       state);
+  }
   nlohmann::json ctl_json(const std::string& args) const
   {
     auto [code, out] = ctl("--json " + args);

@@ -43,17 +43,6 @@ using tcp = net::ip::tcp;
 using local = net::local::stream_protocol;
 using Json = nlohmann::json;
 
-/// A job file for the example tile with a coarse plan (the hil and bench tests are about the page and the
-/// notifications, not the pattern) on the fast test material.
-inline void write_coarse_tile_job(const fs::path& file)
-{
-  std::ofstream(file) << Json{{"model", std::string(THERMOFORM_SOURCE_DIR) + "/config/examples/tile.obj"},
-                              {"material", "test-fast"},
-                              {"machine", "paper-former"},
-                              {"plan", {{"max_triangle_area_mm2", 20.0}, {"kit", false}, {"dpi", 50.0}}}}
-                             .dump();
-}
-
 /// Answers every request with {method, params}; job.get from `jobs`; "test.flood" {count, bytes} sends that
 /// many notifications to every connection. Runs on its own thread.
 class FakeDaemon {
