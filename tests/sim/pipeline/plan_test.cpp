@@ -71,6 +71,9 @@ Process run_cli(const std::string& arguments)
 TEST(Plan, WritesSummaryAndFormedSheet)
 {
   const Fixture f;
+  // A run killed while writing (kill -9 of the daemon) left its temporary directory: this run removes it.
+  fs::create_directories(f.dir.path() / "out" / ".tmp-0badc0de");
+  std::ofstream(f.dir.path() / "out" / ".tmp-0badc0de" / "pattern.png") << "half";
   const PlanReport report = run_plan(f.request("out"));
   ASSERT_TRUE(fs::exists(f.dir.path() / "out" / "summary.json"));
   ASSERT_TRUE(fs::exists(f.dir.path() / "out" / "sheet_formed.ply"));
