@@ -106,10 +106,13 @@ Result<InputSnapshot> BoundMachine::scan()
     snap.pulse_limit_reached = host_pulse_limit_reached_;
   }
   last_ = snap;
-  // A relay that is on although commanded off is the one failure the host must never miss.
+  // A relay that is on although commanded off is the one failure the host must never miss. The off
+  // may also have been lost (written as the connection dropped): write it again, every scan, so only a
+  // relay that is really stuck keeps reading on.
   for (auto [signal, commanded, readback] : {std::tuple{Signal::heater, heater_commanded_, snap.heater_on},
                                              std::tuple{Signal::pump, pump_commanded_, snap.pump_on}}) {
     if (readback && !commanded) {
+      (void)device_of(signal).write(*config_.binding(signal), false);
       return Error::make(device_of(signal).describe(), address_label(*config_.binding(signal)),
                          ErrorCode::output_mismatch, "commanded off but reads back on (stuck relay?)");
     }

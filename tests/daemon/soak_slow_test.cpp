@@ -141,6 +141,7 @@ TEST(Soak, JobsBackToBackUnderInjectedFaults)
   std::vector<std::pair<long, int>> samples;  // (RSS kB, fds) after each job
   int resets_refused_unsafe = 0;
   std::size_t injections = 0;
+  int not_started_in_a_row = 0;
   const auto started = std::chrono::steady_clock::now();
   std::string next = submit();
   for (int i = 0; i < jobs; ++i) {
@@ -187,14 +188,26 @@ TEST(Soak, JobsBackToBackUnderInjectedFaults)
       }
       std::this_thread::sleep_for(20ms);
     }
+    // A refusal naming a latch the operator clears (the device's pulse-limit cut) gets a reset and a retry.
     bool started_forming = false;
-    try {
-      client.call("job.form", json{{"id", id}, {"acknowledge_warnings", true}});
-      client.call("operator.confirm", json{{"id", id}, {"step", "sheet_loaded"}});
-      started_forming = true;
-    } catch (const RpcError& e) {
-      std::cout << "  " << id << " did not start: " << e.what() << "\n";
+    for (int attempt = 0; attempt < 3 && !started_forming; ++attempt) {
+      try {
+        if (state_of(id) == "planned") {
+          client.call("job.form", json{{"id", id}, {"acknowledge_warnings", true}});
+        }
+        client.call("operator.confirm", json{{"id", id}, {"step", "sheet_loaded"}});
+        started_forming = true;
+      } catch (const RpcError& e) {
+        std::cout << "  " << id << " did not start (attempt " << attempt + 1 << "): " << e.what() << "\n";
+        try {
+          client.call("machine.reset");
+        } catch (const RpcError&) {
+        }
+        std::this_thread::sleep_for(200ms);
+      }
     }
+    not_started_in_a_row = started_forming ? 0 : not_started_in_a_row + 1;
+    EXPECT_LT(not_started_in_a_row, 2) << "the machine did not recover from a fault for the next job";
     // Three jobs in four get a fault, the kinds in turn (each comes up), at a random moment.
     if (started_forming && i % 4 != 3) {
       const auto& fault = faults[injections++ % faults.size()];

@@ -199,5 +199,29 @@ TEST(MockMachine, ScanLoopAndTestThreadMayRunConcurrently)
   EXPECT_GT(scans, 0);
 }
 
+// Regression (tests/daemon/soak_slow_test.cpp): a connection drop swallowed the pump's off write, the
+// device kept the pump running, and every scan after reported a stuck relay, so the daemon's latch
+// could never be cleared. The off is now written again by the scan that sees the mismatch.
+TEST(MockMachine, AnOffWriteLostInAConnectionDropIsWrittenAgain)
+{
+  base::VirtualClock clock;
+  auto m = open_default_mock_machine(clock);
+  ASSERT_TRUE(m->scan().ok());
+  ASSERT_TRUE(m->set_pump(true).ok());
+  m->drop_link();
+  EXPECT_FALSE(m->set_pump(false).ok());
+  ASSERT_TRUE(m->former().state().pump_commanded) << "the off never reached the device";
+  m->restore_link();
+  clock.advance(200ms);
+  auto mismatch = m->scan();
+  ASSERT_FALSE(mismatch.ok());
+  EXPECT_EQ(mismatch.error().code, ErrorCode::output_mismatch);
+  EXPECT_FALSE(m->former().state().pump_commanded) << "the scan wrote the off again";
+  clock.advance(10ms);
+  auto next = m->scan();
+  ASSERT_TRUE(next.ok()) << next.error().message;
+  EXPECT_FALSE(next->pump_on);
+}
+
 }  // namespace
 }  // namespace thermoform::drivers
