@@ -35,12 +35,14 @@ FormingController::FormingController(MachinePort& port, const base::Clock& clock
 
 void FormingController::drive_safe() noexcept
 {
+  // The audit log records when the outputs were commanded off: on a bus that no longer answers,
+  // all_off() returns only after its timeouts (the device's watchdog and pulse limit act meanwhile).
+  const auto now = clock_.now();
   port_.all_off();
   heater_cmd_ = false;
   pump_cmd_ = false;
   supervisor_.forbid_heating();
   if (events_.output_changed) {
-    const auto now = clock_.now();
     events_.output_changed("heater", false, now);
     events_.output_changed("pump", false, now);
   }
@@ -48,10 +50,12 @@ void FormingController::drive_safe() noexcept
 
 void FormingController::set_heater(bool on)
 {
+  const auto commanded_at = clock_.now();
   try {
     port_.set_heater(on);
   } catch (const std::exception& e) {
-    fault(fmt::format("device error switching the heater {}: {}", on ? "on" : "off", e.what()));
+    fault(fmt::format("device error switching the heater {}: {}", on ? "on" : "off", e.what()),
+          on ? std::nullopt : std::optional(commanded_at));
     return;
   }
   if (heater_cmd_ != on) {
@@ -64,10 +68,12 @@ void FormingController::set_heater(bool on)
 
 void FormingController::set_pump(bool on)
 {
+  const auto commanded_at = clock_.now();
   try {
     port_.set_pump(on);
   } catch (const std::exception& e) {
-    fault(fmt::format("device error switching the pump {}: {}", on ? "on" : "off", e.what()));
+    fault(fmt::format("device error switching the pump {}: {}", on ? "on" : "off", e.what()),
+          on ? std::nullopt : std::optional(commanded_at));
     return;
   }
   if (pump_cmd_ != on) {
@@ -103,15 +109,15 @@ void FormingController::finish(FormingEnd end, const std::string& reason)
   }
 }
 
-void FormingController::fault(const std::string& reason)
+void FormingController::fault(const std::string& reason, std::optional<base::TimePoint> off_commanded_at)
 {
   const bool heater_was = heater_cmd_;
   const bool pump_was = pump_cmd_;
+  const auto now = off_commanded_at.value_or(clock_.now());  // before all_off's timeouts, as in drive_safe
   port_.all_off();
   heater_cmd_ = false;
   pump_cmd_ = false;
   supervisor_.forbid_heating();
-  const auto now = clock_.now();
   if (events_.output_changed) {
     if (heater_was) {
       events_.output_changed("heater", false, now);

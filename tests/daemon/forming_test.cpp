@@ -406,3 +406,19 @@ TEST_F(Forming, SupervisorCutsAHeaterTheSequencerForgot)
   EXPECT_TRUE(controller.faulted());
   EXPECT_FALSE(machine.heater);
 }
+
+// Regression (tests/daemon/soak_slow_test.cpp, 200 jobs): with the bus not answering at the end of
+// heating, the audit log put the heater's off after the failed write and all_off()'s timeouts, 1.3 s
+// past the deadline, although the daemon had commanded it off on time (and the device's pulse limit
+// had cut it). The off is recorded at the instant it was commanded.
+TEST_F(Forming, AnOffWriteThatTimesOutIsRecordedWhenItWasCommanded)
+{
+  to_heating();
+  run_for(299s);
+  machine.bus_clock = &clock;
+  machine.write_timeout = 200ms;
+  machine.fail_outputs = true;
+  run_for(2s);
+  EXPECT_TRUE(controller.faulted());
+  EXPECT_NEAR(heater_on_seconds(), 300.0, 0.011) << "the failed off, not the end of its timeouts";
+}

@@ -216,13 +216,25 @@ TEST(StorageKill, KillNineDuringSubmissionPlanningAndFormingLosesNothing)
           }
           std::this_thread::sleep_for(20ms);
         }
-        try {
-          client.call("machine.reset");
-        } catch (const thermoform::protocol::RpcError&) {
-          // not faulted, or not yet safe: form says so below
+        // A restart after a kill while heating finds the device's watchdog cut latched: the preflight
+        // names it and machine.reset clears it, then the operator confirms again.
+        for (int attempt = 0;; ++attempt) {
+          try {
+            if (client.call("job.get", json{{"id", id}})["state"] == "planned") {
+              client.call("job.form", json{{"id", id}, {"acknowledge_warnings", true}});
+            }
+            client.call("operator.confirm", json{{"id", id}, {"step", "sheet_loaded"}});
+            break;
+          } catch (const thermoform::protocol::RpcError& e) {
+            ASSERT_LT(attempt, 5) << "forming does not start: " << e.what();
+            try {
+              client.call("machine.reset");
+            } catch (const thermoform::protocol::RpcError&) {
+              // not yet safe: the next attempt says so
+            }
+            std::this_thread::sleep_for(100ms);
+          }
         }
-        client.call("job.form", json{{"id", id}, {"acknowledge_warnings", true}});
-        client.call("operator.confirm", json{{"id", id}, {"step", "sheet_loaded"}});
         submitters.start();
         kill_after_s = std::uniform_real_distribution<double>(0.0, 4.5)(random);
       }

@@ -8,6 +8,7 @@
 #include <thread>
 #include <vector>
 
+#include "thermoform/base/clock.hpp"
 #include "thermoform/daemon_core/machine_port.hpp"
 
 namespace thermoform::daemon_core::testing {
@@ -24,6 +25,9 @@ class FakeMachine final : public MachinePort {
   bool fail_outputs = false;
   std::chrono::milliseconds pulse_limit{0};
   int all_off_calls = 0;
+  /// A bus that no longer answers: each failing write (and all_off's two) takes this long on `bus_clock`.
+  base::VirtualClock* bus_clock = nullptr;
+  std::chrono::milliseconds write_timeout{0};
   /// Real time a scan holds the "bus" (a slow RTU line): `transactions` slices, and between two of them
   /// the scan gives up when the interrupt flag is set, as the Modbus driver does.
   std::chrono::milliseconds scan_delay{0};
@@ -50,9 +54,16 @@ class FakeMachine final : public MachinePort {
   void set_heater(bool on) override
   {
     if (fail_outputs || !inputs.connected) {
+      time_out();
       throw std::runtime_error("no answer");
     }
     heater = on;
+  }
+  void time_out()
+  {
+    if (bus_clock != nullptr) {
+      bus_clock->advance(write_timeout);
+    }
   }
   void set_pump(bool on) override
   {
@@ -65,6 +76,10 @@ class FakeMachine final : public MachinePort {
   void all_off() noexcept override
   {
     ++all_off_calls;
+    if (fail_outputs) {
+      time_out();
+      time_out();
+    }
     heater = false;
     pump = false;
   }

@@ -106,8 +106,9 @@ class FormingController {
   /// Cancels the running job (outputs safe, job cancelled, no latch). Error text if it is not running.
   [[nodiscard]] std::optional<std::string> cancel(const std::string& job_id);
 
-  /// Any fault: outputs safe, latch set with reason, the running job failed.
-  void fault(const std::string& reason);
+  /// Any fault: outputs safe, latch set with reason, the running job failed. `off_commanded_at`: when the
+  /// off was first commanded, if earlier (a write that failed); the audit log records that instant.
+  void fault(const std::string& reason, std::optional<base::TimePoint> off_commanded_at = std::nullopt);
 
   /// Clears the latch if the inputs are safe now; else returns why not.
   [[nodiscard]] std::optional<std::string> reset();
