@@ -12,7 +12,6 @@
 #include "output/output_file.hpp"
 
 namespace thermoform::sim {
-namespace {
 
 std::vector<unsigned char> encode_png(const RgbImage& image)
 {
@@ -45,6 +44,8 @@ std::vector<unsigned char> encode_png(const RgbImage& image)
   }
   return png;
 }
+
+namespace {
 
 /// Appends `bytes` to the one buffer (4-byte aligned) as a new buffer view; returns its index.
 int add_view(tinygltf::Model& model, const void* bytes, std::size_t size, int target)

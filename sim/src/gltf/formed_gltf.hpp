@@ -4,6 +4,7 @@
 // written as (x, z, -y) / 1000.
 
 #include <string>
+#include <vector>
 
 #include "thermoform/sim/geometry.hpp"
 
@@ -19,6 +20,9 @@ namespace thermoform::sim {
 void write_formed_glb(const std::string& path, const FormedSheet& formed, const RgbImage& sheet_image,
                       const Eigen::Vector2d& rest_low_mm, const Eigen::Vector2d& rest_high_mm,
                       const Mold& mold);
+
+/// `image` as PNG bytes in memory (cairo). Throws std::runtime_error when cairo cannot encode it.
+[[nodiscard]] std::vector<unsigned char> encode_png(const RgbImage& image);
 
 /// The UV of a rest point over the image spanning [`rest_low_mm`, `rest_high_mm`]: u to the right,
 /// v down from the top edge (glTF's and OpenGL-upload convention of row 0 first).

@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include "mesh/mold_shapes.hpp"
 #include "pattern/texture.hpp"
 #include "support/gltf_models.hpp"
 #include "support/small_machine.hpp"
@@ -43,13 +42,8 @@ TEST(PlanFormats, GlbAndObjOfTheSameModelGiveTheSamePattern)
 {
   const test_meshes::TempDir dir;
   const fs::path config = testing::write_small_machine_config(dir);
-  MachineProfile machine;
-  machine.working_area_x_mm = 40.0;
-  machine.working_area_y_mm = 40.0;
-  const Mold cone = make_truncated_cone(8.0, 4.0, 7.0, 48, machine);
-  const fs::path glb = dir.path() / "cone.glb";
-  testing::write_gltf(testing::textured_gltf(testing::machine_mm_to_gltf(cone.vertices_mm), cone.faces), glb,
-                      true);
+  const Mold cone = testing::small_machine_cone();
+  const fs::path glb = testing::write_textured_glb(cone, dir.path() / "cone.glb");
   const fs::path obj = testing::write_textured_obj(dir.path(), "cone", cone.vertices_mm, cone.faces);
   const testing::SmallPlan from_glb = testing::plan_on_small_machine(config, glb, dir.path() / "glb");
   const testing::SmallPlan from_obj = testing::plan_on_small_machine(config, obj, dir.path() / "obj");

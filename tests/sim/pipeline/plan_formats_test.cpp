@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include "mesh/mold_shapes.hpp"
 #include "pattern/texture.hpp"
 #include "support/gltf_models.hpp"
 #include "support/small_machine.hpp"
@@ -18,13 +17,8 @@ TEST(PlanFormats, TexturedGlbGivesARedPatternWhereTheTopIs)
 {
   const test_meshes::TempDir dir;
   const fs::path config = testing::write_small_machine_config(dir);
-  MachineProfile machine;
-  machine.working_area_x_mm = 40.0;
-  machine.working_area_y_mm = 40.0;
-  const Mold cone = make_truncated_cone(8.0, 4.0, 7.0, 48, machine);
-  const fs::path glb = dir.path() / "cone.glb";
-  testing::write_gltf(testing::textured_gltf(testing::machine_mm_to_gltf(cone.vertices_mm), cone.faces), glb,
-                      true);
+  const Mold cone = testing::small_machine_cone();
+  const fs::path glb = testing::write_textured_glb(cone, dir.path() / "cone.glb");
   const testing::SmallPlan plan = testing::plan_on_small_machine(config, glb, dir.path() / "out");
   ASSERT_EQ(plan.exit_code, 0) << plan.output;
   EXPECT_EQ(plan.summary["inputs"]["units"], "m") << "glTF's own unit, no --units given";

@@ -1,36 +1,17 @@
 #include "support/gltf_models.hpp"
 
-#include <cairo.h>
-
 #include <Eigen/Geometry>
-#include <cstring>
 #include <fstream>
 #include <stdexcept>
+
+#include "gltf/formed_gltf.hpp"
+#include "mesh/mold_shapes.hpp"
 
 namespace thermoform::sim::testing {
 
 std::vector<unsigned char> red_over_blue_png()
 {
-  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 2);
-  cairo_surface_flush(surface);
-  unsigned char* data = cairo_image_surface_get_data(surface);
-  const int stride = cairo_image_surface_get_stride(surface);
-  const std::uint32_t red = 0xFF0000u;
-  const std::uint32_t blue = 0x0000FFu;
-  std::memcpy(data, &red, 4);
-  std::memcpy(data + stride, &blue, 4);
-  cairo_surface_mark_dirty(surface);
-  std::vector<unsigned char> png;
-  cairo_surface_write_to_png_stream(
-      surface,
-      [](void* closure, const unsigned char* bytes, unsigned int length) {
-        auto* out = static_cast<std::vector<unsigned char>*>(closure);
-        out->insert(out->end(), bytes, bytes + length);
-        return CAIRO_STATUS_SUCCESS;
-      },
-      &png);
-  cairo_surface_destroy(surface);
-  return png;
+  return encode_png(RgbImage{1, 2, {255, 0, 0, 0, 0, 255}});
 }
 
 namespace {
@@ -185,6 +166,20 @@ void write_gltf(const tinygltf::Model& model, const std::filesystem::path& path,
   if (!writer.WriteGltfSceneToFile(&copy, path.string(), false, true, true, binary)) {
     throw std::runtime_error("cannot write " + path.string());
   }
+}
+
+Mold small_machine_cone()
+{
+  MachineProfile machine;
+  machine.working_area_x_mm = 40.0;
+  machine.working_area_y_mm = 40.0;
+  return make_truncated_cone(8.0, 4.0, 7.0, 48, machine);
+}
+
+std::filesystem::path write_textured_glb(const Mold& mold, const std::filesystem::path& path)
+{
+  write_gltf(textured_gltf(machine_mm_to_gltf(mold.vertices_mm), mold.faces), path, true);
+  return path;
 }
 
 }  // namespace thermoform::sim::testing

@@ -33,6 +33,13 @@ void gltf_box(double sx, double sy, double sz, Positions3& vertices_m, Triangles
 /// A mold (machine mm, z up) as glTF coordinates: (x, z, -y) / 1000, the formed.glb writer's frame.
 Positions3 machine_mm_to_gltf(const Positions3& vertices_mm);
 
+/// The cone the plan-format tests form on the small machine (40 x 40 mm working area; support/
+/// small_machine.hpp): 8 mm base radius, 4 mm top radius, 7 mm tall.
+Mold small_machine_cone();
+
+/// `mold` (machine mm, z up) as a textured .glb at `path` (glTF's metres, +Y up); returns `path`.
+std::filesystem::path write_textured_glb(const Mold& mold, const std::filesystem::path& path);
+
 /// The same colouring as OBJ: `vertices_mm` (z up) as DIR/NAME.obj with NAME.mtl and the PNG beside it
 /// (OBJ's v-up UVs); returns the .obj's path.
 std::filesystem::path write_textured_obj(const std::filesystem::path& dir, const std::string& name,
