@@ -345,15 +345,18 @@ TEST(Bridge, TheSweepRemovesUploadsWhoseTimeIsUpAndKeepsTheOthers)
 TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
 {
   WebRig rig(test_name());
-  rig.options.max_client_queue_bytes = 512 * 1024;
+  // The default queue bound (4 MiB): the reading browser may lag the flood by about 100 ms (a loaded
+  // or sanitized run) without being taken for a stuck one; a 512 KiB bound dropped it under TSan.
+  rig.options.max_client_queue_bytes = std::size_t{4} << 20;
   rig.start();
   WsClient stuck(rig.server->port(), rig.origin(), {}, 4096);
   WsClient reader(rig.server->port(), rig.origin());
   ASSERT_TRUE(stuck.next() && reader.next());
   ASSERT_TRUE(eventually([&] { return rig.daemon->accepted.load() == 2; }));
-  // 10 MB of notifications over 250 ms: more than the stuck browser's socket buffers and its queue.
-  constexpr int count = 2500;
-  reader.send(R"({"jsonrpc":"2.0","id":1,"method":"test.flood","params":{"count":2500,"bytes":4000}})");
+  // 16 MB of notifications: more than the stuck browser's socket buffers (loopback TCP autotunes its
+  // send buffer up to 4 MB) and its queue together.
+  constexpr int count = 4000;
+  reader.send(R"({"jsonrpc":"2.0","id":1,"method":"test.flood","params":{"count":4000,"bytes":4000}})");
   int received = 0;
   bool in_order = true;
   bool replied = false;
