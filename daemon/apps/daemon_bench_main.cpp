@@ -155,12 +155,10 @@ constexpr int warmup_calls = 10;
 /// `clients` threads polling machine.status every `interval_ms` (0: back to back) until `stop`, or
 /// `calls` times each when calls > 0. Returns the round trips in us, without each client's first
 /// warmup_calls.
-/// The nice value of the client threads: thermoformd runs at Nice=-10 (systemd/thermoformd.service)
-/// and its clients at 0, so `--client-nice 10` gives the in-process daemon the same lead here.
-int client_nice = 0;
-
+/// `client_nice`: the client threads' nice value. thermoformd runs at Nice=-10
+/// (systemd/thermoformd.service) and its clients at 0, so 10 gives the in-process daemon the same lead.
 std::vector<double> poll_status(const std::filesystem::path& socket, int clients, int calls,
-                                double interval_ms, const std::atomic<bool>& stop)
+                                double interval_ms, const std::atomic<bool>& stop, int client_nice)
 {
   std::vector<std::vector<double>> samples(static_cast<std::size_t>(clients));
   std::vector<std::thread> threads;
@@ -252,7 +250,7 @@ class ReferenceServer {
 };
 
 int bench_status(const std::string& device, double scan_period_ms, int clients, int calls, double interval_ms,
-                 int reference_rounds)
+                 int reference_rounds, int client_nice)
 {
   BenchDaemon bench(device, scan_period_ms);
   std::atomic<bool> stop{false};
@@ -260,7 +258,7 @@ int bench_status(const std::string& device, double scan_period_ms, int clients, 
                                ? fmt::format("{} clients each polling every {} ms", clients, interval_ms)
                                : fmt::format("{} concurrent clients back to back", clients);
   if (reference_rounds == 0) {
-    auto all = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop);
+    auto all = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop, client_nice);
     print_stats("machine.status round trip, " + load, all);
     print_scan_timing(bench.daemon->machine());
     return 0;
@@ -276,9 +274,9 @@ int bench_status(const std::string& device, double scan_period_ms, int clients, 
   std::vector<double> daemon_us;
   std::vector<double> reference_us;
   for (int round = 0; round < reference_rounds; ++round) {
-    auto d = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop);
+    auto d = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop, client_nice);
     daemon_us.insert(daemon_us.end(), d.begin(), d.end());
-    auto r = poll_status(bench.dir / "reference.sock", clients, calls, interval_ms, stop);
+    auto r = poll_status(bench.dir / "reference.sock", clients, calls, interval_ms, stop, client_nice);
     reference_us.insert(reference_us.end(), r.begin(), r.end());
   }
   const std::string rounds = fmt::format(", {} alternating rounds", reference_rounds);
@@ -289,15 +287,17 @@ int bench_status(const std::string& device, double scan_period_ms, int clients, 
   return 0;
 }
 
-int bench_estop(const std::string& device, double scan_period_ms, int runs, int clients, double interval_ms)
+int bench_estop(const std::string& device, double scan_period_ms, int runs, int clients, double interval_ms,
+                int client_nice)
 {
   BenchDaemon bench(device, scan_period_ms);
   std::atomic<bool> stop{false};
   std::vector<double> status_us;
   std::thread pollers;
   if (clients > 0) {
-    pollers = std::thread(
-        [&] { status_us = poll_status(bench.config.socket.path, clients, 0, interval_ms, stop); });
+    pollers = std::thread([&] {
+      status_us = poll_status(bench.config.socket.path, clients, 0, interval_ms, stop, client_nice);
+    });
   }
   td::RpcClient client(bench.config.socket.path);
   std::mt19937 random(42);
@@ -401,6 +401,7 @@ int main(int argc, char** argv)
   app.require_subcommand(1);
   app.add_option("--device", device, "a device config (docs/drivers.md); default: the in-process mock");
   app.add_option("--scan-period-ms", scan_period_ms)->capture_default_str();
+  int client_nice = 0;
   app.add_option("--client-nice", client_nice,
                  "nice value of the polling client threads (10: the daemon's lead under its systemd unit)")
       ->capture_default_str()
@@ -432,10 +433,10 @@ int main(int argc, char** argv)
   spdlog::set_level(spdlog::level::warn);
   try {
     if (status->parsed()) {
-      return bench_status(device, scan_period_ms, clients, calls, interval_ms, reference_rounds);
+      return bench_status(device, scan_period_ms, clients, calls, interval_ms, reference_rounds, client_nice);
     }
     if (estop->parsed()) {
-      return bench_estop(device, scan_period_ms, runs, estop_clients, estop_interval_ms);
+      return bench_estop(device, scan_period_ms, runs, estop_clients, estop_interval_ms, client_nice);
     }
     return bench_estop_input(runs, scan_period_ms);
   } catch (const std::exception& e) {
