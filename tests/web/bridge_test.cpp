@@ -345,8 +345,7 @@ TEST(Bridge, TheSweepRemovesUploadsWhoseTimeIsUpAndKeepsTheOthers)
 TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
 {
   WebRig rig(test_name());
-  // The default queue bound (4 MiB): the reading browser may lag the flood by about 100 ms (a loaded
-  // or sanitized run) without being taken for a stuck one; a 512 KiB bound dropped it under TSan.
+  // The default queue bound (4 MiB), above the reader's largest lag (one batch, below).
   rig.options.max_client_queue_bytes = std::size_t{4} << 20;
   rig.start();
   WsClient stuck(rig.server->port(), rig.origin(), {}, 4096);
@@ -354,21 +353,30 @@ TEST(Bridge, ABrowserThatStopsReadingIsDroppedAndTheOthersGetEverything)
   ASSERT_TRUE(stuck.next() && reader.next());
   ASSERT_TRUE(eventually([&] { return rig.daemon->accepted.load() == 2; }));
   // 16 MB of notifications: more than the stuck browser's socket buffers (loopback TCP autotunes its
-  // send buffer up to 4 MB) and its queue together.
+  // send buffer up to 4 MB) and its queue together. The reader asks for them in batches of 800 kB,
+  // the next once it has the last, so it never lags by more than a batch however slowly it reads (a
+  // sanitized client reads at a tenth of the flood's 40 MB/s), while the stuck one falls behind by all.
   constexpr int count = 4000;
-  reader.send(R"({"jsonrpc":"2.0","id":1,"method":"test.flood","params":{"count":4000,"bytes":4000}})");
+  constexpr int batch = 200;
   int received = 0;
   bool in_order = true;
-  bool replied = false;
-  while (received < count || !replied) {
-    auto m = reader.next();
-    ASSERT_TRUE(m) << "the reading browser lost messages after " << received;
-    if (m->contains("id")) {
-      replied = true;
-      continue;
+  for (int first = 0; first < count; first += batch) {
+    reader.send(Json{{"jsonrpc", "2.0"},
+                     {"id", 1},
+                     {"method", "test.flood"},
+                     {"params", {{"first", first}, {"count", first + batch}, {"bytes", 4000}}}}
+                    .dump());
+    bool replied = false;
+    while (received < first + batch || !replied) {
+      auto m = reader.next();
+      ASSERT_TRUE(m) << "the reading browser lost messages after " << received;
+      if (m->contains("id")) {
+        replied = true;
+        continue;
+      }
+      in_order = in_order && (*m)["params"]["seq"] == received;
+      ++received;
     }
-    in_order = in_order && (*m)["params"]["seq"] == received;
-    ++received;
   }
   EXPECT_EQ(received, count);
   EXPECT_TRUE(in_order);

@@ -44,8 +44,8 @@ using tcp = net::ip::tcp;
 using local = net::local::stream_protocol;
 using Json = nlohmann::json;
 
-/// Answers every request with {method, params}; job.get from `jobs`; "test.flood" {count, bytes} sends that
-/// many notifications to every connection. Runs on its own thread.
+/// Answers every request with {method, params}; job.get from `jobs`; "test.flood" {count, bytes, first}
+/// sends notifications seq = first (default 0) .. count - 1 to every connection. Runs on its own thread.
 class FakeDaemon {
  public:
   explicit FakeDaemon(fs::path socket_path) : path_(std::move(socket_path)), acceptor_(io_)
@@ -195,7 +195,7 @@ class FakeDaemon {
     try {
       const auto request = protocol::parse_request(line);
       if (request.method == "test.flood") {
-        flood(request.params["count"], request.params["bytes"], 0);
+        flood(request.params["count"], request.params["bytes"], request.params.value("first", 0));
         reply = protocol::make_result(*request.id, {{"started", true}});
       } else if (request.method == "job.get") {
         std::lock_guard lock(mutex);
