@@ -4,16 +4,19 @@
 #include "thermoform/sim/profile_loader.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <system_error>
 #include <tuple>
 #include <utility>
+#include <vector>
 
 #include "thermoform/base/strict_json.hpp"
 #include "thermoform/sim/errors.hpp"
@@ -252,7 +255,23 @@ fs::path resolve(const std::string& name_or_path, const fs::path& config_dir, co
   if (name_or_path.empty()) {
     throw InputError(fmt::format("{} profile: empty name", folder));
   }
-  return config_dir / folder / (name_or_path + ".json");
+  fs::path file = config_dir / folder / (name_or_path + ".json");
+  std::error_code ec;
+  if (!fs::exists(file, ec)) {
+    // A mistyped name: say which names there are instead of only the file that is not.
+    std::vector<std::string> names;
+    for (fs::directory_iterator it(config_dir / folder, ec), end; !ec && it != end; it.increment(ec)) {
+      if (it->path().extension() == ".json") {
+        names.push_back(it->path().stem().string());
+      }
+    }
+    std::sort(names.begin(), names.end());
+    const std::string singular(folder, std::strlen(folder) - 1);  // "materials" -> "material"
+    throw InputError(fmt::format("{}: no {} profile '{}' ({})", file.string(), singular, name_or_path,
+                                 names.empty() ? fmt::format("{} has none", (config_dir / folder).string())
+                                               : fmt::format("there are: {}", fmt::join(names, ", "))));
+  }
+  return file;
 }
 
 /// A material profile from `read`, which parses the document (text or file).

@@ -95,7 +95,18 @@ TEST(ProfileLoader, ResolvesNamesAndPaths)
     FAIL() << "no error for a missing profile";
   } catch (const InputError& error) {
     EXPECT_EQ(std::string(error.what()),
-              (dir.path() / "materials" / "pe-2mm.json").string() + ": no such file");
+              (dir.path() / "materials" / "pe-2mm.json").string() + ": no material profile 'pe-2mm' (" +
+                  (dir.path() / "materials").string() + " has none)");
+  }
+  // With profiles there, the error lists them (a mistyped name).
+  (void)dir.write("materials/pe-1mm.json", shipped("materials/pe-1mm.json").dump(2));
+  (void)dir.write("materials/abs-2mm.json", shipped("materials/pe-1mm.json").dump(2));
+  try {
+    (void)resolve_material("pe-2mm", dir.path());
+    FAIL() << "no error for a missing profile";
+  } catch (const InputError& error) {
+    EXPECT_EQ(std::string(error.what()), (dir.path() / "materials" / "pe-2mm.json").string() +
+                                             ": no material profile 'pe-2mm' (there are: abs-2mm, pe-1mm)");
   }
 }
 
