@@ -62,6 +62,15 @@ std::vector<const FormabilityFinding*> of_kind(const std::vector<FormabilityFind
   }
   return out;
 }
+// The pointers point into `findings`: a temporary would leave them dangling.
+std::vector<const FormabilityFinding*> of_kind(std::vector<FormabilityFinding>&&,
+                                               const std::string&) = delete;
+
+/// How many findings of `kind` there are (for a temporary list of findings).
+std::size_t count_of_kind(const std::vector<FormabilityFinding>& findings, const std::string& kind)
+{
+  return of_kind(findings, kind).size();
+}
 
 TEST(Formability, PaperConePassesWithoutFindings)
 {
@@ -177,7 +186,8 @@ TEST(Formability, PositionsAreInModelCoordinates)
   MoldLoadOptions cm;
   cm.units = "cm";
   const Mold mold = place_mold(v, mm.faces, cm, paper_machine(), "cone-cm");
-  const auto undercuts = of_kind(check_formability(mold, paper_machine()), "undercut");
+  const auto findings = check_formability(mold, paper_machine());
+  const auto undercuts = of_kind(findings, "undercut");
   ASSERT_EQ(undercuts.size(), 1u);
   EXPECT_TRUE(undercuts[0]->position_model.isApprox(undercuts[0]->position_mm / 10.0, 1e-9));
 }
@@ -190,26 +200,51 @@ double thread_cpu_seconds()
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-TEST(Formability, HundredThousandTrianglesInUnderACpuSecond)
+TEST(Formability, ChecksGrowLinearlyUpToAHundredThousandTriangles)
 {
-  const Mold mold = make_block_with_dents(
-      100.0, 100.0, 20.0, {{-20.0, -20.0, 12.0, 4.0}, {25.0, 10.0, 8.0, 3.0}}, paper_machine(), 0.45);
-  ASSERT_GE(mold.faces.rows(), 95000);
-  const double started = thread_cpu_seconds();
-  const auto findings = check_formability(mold, paper_machine());
-  const double seconds = thread_cpu_seconds() - started;
-  std::printf("check_formability: %ld triangles in %.3f CPU s\n", static_cast<long>(mold.faces.rows()),
-              seconds);
-  // The checks are linear but for a sort; a quadratic step would take minutes here.
-  EXPECT_LT(seconds, 1.0);
-  EXPECT_EQ(of_kind(findings, "draft").size(), 1u);  // the vertical walls; the dents are fine
-  EXPECT_TRUE(of_kind(findings, "undercut").empty());
-  EXPECT_TRUE(of_kind(findings, "shadowed").empty());
+  // The same block at two resolutions, 4x apart in triangles. The checks are linear but for a sort: the
+  // CPU time grows about 4x (4.6x for n log n); a quadratic step would make it 16x. A ratio, not a
+  // bound in seconds, so a loaded machine or a sanitizer build (which slow both runs) does not fail it;
+  // the time itself is a figure for docs/formability.md, not a test.
+  const auto block = [](double edge_mm) {
+    return make_block_with_dents(100.0, 100.0, 20.0, {{-20.0, -20.0, 12.0, 4.0}, {25.0, 10.0, 8.0, 3.0}},
+                                 paper_machine(), edge_mm);
+  };
+  const Mold coarse = block(0.9);
+  const Mold fine = block(0.45);
+  ASSERT_GE(fine.faces.rows(), 95000);
+  const double faces_ratio =
+      static_cast<double>(fine.faces.rows()) / static_cast<double>(coarse.faces.rows());
+  ASSERT_GT(faces_ratio, 3.5);
+  const auto cpu_seconds_of = [](const Mold& mold, std::vector<FormabilityFinding>& findings) {
+    double best = 1e9;  // the least of three: a preempted run only adds
+    for (int run = 0; run < 3; ++run) {
+      const double started = thread_cpu_seconds();
+      findings = check_formability(mold, paper_machine());
+      best = std::min(best, thread_cpu_seconds() - started);
+    }
+    return best;
+  };
+  std::vector<FormabilityFinding> coarse_findings;
+  std::vector<FormabilityFinding> findings;
+  const double coarse_seconds = cpu_seconds_of(coarse, coarse_findings);
+  const double seconds = cpu_seconds_of(fine, findings);
+  std::printf(
+      "check_formability: %ld triangles in %.3f CPU s, %ld in %.3f CPU s (x%.1f for x%.1f triangles)\n",
+      static_cast<long>(coarse.faces.rows()), coarse_seconds, static_cast<long>(fine.faces.rows()), seconds,
+      seconds / coarse_seconds, faces_ratio);
+  EXPECT_LT(seconds / coarse_seconds, 2.0 * faces_ratio);
+  for (const auto* found : {&coarse_findings, &findings}) {
+    EXPECT_EQ(of_kind(*found, "draft").size(), 1u);  // the vertical walls; the dents are fine
+    EXPECT_TRUE(of_kind(*found, "undercut").empty());
+    EXPECT_TRUE(of_kind(*found, "shadowed").empty());
+  }
 }
 
 TEST(Formability, TwoTallPostsCloseTogetherAreANarrowGap)
 {
-  const auto close = of_kind(check_formability(two_posts(3.0, 12.0), paper_machine()), "narrow_gap");
+  const auto close_findings = check_formability(two_posts(3.0, 12.0), paper_machine());
+  const auto close = of_kind(close_findings, "narrow_gap");
   ASSERT_EQ(close.size(), 1u);
   EXPECT_EQ(close[0]->severity, FindingSeverity::warning);
   EXPECT_NEAR(close[0]->measured, 3.0, 0.3);     // the slot's width
@@ -217,16 +252,16 @@ TEST(Formability, TwoTallPostsCloseTogetherAreANarrowGap)
   EXPECT_NEAR(close[0]->position_mm.x(), 0.0, 1.6);
   EXPECT_NEAR(close[0]->position_mm.z(), 2.0, 1e-6);
   // Far apart and low: no gap finding. Nor on the cone, the mushroom or a dented block.
-  EXPECT_TRUE(of_kind(check_formability(two_posts(10.0, 5.0), paper_machine()), "narrow_gap").empty());
-  EXPECT_TRUE(of_kind(check_formability(make_truncated_cone(), paper_machine()), "narrow_gap").empty());
-  EXPECT_TRUE(of_kind(check_formability(lathe({{5.0, 0.0}, {5.0, 10.0}, {15.0, 10.0}, {15.0, 15.0}}, 48),
-                                        paper_machine()),
-                      "narrow_gap")
-                  .empty());
-  EXPECT_TRUE(of_kind(check_formability(make_block_with_dents(30.0, 30.0, 10.0, {{0.0, 0.0, 6.0, 2.0}}),
-                                        paper_machine()),
-                      "narrow_gap")
-                  .empty());
+  EXPECT_EQ(count_of_kind(check_formability(two_posts(10.0, 5.0), paper_machine()), "narrow_gap"), 0u);
+  EXPECT_EQ(count_of_kind(check_formability(make_truncated_cone(), paper_machine()), "narrow_gap"), 0u);
+  EXPECT_EQ(count_of_kind(check_formability(lathe({{5.0, 0.0}, {5.0, 10.0}, {15.0, 10.0}, {15.0, 15.0}}, 48),
+                                            paper_machine()),
+                          "narrow_gap"),
+            0u);
+  EXPECT_EQ(count_of_kind(check_formability(make_block_with_dents(30.0, 30.0, 10.0, {{0.0, 0.0, 6.0, 2.0}}),
+                                            paper_machine()),
+                          "narrow_gap"),
+            0u);
 }
 
 TEST(Formability, MachineProfileReadsTheOptionalFormabilityObject)

@@ -94,9 +94,9 @@ TEST(ProfileLoader, ResolvesNamesAndPaths)
     (void)resolve_material("pe-2mm", dir.path());
     FAIL() << "no error for a missing profile";
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()),
-              (dir.path() / "materials" / "pe-2mm.json").string() + ": no material profile 'pe-2mm' (" +
-                  (dir.path() / "materials").string() + " has none)");
+    EXPECT_EQ(std::string(error.what()), (dir.path() / "materials" / "pe-2mm.json").string() +
+                                             ": no material profile 'pe-2mm' (" +
+                                             (dir.path() / "materials").string() + " has none)");
   }
   // With profiles there, the error lists them (a mistyped name).
   (void)dir.write("materials/pe-1mm.json", shipped("materials/pe-1mm.json").dump(2));
