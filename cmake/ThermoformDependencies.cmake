@@ -39,7 +39,11 @@ find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
 add_library(thermoform_asio INTERFACE)
 add_library(thermoform::asio ALIAS thermoform_asio)
 target_include_directories(thermoform_asio SYSTEM INTERFACE ${ASIO_INCLUDE_DIR})
-target_compile_definitions(thermoform_asio INTERFACE ASIO_STANDALONE ASIO_NO_DEPRECATED)
+# ASIO_DISABLE_STD_ALIGNED_ALLOC: Asio decides between std::aligned_alloc/free and operator new/delete
+# for its handler memory from a libstdc++ macro; a file that includes Asio before any standard header
+# (daemon.hpp) decides otherwise than one that does not, and memory allocated in one is freed in the
+# other (ASan: alloc-dealloc-mismatch). One fixed choice for every file.
+target_compile_definitions(thermoform_asio INTERFACE ASIO_STANDALONE ASIO_NO_DEPRECATED ASIO_DISABLE_STD_ALIGNED_ALLOC)
 target_link_libraries(thermoform_asio INTERFACE Threads::Threads)
 
 if(THERMOFORM_BUILD_TESTS)

@@ -258,13 +258,17 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
   }
   no_comment();
   std::string_view keyword = w[0];
+  const std::string header(w[0]);
   const bool texcoords = keyword.starts_with("ST");
   if (texcoords) {
     keyword.remove_prefix(2);
   }
-  for (char flag : {'C', 'N'}) {
+  bool colours = false;
+  bool normals = false;
+  for (auto [flag, has] : {std::pair{'C', &colours}, std::pair{'N', &normals}}) {
     if (!keyword.empty() && keyword.front() == flag) {
       keyword.remove_prefix(1);
+      *has = true;
     }
   }
   if (keyword.starts_with("4") || keyword.starts_with("n")) {
@@ -329,6 +333,16 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
       if (!is_number(word)) {
         fail_at(name, lines, fmt::format("vertex {}: '{}' is not a number", v, word));
       }
+    }
+    // OpenMesh reads the values the header declares, not lines: one value too many or too few
+    // shifts every later one (a fuzz finding: a face count read from a vertex line, then 1 GiB).
+    // A colour is 1 (an index) to 4 (RGBA) values.
+    const std::size_t declared = 3 + (normals ? 3 : 0) + (texcoords ? 2 : 0);
+    if (w.size() < declared + (colours ? 1 : 0) || w.size() > declared + (colours ? 4 : 0)) {
+      fail_at(name, lines,
+              fmt::format("vertex {} has {} values, but a '{}' vertex is {}{}{}{} ({})", v, w.size(), header,
+                          "x y z", normals ? " nx ny nz" : "", colours ? " and a colour of 1-4 values" : "",
+                          texcoords ? " s t" : "", lines.quoted()));
     }
   }
   for (std::size_t f = 0; f < *nf; ++f) {

@@ -97,6 +97,14 @@ TEST(ModelFileChecks, OffLinesAreChecked)
             "line 1: expected an OFF header ([ST][C][N]OFF), found 'this is not an OFF file'");
   EXPECT_EQ(problem("s.off", replace(square_off, "1 1 0\n", "1 1\n")),
             "line 5: vertex 2 needs 3 coordinates, found 2 ('1 1')");
+  // A value more than the header declares (OpenMesh would read it as the next vertex's x).
+  EXPECT_EQ(problem("s.off", replace(square_off, "1 1 0\n", "1 1 0 7\n")),
+            "line 5: vertex 2 has 4 values, but a 'OFF' vertex is x y z ('1 1 0 7')");
+  // With a colour (C) 1 to 4 more, with normals (N) 3 more.
+  EXPECT_EQ(problem("s.off", "COFF\n4 1 0\n0 0 0 1\n1 0 0 0.5 0.5 0.5\n1 1 0 7\n0 1 0 1 1 1 1\n4 0 1 2 3\n"),
+            "");
+  EXPECT_EQ(problem("s.off", replace(square_off, "OFF\n", "NOFF\n")),
+            "line 3: vertex 0 has 3 values, but a 'NOFF' vertex is x y z nx ny nz ('0 0 0')");
   EXPECT_EQ(problem("s.off", replace(square_off, "4 0 1 2 3", "4 0 1 2 4")),
             "line 7: face 0 refers to vertex '4', the file has vertices 0..3");
   EXPECT_EQ(problem("s.off", replace(square_off, "4 0 1 2 3", "4 0 1 2")),

@@ -55,24 +55,28 @@ class Chromium {
                                  "--user-data-dir=" + (dir / "profile").string(), "about:blank"},
         log);
     const std::regex listening(R"(DevTools listening on ws://127\.0\.0\.1:(\d+)(/devtools/browser/\S+))");
-    std::smatch m;
-    for (int i = 0; i < 600; ++i) {
+    // Copied out of the match: its iterators point into the log text, which each try re-reads.
+    std::string devtools_port;
+    std::string devtools_path;
+    for (int i = 0; i < 600 && devtools_port.empty(); ++i) {
       const auto text = slurp(log);
-      if (std::regex_search(text, m, listening)) {
+      if (std::smatch m; std::regex_search(text, m, listening)) {
+        devtools_port = m[1];
+        devtools_path = m[2];
         break;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    if (m.empty()) {
+    if (devtools_port.empty()) {
       throw std::runtime_error("chromium did not start: " + slurp(log));
     }
     auto& socket = ws_.next_layer();
     socket.connect(
-        {boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(std::stoi(m[1]))});
+        {boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(std::stoi(devtools_port))});
     timeval timeout{60, 0};
     ::setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof(timeout));
     ws_.read_message_max(std::size_t{64} << 20);
-    ws_.handshake("127.0.0.1:" + std::string(m[1]), std::string(m[2]));
+    ws_.handshake("127.0.0.1:" + devtools_port, devtools_path);
   }
 
   /// Opens url in a new tab and attaches to it; later calls act on that tab.
@@ -181,10 +185,9 @@ class WebProcess {
                                  upload_dir.string()},
         log);
     const std::regex serving(R"(dashboard: (http://127\.0\.0\.1:(\d+)/))");
-    std::smatch m;
-    for (int i = 0; i < 300 && m.empty(); ++i) {
+    for (int i = 0; i < 300 && url.empty(); ++i) {
       const auto text = slurp(log);
-      if (std::regex_search(text, m, serving)) {
+      if (std::smatch m; std::regex_search(text, m, serving)) {
         url = m[1];
         port = static_cast<unsigned short>(std::stoi(m[2]));
         break;
