@@ -5,6 +5,7 @@
 //   estop-input: e-stop pressed at the (in-process mock) device -> the machine loop commands the heater off
 // Each prints the machine thread's scan period deviation and scan duration over the run.
 #include <fmt/format.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <spdlog/spdlog.h>
@@ -14,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cstring>
 #include <asio/io_context.hpp>
 #include <asio/post.hpp>
 #include <atomic>
@@ -60,6 +62,24 @@ void print_stats(const std::string& what, std::vector<double> us)
   auto pct = [&](double p) { return us[std::min(us.size() - 1, static_cast<std::size_t>(p * us.size()))]; };
   fmt::print("{}: n={} p50={:.1f} us p90={:.1f} us p99={:.1f} us max={:.1f} us\n", what, us.size(), pct(0.5),
              pct(0.9), pct(0.99), us.back());
+}
+
+/// CPU time the hypervisor gave to other guests while this VM wanted it ("steal", /proc/stat), in ms
+/// summed over CPUs; 0 on bare metal. A few tens of ms of it stall whichever thread was on that CPU and
+/// move a 3-second run's p99, so every figure is printed beside it.
+double steal_ms()
+{
+  std::ifstream stat("/proc/stat");
+  std::string cpu;
+  std::uint64_t field[8] = {};
+  stat >> cpu;
+  for (auto& f : field) {
+    stat >> f;
+  }
+  if (!stat || cpu != "cpu") {
+    return 0.0;
+  }
+  return static_cast<double>(field[7]) * 1000.0 / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
 void print_scan_timing(const td::MachineLoop& machine)
@@ -202,6 +222,86 @@ std::vector<double> poll_status(const std::filesystem::path& socket, int clients
   return all;
 }
 
+/// The same load from one thread: `clients` connections multiplexed with poll(2), each sending
+/// machine.status every `interval_ms` at staggered phases, `calls` times (plus the warm-up). One thread
+/// with many connections is how a dashboard or a bridge polls (thermoform-web is one); it takes the 63
+/// other client threads' scheduling out of each round trip, so the figure is the daemon's answer time
+/// plus one wake-up of the client. Returns the round trips in us, without each connection's warm-up.
+std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket, int clients, int calls,
+                                            double interval_ms, int client_nice)
+{
+  if (client_nice != 0) {
+    (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), client_nice);
+  }
+  struct Connection {
+    std::unique_ptr<td::RpcClient> client;
+    Clock::time_point next_send;
+    Clock::time_point sent;
+    bool waiting = false;
+    int done = 0;
+  };
+  const auto interval =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(interval_ms));
+  std::vector<Connection> connections(static_cast<std::size_t>(clients));
+  for (auto& c : connections) {
+    c.client = std::make_unique<td::RpcClient>(socket);
+  }
+  const auto start = Clock::now();
+  for (int c = 0; c < clients; ++c) {
+    connections[static_cast<std::size_t>(c)].next_send = start + interval * c / std::max(clients, 1);
+  }
+  const std::string request = thermoform::protocol::make_request(1, "machine.status", thermoform::protocol::Json::object());
+  std::vector<double> samples;
+  std::vector<pollfd> fds(connections.size());
+  int finished = 0;
+  while (finished < clients) {
+    auto now = Clock::now();
+    auto wake = Clock::time_point::max();
+    for (std::size_t i = 0; i < connections.size(); ++i) {
+      auto& c = connections[i];
+      if (!c.waiting && c.done < calls + warmup_calls && c.next_send <= now) {
+        c.client->send_raw(request);
+        c.sent = Clock::now();
+        c.waiting = true;
+        c.next_send += interval;
+      }
+      if (!c.waiting && c.done < calls + warmup_calls) {
+        wake = std::min(wake, c.next_send);
+      }
+      fds[i] = pollfd{c.client->fd(), static_cast<short>(c.waiting ? POLLIN : 0), 0};
+    }
+    now = Clock::now();
+    const auto wait = wake == Clock::time_point::max() ? std::chrono::nanoseconds(std::chrono::seconds(1))
+                                                       : std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                             std::max(wake - now, Clock::duration{0}));
+    const timespec timeout{static_cast<time_t>(wait.count() / 1'000'000'000),
+                           static_cast<long>(wait.count() % 1'000'000'000)};
+    const int ready = ::ppoll(fds.data(), fds.size(), &timeout, nullptr);
+    if (ready < 0 && errno != EINTR) {
+      throw std::runtime_error(std::string("poll: ") + std::strerror(errno));
+    }
+    for (std::size_t i = 0; ready > 0 && i < connections.size(); ++i) {
+      auto& c = connections[i];
+      if (!c.waiting || (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) == 0) {
+        continue;
+      }
+      const auto line = c.client->read_line(std::chrono::milliseconds(0));
+      if (!line) {
+        continue;
+      }
+      const auto received = Clock::now();
+      if (c.done >= warmup_calls) {
+        samples.push_back(std::chrono::duration<double, std::micro>(received - c.sent).count());
+      }
+      c.waiting = false;
+      if (++c.done == calls + warmup_calls) {
+        ++finished;
+      }
+    }
+  }
+  return samples;
+}
+
 /// The reference server (reference_status_server.py) as a child process on `socket`, answering with
 /// `result`; killed and reaped when this goes out of scope.
 class ReferenceServer {
@@ -250,16 +350,26 @@ class ReferenceServer {
 };
 
 int bench_status(const std::string& device, double scan_period_ms, int clients, int calls, double interval_ms,
-                 int reference_rounds, int client_nice)
+                 int reference_rounds, int client_nice, bool one_client_thread)
 {
   BenchDaemon bench(device, scan_period_ms);
   std::atomic<bool> stop{false};
-  const std::string load = interval_ms > 0
-                               ? fmt::format("{} clients each polling every {} ms", clients, interval_ms)
-                               : fmt::format("{} concurrent clients back to back", clients);
+  if (one_client_thread && interval_ms <= 0) {
+    throw std::runtime_error("--one-client-thread needs --interval-ms above 0");
+  }
+  const std::string load =
+      (interval_ms > 0 ? fmt::format("{} clients each polling every {} ms", clients, interval_ms)
+                       : fmt::format("{} concurrent clients back to back", clients)) +
+      (one_client_thread ? ", one client thread" : ", a thread per client");
+  auto poll = [&](const std::filesystem::path& socket) {
+    return one_client_thread ? poll_status_multiplexed(socket, clients, calls, interval_ms, client_nice)
+                             : poll_status(socket, clients, calls, interval_ms, stop, client_nice);
+  };
   if (reference_rounds == 0) {
-    auto all = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop, client_nice);
+    const double steal_before = steal_ms();
+    auto all = poll(bench.config.socket.path);
     print_stats("machine.status round trip, " + load, all);
+    fmt::print("steal during the run: {:.0f} ms\n", steal_ms() - steal_before);
     print_scan_timing(bench.daemon->machine());
     return 0;
   }
@@ -273,16 +383,24 @@ int bench_status(const std::string& device, double scan_period_ms, int clients, 
   ReferenceServer reference(bench.dir / "reference.sock", result_file);
   std::vector<double> daemon_us;
   std::vector<double> reference_us;
+  double daemon_steal = 0.0;
+  double reference_steal = 0.0;
   for (int round = 0; round < reference_rounds; ++round) {
-    auto d = poll_status(bench.config.socket.path, clients, calls, interval_ms, stop, client_nice);
+    const double t0 = steal_ms();
+    auto d = poll(bench.config.socket.path);
     daemon_us.insert(daemon_us.end(), d.begin(), d.end());
-    auto r = poll_status(bench.dir / "reference.sock", clients, calls, interval_ms, stop, client_nice);
+    const double t1 = steal_ms();
+    auto r = poll(bench.dir / "reference.sock");
     reference_us.insert(reference_us.end(), r.begin(), r.end());
+    daemon_steal += t1 - t0;
+    reference_steal += steal_ms() - t1;
   }
   const std::string rounds = fmt::format(", {} alternating rounds", reference_rounds);
   print_stats("machine.status round trip, thermoformd, " + load + rounds, daemon_us);
   print_stats("machine.status round trip, reference asyncio server (one Python thread), " + load + rounds,
               reference_us);
+  fmt::print("steal during the rounds: thermoformd {:.0f} ms, reference {:.0f} ms\n", daemon_steal,
+             reference_steal);
   print_scan_timing(bench.daemon->machine());
   return 0;
 }
@@ -305,6 +423,7 @@ int bench_estop(const std::string& device, double scan_period_ms, int runs, int 
   std::vector<double> to_device;
   std::vector<double> to_bus;
   std::vector<double> to_reply;
+  const double steal_before = steal_ms();
   for (int r = 0; r < runs; ++r) {
     (void)client.call("machine.reset");
     std::this_thread::sleep_for(std::chrono::milliseconds(10) + std::chrono::microseconds(phase_us(random)));
@@ -332,6 +451,7 @@ int bench_estop(const std::string& device, double scan_period_ms, int runs, int 
               to_bus);
   print_stats("machine.estop sent -> outputs off acknowledged by the device" + load, to_device);
   print_stats("machine.estop round trip (the reply follows the outputs off)" + load, to_reply);
+  fmt::print("steal during the run: {:.0f} ms\n", steal_ms() - steal_before);
   if (clients > 0) {
     print_stats("machine.status round trip meanwhile", status_us);
   }
@@ -420,6 +540,10 @@ int main(int argc, char** argv)
                    "server answering the same status (0: thermoformd only)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  bool one_client_thread = false;
+  status->add_flag("--one-client-thread", one_client_thread,
+                   "multiplex the clients' connections on one thread (as one dashboard process would) "
+                   "instead of a thread per client");
   auto* estop = app.add_subcommand("estop", "machine.estop over the socket -> outputs off at the device");
   int estop_clients = 0;
   double estop_interval_ms = 10.0;
@@ -433,7 +557,8 @@ int main(int argc, char** argv)
   spdlog::set_level(spdlog::level::warn);
   try {
     if (status->parsed()) {
-      return bench_status(device, scan_period_ms, clients, calls, interval_ms, reference_rounds, client_nice);
+      return bench_status(device, scan_period_ms, clients, calls, interval_ms, reference_rounds, client_nice,
+                          one_client_thread);
     }
     if (estop->parsed()) {
       return bench_estop(device, scan_period_ms, runs, estop_clients, estop_interval_ms, client_nice);
