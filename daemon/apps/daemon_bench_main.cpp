@@ -15,10 +15,10 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <cstring>
 #include <asio/io_context.hpp>
 #include <asio/post.hpp>
 #include <atomic>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -250,7 +250,8 @@ std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket,
   for (int c = 0; c < clients; ++c) {
     connections[static_cast<std::size_t>(c)].next_send = start + interval * c / std::max(clients, 1);
   }
-  const std::string request = thermoform::protocol::make_request(1, "machine.status", thermoform::protocol::Json::object());
+  const std::string request =
+      thermoform::protocol::make_request(1, "machine.status", thermoform::protocol::Json::object());
   std::vector<double> samples;
   std::vector<pollfd> fds(connections.size());
   int finished = 0;
@@ -271,9 +272,10 @@ std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket,
       fds[i] = pollfd{c.client->fd(), static_cast<short>(c.waiting ? POLLIN : 0), 0};
     }
     now = Clock::now();
-    const auto wait = wake == Clock::time_point::max() ? std::chrono::nanoseconds(std::chrono::seconds(1))
-                                                       : std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                             std::max(wake - now, Clock::duration{0}));
+    const auto wait =
+        wake == Clock::time_point::max()
+            ? std::chrono::nanoseconds(std::chrono::seconds(1))
+            : std::chrono::duration_cast<std::chrono::nanoseconds>(std::max(wake - now, Clock::duration{0}));
     const timespec timeout{static_cast<time_t>(wait.count() / 1'000'000'000),
                            static_cast<long>(wait.count() % 1'000'000'000)};
     const int ready = ::ppoll(fds.data(), fds.size(), &timeout, nullptr);
