@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <boost/math/tools/toms748_solve.hpp>
 #include <cmath>
 
 #include "energies/membrane_energy.hpp"
@@ -65,29 +66,65 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
   };
 
   Candidate high = evaluate(1.0, true);
+  step.stress_evaluations = 2;  // the check above and gamma = 1
   if (high.excess_pa > 0.0) {
     step.area_preserving = false;
     high = evaluate(1.0, false);
+    ++step.stress_evaluations;
   }
-  double lo = 0.0;
-  double hi = 1.0;
+  const auto converged = [&](const Candidate& c) {
+    return std::abs(c.excess_pa) <= parameters.relative_tolerance * c.yield_pa;
+  };
+  // The root of sigma_v - sigma_y in gamma, bracketed by 0 (yielding) and 1 (high.excess <= 0). TOMS 748
+  // (Boost.Math: secant, then inverse cubic steps, kept in the bracket) needs 5-8 evaluations where
+  // bisection to the same tolerance needs about 30; the candidate closest to the yield surface is kept.
   Candidate best = high;
-  for (int i = 0; i < 200 && std::abs(best.excess_pa) > parameters.relative_tolerance * best.yield_pa; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    best = evaluate(mid, step.area_preserving);
-    if (best.excess_pa > 0.0) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-    step.gamma = mid;
-    if (hi - lo < 1e-16) {
-      break;
-    }
+  step.gamma = 1.0;
+  if (!converged(best)) {
+    Candidate closest = best;
+    const auto excess = [&](double gamma) {
+      Candidate c = evaluate(gamma, step.area_preserving);
+      ++step.stress_evaluations;
+      if (std::abs(c.excess_pa) < std::abs(closest.excess_pa)) {
+        closest = c;
+        step.gamma = gamma;
+      }
+      return c.excess_pa;
+    };
+    using NoThrow = boost::math::policies::policy<
+        boost::math::policies::domain_error<boost::math::policies::ignore_error>,
+        boost::math::policies::evaluation_error<boost::math::policies::ignore_error>>;
+    std::uintmax_t max_evaluations = 60;
+    const double excess_at_zero = step.von_mises_pa - step.yield_stress_pa;
+    (void)boost::math::tools::toms748_solve(
+        excess, 0.0, 1.0, excess_at_zero, high.excess_pa,
+        [&](double lo, double hi) { return converged(closest) || hi - lo < 1e-16; }, max_evaluations,
+        NoThrow());
+    best = closest;
   }
-  if (std::abs(best.excess_pa) > parameters.relative_tolerance * best.yield_pa) {
-    step.gamma = hi;
-    best = evaluate(hi, step.area_preserving);
+  if (!converged(best)) {
+    // Not reached in practice; bisection as the fallback, as robust as it is slow.
+    double lo = 0.0;
+    double hi = 1.0;
+    for (int i = 0; i < 200 && !converged(best); ++i) {
+      const double mid = 0.5 * (lo + hi);
+      best = evaluate(mid, step.area_preserving);
+      ++step.stress_evaluations;
+      if (best.excess_pa > 0.0) {
+        lo = mid;
+      } else {
+        hi = mid;
+      }
+      step.gamma = mid;
+      if (hi - lo < 1e-16) {
+        break;
+      }
+    }
+    if (!converged(best)) {
+      step.gamma = hi;
+      best = evaluate(hi, step.area_preserving);
+      ++step.stress_evaluations;
+    }
   }
   plastic = best.plastic;
   step.von_mises_pa = best.von_mises_pa;

@@ -14,7 +14,7 @@ struct PlasticityParameters {
   double poisson_ratio = 0.5;
   double yield_stress_pa = 220.0;    ///< sigma0
   double hardening_pa = 1000.0;      ///< K
-  double relative_tolerance = 1e-9;  ///< bisection stops at |sigma_v - sigma_y| <= tol * sigma_y
+  double relative_tolerance = 1e-9;  ///< the root search stops at |sigma_v - sigma_y| <= tol * sigma_y
   /// The stress the von Mises check sees: a wrinkled or slack triangle of the
   /// tension field carries no compressive stress and does not yield in compression.
   MembraneModel membrane = MembraneModel::paper;
@@ -30,19 +30,19 @@ struct PlasticityParameters {
 struct PlasticStep {
   bool yielded = false;          ///< sigma_v > sigma_y before the update
   bool area_preserving = true;   ///< Eq. 6 as printed sufficed (see below)
-  double gamma = 0.0;            ///< exponent found by bisection in [0, 1]
+  double gamma = 0.0;            ///< exponent found in [0, 1] (1: gamma = 1 already met the yield surface)
+  int stress_evaluations = 1;    ///< stresses computed (the work of the update; 1 when it did not yield)
   double von_mises_pa = 0.0;     ///< after the update
   double yield_stress_pa = 0.0;  ///< after the update
 };
 
 /// Updates `plastic` (F_p) for the total deformation gradient `deformation` (3x2)
-/// so that sigma_v = sigma_y when the triangle yields (Eq. 6 with gamma by
-/// bisection on sigma_v - sigma_y). Eq. 6 as printed, with det(S)^-1/2, keeps
-/// det F_p (area-preserving flow). When even gamma = 1 cannot bring sigma_v
-/// down to sigma_y (the elastic area change det S is too far from 1, which the
-/// paper assumes does not happen) the update falls back to the same flow
-/// without the det factor, F_p <- V S^gamma V^T F_p, whose gamma = 1 removes
-/// all elastic strain, so a root always exists; `area_preserving` is then false.
+/// so that sigma_v = sigma_y when the triangle yields (Eq. 6 with gamma the
+/// root of sigma_v - sigma_y in [0, 1], by TOMS 748 with bisection as the fallback). Eq. 6 as printed, with
+/// det(S)^-1/2, keeps det F_p (area-preserving flow). When even gamma = 1 cannot bring sigma_v down to
+/// sigma_y (the elastic area change det S is too far from 1, which the paper assumes does not happen) the
+/// update falls back to the same flow without the det factor, F_p <- V S^gamma V^T F_p, whose gamma = 1
+/// removes all elastic strain, so a root always exists; `area_preserving` is then false.
 PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plastic,
                            const PlasticityParameters& parameters);
 

@@ -107,6 +107,7 @@ struct Simulation::State {
   double clip_height_mm = 0.0;
   double pressure_pa = 0.0;
   int fallbacks = 0;
+  long long plastic_stress_evaluations = 0;
   bool loading_done = false;
   bool vacuum_done = false;
 
@@ -358,8 +359,10 @@ void Simulation::State::plastic_update()
 {
   const int count = static_cast<int>(sheet.triangles.rows());
   std::vector<int> per_piece(static_cast<std::size_t>(std::max(1, settings.threads)), 0);
+  std::vector<long long> evaluations_per_piece(per_piece.size(), 0);
   parallel_for(count, settings.threads, [&](int begin, int end, int piece) {
     int local = 0;
+    long long evaluations = 0;
     for (int t = begin; t < end; ++t) {
       if (plastic_frozen[static_cast<std::size_t>(t)] != 0) {
         continue;  // F has not changed since the last update
@@ -372,6 +375,7 @@ void Simulation::State::plastic_update()
       if (result.yielded && !result.area_preserving) {
         ++local;
       }
+      evaluations += result.stress_evaluations;
       bool all_fixed = true;
       for (int c = 0; c < 3; ++c) {
         all_fixed = all_fixed && fixed[static_cast<std::size_t>(sheet.triangles(t, c))] != 0;
@@ -379,9 +383,11 @@ void Simulation::State::plastic_update()
       plastic_frozen[static_cast<std::size_t>(t)] = all_fixed ? 1 : 0;
     }
     per_piece[static_cast<std::size_t>(piece)] = local;
+    evaluations_per_piece[static_cast<std::size_t>(piece)] = evaluations;
   });
-  for (int c : per_piece) {
-    fallbacks += c;
+  for (std::size_t p = 0; p < per_piece.size(); ++p) {
+    fallbacks += per_piece[p];
+    plastic_stress_evaluations += evaluations_per_piece[p];
   }
   membrane.set_plastic(plastic);
 }
@@ -638,6 +644,7 @@ SimulationResult Simulation::finish()
   r.max_area_ratio = tcount > 0 ? r.formed.area_ratio.maxCoeff() : 0.0;
   r.min_thickness_mm = tcount > 0 ? r.formed.thickness_mm.minCoeff() : 0.0;
   r.area_preserving_fallbacks = s.fallbacks;
+  r.plastic_stress_evaluations = s.plastic_stress_evaluations;
   if (!r.converged) {
     r.warnings.push_back("Newton did not reach the force tolerance in every step (max residual " +
                          std::to_string(std::max(s.loading.max_residual_n, s.vacuum.max_residual_n)) + " N)");

@@ -97,6 +97,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     row.factorizations = result.loading.factorizations + result.vacuum.factorizations;
     row.krylov_iterations = result.loading.krylov_iterations + result.vacuum.krylov_iterations;
     row.back_solves = result.loading.back_solves + result.vacuum.back_solves;
+    row.plastic_stress_evaluations = result.plastic_stress_evaluations;
     row.attached_fraction = result.attached_fraction;
     row.converged = result.converged;
     row.peak_rss_mb = peak_rss_mb();
@@ -112,8 +113,8 @@ std::string bench_table_header(const BenchOptions& bench)
 {
   std::string names =
       "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
-      "Krylov it. | back-solves | attached | converged | peak RSS MB |";
-  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
+      "Krylov it. | back-solves | plastic stress evaluations | attached | converged | peak RSS MB |";
+  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
   if (bench.plan_stages) {
     names +=
         " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |"
@@ -129,11 +130,11 @@ std::string bench_table_header(const BenchOptions& bench)
 
 std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
 {
-  std::string line =
-      fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {} | {} | {:.4f} | {} | {} |",
-                  r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds, r.total_seconds,
-                  r.loading_iterations, r.vacuum_iterations, r.factorizations, r.krylov_iterations,
-                  r.back_solves, r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
+  std::string line = fmt::format(
+      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {} | {} | {} | {:.4f} | {} | {} |",
+      r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds, r.total_seconds,
+      r.loading_iterations, r.vacuum_iterations, r.factorizations, r.krylov_iterations, r.back_solves,
+      r.plastic_stress_evaluations, r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {
     line += fmt::format(
         " {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |",

@@ -125,6 +125,55 @@ TEST(Plasticity, AreaChangeBeyondTheAreaPreservingFlowUsesTheFallback)
   EXPECT_GT(fp.determinant(), 1.0);  // the plastic part took over area growth
 }
 
+TEST(Plasticity, TheRootSearchMeetsTheYieldSurfaceInAFewStressEvaluations)
+{
+  // Stretches from just past yield to far past it, both flows, both membranes. Bisection to the
+  // tolerance (1e-9) needs about 30 evaluations; the bracketing root search must stay far below and
+  // land where a bisection to 1e-14 lands.
+  struct Case {
+    double a, b;
+    MembraneModel membrane;
+  };
+  const Case cases[] = {{1.0005, 1.0, MembraneModel::paper},  {1.3, 1.0 / 1.3, MembraneModel::paper},
+                        {1.05, 0.97, MembraneModel::paper},   {1.2, 1.2, MembraneModel::paper},
+                        {2.0, 0.7, MembraneModel::paper},     {1.3, 0.9, MembraneModel::relaxed},
+                        {1.02, 0.98, MembraneModel::relaxed}, {1.5, 1.5, MembraneModel::relaxed}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(testing::Message() << "stretch " << c.a << " x " << c.b);
+    PlasticityParameters params = paper_material();
+    params.membrane = c.membrane;
+    const Matrix32d f = in_plane(c.a, c.b);
+    Eigen::Matrix2d fp = Eigen::Matrix2d::Identity();
+    const PlasticStep step = update_plastic(f, fp, params);
+    ASSERT_TRUE(step.yielded);
+    EXPECT_LE(step.stress_evaluations, 12);
+    EXPECT_NEAR(step.von_mises_pa / step.yield_stress_pa, 1.0, 2e-9);
+
+    // The reference: bisection on the same flow, to 1e-14.
+    const double scale_pow = step.area_preserving ? -0.5 : 0.0;
+    const auto plastic_at = [&](double gamma) {
+      const Eigen::Vector2d s(c.a, c.b);  // F is diagonal here: V = I, S = diag(a, b)
+      const double area = std::pow(s.x() * s.y(), scale_pow);
+      return Eigen::Matrix2d(
+          Eigen::Vector2d(std::pow(area * s.x(), gamma), std::pow(area * s.y(), gamma)).asDiagonal());
+    };
+    const auto excess = [&](double gamma) {
+      const Eigen::Matrix2d p = plastic_at(gamma);
+      return von_mises(membrane_stress(f * p.inverse(), params.stiffness_pa, params.poisson_ratio,
+                                       params.membrane)) -
+             yield_stress_pa(p, params);
+    };
+    double lo = 0.0;
+    double hi = 1.0;
+    for (int i = 0; i < 200 && hi - lo > 1e-14; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (excess(mid) > 0.0 ? lo : hi) = mid;
+    }
+    EXPECT_NEAR(step.gamma, 0.5 * (lo + hi), 1e-6);
+    EXPECT_LT((fp - plastic_at(0.5 * (lo + hi))).norm(), 1e-6);
+  }
+}
+
 TEST(Plasticity, ThicknessTimesAreaIsConserved)
 {
   // The simulation reports h = h0 A0 / A per triangle; here the same rule over

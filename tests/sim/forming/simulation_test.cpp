@@ -110,6 +110,13 @@ TEST(Simulation, SameInputSameOutputWhateverTheThreadCount)
   EXPECT_TRUE(one.result.formed.positions_mm == two.result.formed.positions_mm);
   EXPECT_EQ(one.result.formed.attached_step, two.result.formed.attached_step);
   EXPECT_EQ(one.result.vacuum.newton_iterations, two.result.vacuum.newton_iterations);
+  // The plastic updates' work is counted over the threads' pieces, the same whatever their number:
+  // fewer than 12 stresses per triangle and step (a bisection took about 30 for each yielding one).
+  EXPECT_EQ(one.result.plastic_stress_evaluations, two.result.plastic_stress_evaluations);
+  const long long triangle_steps = static_cast<long long>(one.result.formed.area_ratio.size()) *
+                                   (one.result.loading.steps + one.result.vacuum.steps);
+  EXPECT_GT(one.result.plastic_stress_evaluations, 0);
+  EXPECT_LT(one.result.plastic_stress_evaluations, 12 * triangle_steps);
 }
 
 TEST(Simulation, RoughSurfaceSticksDuringLoading)

@@ -23,6 +23,7 @@ struct BenchRow {
   int factorizations = 0;
   int krylov_iterations = 0;  ///< CG iterations of the lagged-factor solve (0 with the direct solve)
   int back_solves = 0;        ///< solves with an existing factor
+  long long plastic_stress_evaluations = 0;  ///< the plastic updates' work (FormingStats)
   double attached_fraction = 0.0;
   bool converged = false;
   long peak_rss_mb = 0;  ///< process peak resident set after this size (getrusage, monotonic)

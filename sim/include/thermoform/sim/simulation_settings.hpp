@@ -102,7 +102,8 @@ struct FormingStats {
   double attached_fraction = 0.0;  ///< attached / non-clamped vertices
   double max_area_ratio = 0.0;
   double min_thickness_mm = 0.0;
-  int area_preserving_fallbacks = 0;  ///< plastic updates that needed the non-area-preserving flow
+  int area_preserving_fallbacks = 0;         ///< plastic updates that needed the non-area-preserving flow
+  long long plastic_stress_evaluations = 0;  ///< membrane stresses the plastic updates computed (their work)
 };
 
 }  // namespace thermoform::sim
