@@ -78,9 +78,12 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
   // The root of sigma_v - sigma_y in gamma, bracketed by 0 (yielding) and 1 (high.excess <= 0). TOMS 748
   // (Boost.Math: secant, then inverse cubic steps, kept in the bracket) needs 5-8 evaluations where
   // bisection to the same tolerance needs about 30; the candidate closest to the yield surface is kept.
+  // The paper's membrane keeps the bisection: its compressed skirt turns a gamma 1e-10 off into a
+  // different path (a vacuum step at the Newton cap, the cone moved 2.9 mm), and `--membrane paper`
+  // is there to reproduce the paper exactly (docs/notes/plastic-update-root-search.md).
   Candidate best = high;
   step.gamma = 1.0;
-  if (!converged(best)) {
+  if (parameters.membrane == MembraneModel::relaxed && !converged(best)) {
     Candidate closest = best;
     const auto excess = [&](double gamma) {
       Candidate c = evaluate(gamma, step.area_preserving);
@@ -103,7 +106,7 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
     best = closest;
   }
   if (!converged(best)) {
-    // Not reached in practice; bisection as the fallback, as robust as it is slow.
+    // The paper's membrane, and the fallback (not reached in practice): bisection, as robust as it is slow.
     double lo = 0.0;
     double hi = 1.0;
     for (int i = 0; i < 200 && !converged(best); ++i) {

@@ -38,7 +38,8 @@ struct PlasticStep {
 
 /// Updates `plastic` (F_p) for the total deformation gradient `deformation` (3x2)
 /// so that sigma_v = sigma_y when the triangle yields (Eq. 6 with gamma the
-/// root of sigma_v - sigma_y in [0, 1], by TOMS 748 with bisection as the fallback). Eq. 6 as printed, with
+/// root of sigma_v - sigma_y in [0, 1], by TOMS 748 on the relaxed membrane and by
+/// bisection on the paper's, which keeps the paper's path exactly). Eq. 6 as printed, with
 /// det(S)^-1/2, keeps det F_p (area-preserving flow). When even gamma = 1 cannot bring sigma_v down to
 /// sigma_y (the elastic area change det S is too far from 1, which the paper assumes does not happen) the
 /// update falls back to the same flow without the det factor, F_p <- V S^gamma V^T F_p, whose gamma = 1

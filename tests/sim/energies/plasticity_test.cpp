@@ -2,6 +2,7 @@
 #include "energies/plasticity.hpp"
 
 #include <Eigen/Dense>
+#include <array>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -125,24 +126,25 @@ TEST(Plasticity, AreaChangeBeyondTheAreaPreservingFlowUsesTheFallback)
   EXPECT_GT(fp.determinant(), 1.0);  // the plastic part took over area growth
 }
 
+/// Stretches from just past yield to far past it, isochoric, uniaxial and equibiaxial (the fallback flow).
+constexpr std::array<std::array<double, 2>, 8> root_search_stretches{{{1.0005, 1.0},
+                                                                      {1.3, 1.0 / 1.3},
+                                                                      {1.05, 0.97},
+                                                                      {1.2, 1.2},
+                                                                      {2.0, 0.7},
+                                                                      {1.3, 0.9},
+                                                                      {1.02, 0.98},
+                                                                      {1.5, 1.5}}};
+
 TEST(Plasticity, TheRootSearchMeetsTheYieldSurfaceInAFewStressEvaluations)
 {
-  // Stretches from just past yield to far past it, both flows, both membranes. Bisection to the
-  // tolerance (1e-9) needs about 30 evaluations; the bracketing root search must stay far below and
-  // land where a bisection to 1e-14 lands.
-  struct Case {
-    double a, b;
-    MembraneModel membrane;
-  };
-  const Case cases[] = {{1.0005, 1.0, MembraneModel::paper},  {1.3, 1.0 / 1.3, MembraneModel::paper},
-                        {1.05, 0.97, MembraneModel::paper},   {1.2, 1.2, MembraneModel::paper},
-                        {2.0, 0.7, MembraneModel::paper},     {1.3, 0.9, MembraneModel::relaxed},
-                        {1.02, 0.98, MembraneModel::relaxed}, {1.5, 1.5, MembraneModel::relaxed}};
-  for (const Case& c : cases) {
-    SCOPED_TRACE(testing::Message() << "stretch " << c.a << " x " << c.b);
+  // The relaxed membrane (the default): bisection to the tolerance (1e-9) needs about 30 evaluations;
+  // the bracketing root search must stay far below and land where a bisection to 1e-14 lands.
+  for (const auto& [a, b] : root_search_stretches) {
+    SCOPED_TRACE(testing::Message() << "stretch " << a << " x " << b);
     PlasticityParameters params = paper_material();
-    params.membrane = c.membrane;
-    const Matrix32d f = in_plane(c.a, c.b);
+    params.membrane = MembraneModel::relaxed;
+    const Matrix32d f = in_plane(a, b);
     Eigen::Matrix2d fp = Eigen::Matrix2d::Identity();
     const PlasticStep step = update_plastic(f, fp, params);
     ASSERT_TRUE(step.yielded);
@@ -152,10 +154,9 @@ TEST(Plasticity, TheRootSearchMeetsTheYieldSurfaceInAFewStressEvaluations)
     // The reference: bisection on the same flow, to 1e-14.
     const double scale_pow = step.area_preserving ? -0.5 : 0.0;
     const auto plastic_at = [&](double gamma) {
-      const Eigen::Vector2d s(c.a, c.b);  // F is diagonal here: V = I, S = diag(a, b)
-      const double area = std::pow(s.x() * s.y(), scale_pow);
+      const double area = std::pow(a * b, scale_pow);  // F is diagonal here: V = I, S = diag(a, b)
       return Eigen::Matrix2d(
-          Eigen::Vector2d(std::pow(area * s.x(), gamma), std::pow(area * s.y(), gamma)).asDiagonal());
+          Eigen::Vector2d(std::pow(area * a, gamma), std::pow(area * b, gamma)).asDiagonal());
     };
     const auto excess = [&](double gamma) {
       const Eigen::Matrix2d p = plastic_at(gamma);
@@ -171,6 +172,24 @@ TEST(Plasticity, TheRootSearchMeetsTheYieldSurfaceInAFewStressEvaluations)
     }
     EXPECT_NEAR(step.gamma, 0.5 * (lo + hi), 1e-6);
     EXPECT_LT((fp - plastic_at(0.5 * (lo + hi))).norm(), 1e-6);
+  }
+}
+
+TEST(Plasticity, ThePapersMembraneKeepsTheBisection)
+{
+  // --membrane paper reproduces the paper's path exactly, so its gamma is still a bisection midpoint
+  // (k / 2^n), which a root search's interpolated gamma is not.
+  for (const auto& [a, b] : root_search_stretches) {
+    SCOPED_TRACE(testing::Message() << "stretch " << a << " x " << b);
+    PlasticityParameters params = paper_material();
+    params.membrane = MembraneModel::paper;
+    Eigen::Matrix2d fp = Eigen::Matrix2d::Identity();
+    const PlasticStep step = update_plastic(in_plane(a, b), fp, params);
+    ASSERT_TRUE(step.yielded);
+    EXPECT_NEAR(step.von_mises_pa / step.yield_stress_pa, 1.0, 2e-9);
+    const double scaled = std::ldexp(step.gamma, 60);
+    EXPECT_EQ(scaled, std::floor(scaled)) << "gamma " << step.gamma << " is not a bisection midpoint";
+    EXPECT_GT(step.stress_evaluations, 12);
   }
 }
 
