@@ -82,6 +82,15 @@ double steal_ms()
   return static_cast<double>(field[7]) * 1000.0 / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
+/// What `run` returns, with the steal (ms) during it.
+template <class Run>
+auto with_steal(Run&& run)
+{
+  const double before = steal_ms();
+  auto result = run();
+  return std::pair{std::move(result), steal_ms() - before};
+}
+
 void print_scan_timing(const td::MachineLoop& machine)
 {
   const auto t = machine.scan_timing();
@@ -169,6 +178,19 @@ struct BenchDaemon {
   }
 };
 
+/// Gives the calling client thread `nice` (0 leaves it): thermoformd runs at Nice=-10 under its unit.
+void lower_this_thread(int nice)
+{
+  if (nice != 0) {
+    (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice);
+  }
+}
+
+Clock::duration polling_interval(double interval_ms)
+{
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(interval_ms));
+}
+
 /// Calls per client left out of the statistics.
 constexpr int warmup_calls = 10;
 
@@ -185,9 +207,7 @@ std::vector<double> poll_status(const std::filesystem::path& socket, int clients
   std::atomic<int> ready{0};
   for (int c = 0; c < clients; ++c) {
     threads.emplace_back([&, c] {
-      if (client_nice != 0) {
-        (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), client_nice);
-      }
+      lower_this_thread(client_nice);
       td::RpcClient client(socket);
       ++ready;
       while (ready < clients) {
@@ -195,8 +215,7 @@ std::vector<double> poll_status(const std::filesystem::path& socket, int clients
       }
       // Paced clients (a status display polling) start at staggered phases so
       // that the load is spread like independent pollers, not a synchronised burst.
-      const auto interval =
-          std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(interval_ms));
+      const auto interval = polling_interval(interval_ms);
       auto next = Clock::now() + interval * c / std::max(clients, 1);
       for (int i = 0; (calls > 0 && i < calls + warmup_calls) || (calls == 0 && !stop); ++i) {
         if (interval_ms > 0) {
@@ -230,9 +249,7 @@ std::vector<double> poll_status(const std::filesystem::path& socket, int clients
 std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket, int clients, int calls,
                                             double interval_ms, int client_nice)
 {
-  if (client_nice != 0) {
-    (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), client_nice);
-  }
+  lower_this_thread(client_nice);
   struct Connection {
     std::unique_ptr<td::RpcClient> client;
     Clock::time_point next_send;
@@ -240,8 +257,7 @@ std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket,
     bool waiting = false;
     int done = 0;
   };
-  const auto interval =
-      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(interval_ms));
+  const auto interval = polling_interval(interval_ms);
   std::vector<Connection> connections(static_cast<std::size_t>(clients));
   for (auto& c : connections) {
     c.client = std::make_unique<td::RpcClient>(socket);
@@ -252,6 +268,7 @@ std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket,
   }
   const std::string request =
       thermoform::protocol::make_request(1, "machine.status", thermoform::protocol::Json::object());
+  const int per_connection = calls + warmup_calls;
   std::vector<double> samples;
   std::vector<pollfd> fds(connections.size());
   int finished = 0;
@@ -260,13 +277,13 @@ std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket,
     auto wake = Clock::time_point::max();
     for (std::size_t i = 0; i < connections.size(); ++i) {
       auto& c = connections[i];
-      if (!c.waiting && c.done < calls + warmup_calls && c.next_send <= now) {
+      if (!c.waiting && c.done < per_connection && c.next_send <= now) {
         c.client->send_raw(request);
         c.sent = Clock::now();
         c.waiting = true;
         c.next_send += interval;
       }
-      if (!c.waiting && c.done < calls + warmup_calls) {
+      if (!c.waiting && c.done < per_connection) {
         wake = std::min(wake, c.next_send);
       }
       fds[i] = pollfd{c.client->fd(), static_cast<short>(c.waiting ? POLLIN : 0), 0};
@@ -296,7 +313,7 @@ std::vector<double> poll_status_multiplexed(const std::filesystem::path& socket,
         samples.push_back(std::chrono::duration<double, std::micro>(received - c.sent).count());
       }
       c.waiting = false;
-      if (++c.done == calls + warmup_calls) {
+      if (++c.done == per_connection) {
         ++finished;
       }
     }
@@ -368,10 +385,9 @@ int bench_status(const std::string& device, double scan_period_ms, int clients, 
                              : poll_status(socket, clients, calls, interval_ms, stop, client_nice);
   };
   if (reference_rounds == 0) {
-    const double steal_before = steal_ms();
-    auto all = poll(bench.config.socket.path);
+    const auto [all, steal] = with_steal([&] { return poll(bench.config.socket.path); });
     print_stats("machine.status round trip, " + load, all);
-    fmt::print("steal during the run: {:.0f} ms\n", steal_ms() - steal_before);
+    fmt::print("steal during the run: {:.0f} ms\n", steal);
     print_scan_timing(bench.daemon->machine());
     return 0;
   }
@@ -388,14 +404,12 @@ int bench_status(const std::string& device, double scan_period_ms, int clients, 
   double daemon_steal = 0.0;
   double reference_steal = 0.0;
   for (int round = 0; round < reference_rounds; ++round) {
-    const double t0 = steal_ms();
-    auto d = poll(bench.config.socket.path);
+    const auto [d, d_steal] = with_steal([&] { return poll(bench.config.socket.path); });
     daemon_us.insert(daemon_us.end(), d.begin(), d.end());
-    const double t1 = steal_ms();
-    auto r = poll(bench.dir / "reference.sock");
+    daemon_steal += d_steal;
+    const auto [r, r_steal] = with_steal([&] { return poll(bench.dir / "reference.sock"); });
     reference_us.insert(reference_us.end(), r.begin(), r.end());
-    daemon_steal += t1 - t0;
-    reference_steal += steal_ms() - t1;
+    reference_steal += r_steal;
   }
   const std::string rounds = fmt::format(", {} alternating rounds", reference_rounds);
   print_stats("machine.status round trip, thermoformd, " + load + rounds, daemon_us);

@@ -62,15 +62,14 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
         membrane_stress(elastic, parameters.stiffness_pa, parameters.poisson_ratio, parameters.membrane));
     c.yield_pa = yield_stress_pa(c.plastic, parameters);
     c.excess_pa = c.von_mises_pa - c.yield_pa;
+    ++step.stress_evaluations;
     return c;
   };
 
   Candidate high = evaluate(1.0, true);
-  step.stress_evaluations = 2;  // the check above and gamma = 1
   if (high.excess_pa > 0.0) {
     step.area_preserving = false;
     high = evaluate(1.0, false);
-    ++step.stress_evaluations;
   }
   const auto converged = [&](const Candidate& c) {
     return std::abs(c.excess_pa) <= parameters.relative_tolerance * c.yield_pa;
@@ -87,7 +86,6 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
     Candidate closest = best;
     const auto excess = [&](double gamma) {
       Candidate c = evaluate(gamma, step.area_preserving);
-      ++step.stress_evaluations;
       if (std::abs(c.excess_pa) < std::abs(closest.excess_pa)) {
         closest = c;
         step.gamma = gamma;
@@ -112,7 +110,6 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
     for (int i = 0; i < 200 && !converged(best); ++i) {
       const double mid = 0.5 * (lo + hi);
       best = evaluate(mid, step.area_preserving);
-      ++step.stress_evaluations;
       if (best.excess_pa > 0.0) {
         lo = mid;
       } else {
@@ -126,7 +123,6 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
     if (!converged(best)) {
       step.gamma = hi;
       best = evaluate(hi, step.area_preserving);
-      ++step.stress_evaluations;
     }
   }
   plastic = best.plastic;

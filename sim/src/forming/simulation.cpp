@@ -358,11 +358,13 @@ std::vector<char> Simulation::State::free_mask() const
 void Simulation::State::plastic_update()
 {
   const int count = static_cast<int>(sheet.triangles.rows());
-  std::vector<int> per_piece(static_cast<std::size_t>(std::max(1, settings.threads)), 0);
-  std::vector<long long> evaluations_per_piece(per_piece.size(), 0);
+  struct Tally {
+    int fallbacks = 0;
+    long long stress_evaluations = 0;
+  };
+  std::vector<Tally> per_piece(static_cast<std::size_t>(std::max(1, settings.threads)));
   parallel_for(count, settings.threads, [&](int begin, int end, int piece) {
-    int local = 0;
-    long long evaluations = 0;
+    Tally local;
     for (int t = begin; t < end; ++t) {
       if (plastic_frozen[static_cast<std::size_t>(t)] != 0) {
         continue;  // F has not changed since the last update
@@ -373,9 +375,9 @@ void Simulation::State::plastic_update()
       const PlasticStep result =
           update_plastic(edges * membrane.rest_inverse(t), plastic[static_cast<std::size_t>(t)], plasticity);
       if (result.yielded && !result.area_preserving) {
-        ++local;
+        ++local.fallbacks;
       }
-      evaluations += result.stress_evaluations;
+      local.stress_evaluations += result.stress_evaluations;
       bool all_fixed = true;
       for (int c = 0; c < 3; ++c) {
         all_fixed = all_fixed && fixed[static_cast<std::size_t>(sheet.triangles(t, c))] != 0;
@@ -383,11 +385,10 @@ void Simulation::State::plastic_update()
       plastic_frozen[static_cast<std::size_t>(t)] = all_fixed ? 1 : 0;
     }
     per_piece[static_cast<std::size_t>(piece)] = local;
-    evaluations_per_piece[static_cast<std::size_t>(piece)] = evaluations;
   });
-  for (std::size_t p = 0; p < per_piece.size(); ++p) {
-    fallbacks += per_piece[p];
-    plastic_stress_evaluations += evaluations_per_piece[p];
+  for (const Tally& t : per_piece) {
+    fallbacks += t.fallbacks;
+    plastic_stress_evaluations += t.stress_evaluations;
   }
   membrane.set_plastic(plastic);
 }

@@ -259,18 +259,17 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
   no_comment();
   std::string_view keyword = w[0];
   const std::string header(w[0]);
-  const bool texcoords = keyword.starts_with("ST");
-  if (texcoords) {
-    keyword.remove_prefix(2);
-  }
-  bool colours = false;
-  bool normals = false;
-  for (auto [flag, has] : {std::pair{'C', &colours}, std::pair{'N', &normals}}) {
-    if (!keyword.empty() && keyword.front() == flag) {
-      keyword.remove_prefix(1);
-      *has = true;
+  // The header's prefixes, in their order: [ST][C][N]OFF.
+  const auto take = [&](std::string_view prefix) {
+    const bool has = keyword.starts_with(prefix);
+    if (has) {
+      keyword.remove_prefix(prefix.size());
     }
-  }
+    return has;
+  };
+  const bool texcoords = take("ST");
+  const bool colours = take("C");
+  const bool normals = take("N");
   if (keyword.starts_with("4") || keyword.starts_with("n")) {
     fail_at(name, lines, fmt::format("{} (4D or nD vertices) is not supported: use 3D OFF", w[0]));
   }
