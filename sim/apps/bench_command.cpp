@@ -22,6 +22,8 @@ struct BenchCommandOptions {
   thermoform::sim::BenchOptions bench;
   bool no_plan_stages = false;
   bool compare = false;
+  bool factorizations_only = false;
+  int repetitions = 20;
   std::vector<std::string> compare_models;
 };
 
@@ -65,6 +67,14 @@ void add_bench_command(CLI::App& app, int& exit_code)
          "by the last factorisation)")
       ->check(CLI::IsMember({"direct", "lagged_pcg"}))
       ->default_str("direct");
+  cmd->add_option_function<std::string>(
+         "--factorization",
+         [options](const std::string& name) {
+           options->settings.factorization = base::from_name<Factorization>(name).value();
+         },
+         "the Newton systems' factorisation: vertex_blocks (3 x 3 blocks) or scalar (row by row); default "
+         "vertex_blocks on the relaxed membrane, scalar on the paper's")
+      ->check(CLI::IsMember({"vertex_blocks", "scalar"}));
   cmd->add_flag("--compare", options->compare,
                 "form each size also with the tight reference (direct solve, tolerance / 100, no binding "
                 "iteration cap) and print how far the formed sheets are apart");
@@ -73,6 +83,13 @@ void add_bench_command(CLI::App& app, int& exit_code)
          "with --compare: also this model file (mm, +Z up, as plan reads it by default), at the plan's "
          "default mesh")
       ->check(CLI::ExistingFile);
+  cmd->add_flag("--factorizations-only", options->factorizations_only,
+                "time one factorisation, scalar against vertex blocks, of a random positive definite system "
+                "on each size's sheet mesh (no forming)");
+  cmd->add_option("--repetitions", options->repetitions,
+                  "with --factorizations-only: factorisations per kind")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_flag("--no-plan-stages", options->no_plan_stages,
                 "time the simulation only (no air pockets, vents, vented model or pattern)");
   cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")
@@ -89,6 +106,17 @@ void add_bench_command(CLI::App& app, int& exit_code)
       }
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
+      if (options->factorizations_only) {
+        fmt::print("{}", factorization_table_header());
+        std::fflush(stdout);
+        run_factorization_bench(options->sizes, config, options->repetitions,
+                                [](const FactorizationRow& row) {
+                                  fmt::print("{}", factorization_table_row(row));
+                                  std::fflush(stdout);
+                                });
+        exit_code = 0;
+        return;
+      }
       if (options->compare) {
         fmt::print("{}", solver_comparison_header());
         std::fflush(stdout);

@@ -152,7 +152,8 @@ struct Simulation::State {
         solver(sheet.triangles, vertex_count,
                NewtonSettings{.max_iterations = settings.max_newton_iterations,
                               .threads = settings.threads,
-                              .linear_solve = settings.linear_solve})
+                              .linear_solve = settings.linear_solve,
+                              .factorization = factorization_of(settings)})
   {
   }
 };
@@ -400,6 +401,7 @@ void Simulation::State::record(StageStats& stats, const NewtonStats& newton)
   stats.factorizations += newton.factorizations;
   stats.krylov_iterations += newton.krylov_iterations;
   stats.back_solves += newton.back_solves;
+  stats.factorization_seconds += newton.factorization_seconds;
   stats.max_residual_n = std::max(stats.max_residual_n, newton.residual_n);
   stats.converged = stats.converged && newton.converged;
   last_residual_n = newton.residual_n;

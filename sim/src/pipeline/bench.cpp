@@ -13,8 +13,10 @@
 #include "thermoform/sim/profile_loader.hpp"
 
 #include "mesh/mold_shapes.hpp"
+#include "mesh/sheet_mesher.hpp"
 #include "pattern/pattern.hpp"
 #include "pipeline/plan_pipeline.hpp"
+#include "solver/factorization_timing.hpp"
 
 namespace thermoform::sim {
 
@@ -95,6 +97,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     row.loading_iterations = result.loading.newton_iterations;
     row.vacuum_iterations = result.vacuum.newton_iterations;
     row.factorizations = result.loading.factorizations + result.vacuum.factorizations;
+    row.factorization_seconds = result.loading.factorization_seconds + result.vacuum.factorization_seconds;
     row.krylov_iterations = result.loading.krylov_iterations + result.vacuum.krylov_iterations;
     row.back_solves = result.loading.back_solves + result.vacuum.back_solves;
     row.plastic_stress_evaluations = result.plastic_stress_evaluations;
@@ -109,12 +112,50 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
   return rows;
 }
 
+std::vector<FactorizationRow> run_factorization_bench(
+    const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir, int repetitions,
+    const std::function<void(const FactorizationRow&)>& on_row)
+{
+  const MachineProfile machine = resolve_machine("paper-former", config_dir);
+  std::vector<FactorizationRow> rows;
+  for (int target : triangle_targets) {
+    const SheetMesh sheet = make_sheet_mesh(machine.working_area_x_mm, machine.working_area_y_mm,
+                                            bench_triangle_area_mm2(target, machine.working_area_x_mm));
+    const auto vertices = static_cast<int>(sheet.rest_mm.rows());
+    FactorizationRow row = time_factorizations(random_sheet_system(sheet.triangles, vertices, 1e-3, 1),
+                                               std::max(1, repetitions));
+    row.triangles = static_cast<int>(sheet.triangles.rows());
+    rows.push_back(row);
+    if (on_row) {
+      on_row(row);
+    }
+  }
+  return rows;
+}
+
+std::string factorization_table_header()
+{
+  return "| triangles | dofs | L entries (scalar / blocks) | scalar ms, 1 / 2 threads | vertex blocks ms, 1 "
+         "/ 2 "
+         "threads | back-solve ms (scalar / blocks) | solutions differ by |\n"
+         "|---:|---:|---:|---:|---:|---:|---:|\n";
+}
+
+std::string factorization_table_row(const FactorizationRow& r)
+{
+  return fmt::format("| {} | {} | {} / {} | {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.1e} |\n",
+                     r.triangles, r.dofs, r.scalar_entries, r.block_entries, r.scalar_ms[0], r.scalar_ms[1],
+                     r.block_ms[0], r.block_ms[1], r.scalar_solve_ms, r.block_solve_ms,
+                     r.solution_difference);
+}
+
 std::string bench_table_header(const BenchOptions& bench)
 {
   std::string names =
       "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
+      "factorising s (ms each) | "
       "Krylov it. | back-solves | plastic stress evaluations | attached | converged | peak RSS MB |";
-  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
+  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
   if (bench.plan_stages) {
     names +=
         " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |"
@@ -131,10 +172,13 @@ std::string bench_table_header(const BenchOptions& bench)
 std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
 {
   std::string line = fmt::format(
-      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {} | {} | {} | {:.4f} | {} | {} |",
+      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.2f} ({:.1f}) | {} | {} | {} | {:.4f} | {} "
+      "| {} |",
       r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds, r.total_seconds,
-      r.loading_iterations, r.vacuum_iterations, r.factorizations, r.krylov_iterations, r.back_solves,
-      r.plastic_stress_evaluations, r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
+      r.loading_iterations, r.vacuum_iterations, r.factorizations, r.factorization_seconds,
+      r.factorizations > 0 ? 1e3 * r.factorization_seconds / r.factorizations : 0.0, r.krylov_iterations,
+      r.back_solves, r.plastic_stress_evaluations, r.attached_fraction, r.converged ? "yes" : "no",
+      r.peak_rss_mb);
   if (bench.plan_stages) {
     line += fmt::format(
         " {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |",

@@ -122,7 +122,8 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"machine", {{"name", report.machine.name}, {"hash", report.machine.content_hash}}},
       {"max_triangle_area_mm2", report.request.options.max_triangle_area_mm2},
       {"bending_stiffness_n_mm", settings.bending_stiffness_n_mm},
-      {"membrane", base::name_of(settings.membrane)}};
+      {"membrane", base::name_of(settings.membrane)},
+      {"factorization", base::name_of(factorization_of(settings))}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};
   if (with_timings) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -183,9 +184,38 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       slot_col_[static_cast<std::size_t>(k)] = col;
     }
   }
-  ldlt_.analyze(hessian_, settings_.threads);
+  analyze_factor();
   factor_held_ = false;
   ++analyses_;
+}
+
+void NewtonSolver::analyze_factor()
+{
+  if (settings_.factorization == Factorization::vertex_blocks) {
+    block_ldlt_.analyze(hessian_, settings_.threads);
+  } else {
+    ldlt_.analyze(hessian_, settings_.threads);
+  }
+}
+
+bool NewtonSolver::factorize(NewtonStats& stats)
+{
+  const auto started = std::chrono::steady_clock::now();
+  const bool positive = settings_.factorization == Factorization::vertex_blocks
+                            ? block_ldlt_.factorize_positive(hessian_)
+                            : ldlt_.factorize_positive(hessian_);
+  stats.factorization_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return positive;
+}
+
+void NewtonSolver::back_solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
+{
+  if (settings_.factorization == Factorization::vertex_blocks) {
+    block_ldlt_.solve(b, x);
+  } else {
+    x = ldlt_.solve(b);
+  }
 }
 
 bool NewtonSolver::keeps_pattern(const std::vector<char>& fixed) const
@@ -390,12 +420,12 @@ bool NewtonSolver::try_shift(const std::vector<char>& fixed, const Eigen::Vector
   apply_fixed(fixed, shift);
   ++stats.factorizations;
   factor_held_ = false;
-  if (!ldlt_.factorize_positive(hessian_)) {
+  if (!factorize(stats)) {
     return false;
   }
   factor_held_ = true;
   ++stats.back_solves;
-  trial_step_ = ldlt_.solve(rhs);
+  back_solve(rhs, trial_step_);
   if (!trial_step_.allFinite() || !(trial_step_.dot(rhs) > 0.0)) {
     return false;
   }
@@ -424,7 +454,7 @@ bool NewtonSolver::lagged_pcg(const std::vector<char>& fixed, const Eigen::Vecto
   filter(pcg_r_);
   const double target = forcing * pcg_r_.norm();
   step_.setZero(n);
-  pcg_z_ = ldlt_.solve(pcg_r_);
+  back_solve(pcg_r_, pcg_z_);
   ++stats.back_solves;
   filter(pcg_z_);
   pcg_p_ = pcg_z_;
@@ -442,7 +472,7 @@ bool NewtonSolver::lagged_pcg(const std::vector<char>& fixed, const Eigen::Vecto
     if (pcg_r_.norm() <= target) {
       return step_.allFinite() && step_.dot(rhs) > 0.0;
     }
-    pcg_z_ = ldlt_.solve(pcg_r_);
+    back_solve(pcg_r_, pcg_z_);
     ++stats.back_solves;
     filter(pcg_z_);
     const double rz_next = pcg_r_.dot(pcg_z_);

@@ -12,6 +12,7 @@
 
 #include "energies/bending_energy.hpp"
 #include "energies/energy.hpp"
+#include "solver/block_ldlt.hpp"
 #include "solver/positive_ldlt.hpp"
 
 namespace thermoform::sim {
@@ -25,6 +26,7 @@ struct NewtonSettings {
   LinearSolve linear_solve = LinearSolve::direct;
   int max_krylov_iterations = 4;  ///< CG iterations before a lagged factor counts as stale
   double max_forcing = 0.1;       ///< Eisenstat-Walker forcing term's upper bound
+  Factorization factorization = Factorization::vertex_blocks;
 };
 
 struct NewtonStats {
@@ -36,6 +38,7 @@ struct NewtonStats {
   int analyses = 0;           ///< symbolic analyses in this solve (0 or 1: when the free set changed)
   int krylov_iterations = 0;  ///< CG iterations (each one Hessian product and one back-solve)
   int back_solves = 0;        ///< solves with an existing factor (direct steps and CG preconditioning)
+  double factorization_seconds = 0.0;  ///< wall time in numeric factorisations
 };
 
 /// Bounds the step length along a search direction (e.g. so that no vertex can
@@ -87,6 +90,10 @@ class NewtonSolver {
   /// free set only shrinks a little: newly fixed rows become identity rows.
   [[nodiscard]] bool keeps_pattern(const std::vector<char>& fixed) const;
   double max_residual(const std::vector<char>& fixed) const;
+  // The held factorisation, vertex blocks or scalar (settings_.factorization).
+  void analyze_factor();
+  bool factorize(NewtonStats& stats);
+  void back_solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
   void apply_fixed(const std::vector<char>& fixed, double shift);
   /// Factorises the assembled Hessian plus the smallest diagonal shift of the
   /// climb that works and leaves the step in step_. Returns that shift, or
@@ -129,6 +136,7 @@ class NewtonSolver {
   int climb_hint_ = 0;  // shift index the last solve's first iteration needed
   Positions3 previous_;
   PositiveLdlt ldlt_;
+  BlockLdlt block_ldlt_;
   bool factor_held_ = false;  // ldlt_ holds a positive factorisation of this pattern
   Eigen::VectorXd pcg_r_, pcg_z_, pcg_p_, pcg_q_;
 

@@ -9,89 +9,27 @@ namespace thermoform::sim {
 void PositiveLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
 {
   analyzePattern(a);
-  for (auto& rows : group_rows_) {
-    rows.clear();
-  }
-  top_rows_.clear();
   const Eigen::Index n = a.rows();
   for (Workspace& ws : workspace_) {
     ws.y.assign(static_cast<std::size_t>(n), 0.0);
     ws.pattern.resize(static_cast<std::size_t>(n));
     ws.tags.resize(static_cast<std::size_t>(n));
   }
+  split_ = TreeSplit{};
   if (threads < 2 || n == 0) {
     return;
   }
-  // Work of column i is about count_i^2 flops; a subtree's work is the sum
-  // below its root. A parent's index is larger than its children's.
-  std::vector<double> subtree(static_cast<std::size_t>(n), 0.0);
-  std::vector<std::vector<StorageIndex>> children(static_cast<std::size_t>(n));
-  std::vector<StorageIndex> open;
+  // Work of column i is about count_i^2 flops.
+  std::vector<double> work(static_cast<std::size_t>(n));
   for (Eigen::Index i = 0; i < n; ++i) {
     const double count = m_nonZerosPerCol[i];
-    subtree[static_cast<std::size_t>(i)] += count * count;
-    const StorageIndex parent = m_parent[i];
-    if (parent >= 0) {
-      subtree[static_cast<std::size_t>(parent)] += subtree[static_cast<std::size_t>(i)];
-      children[static_cast<std::size_t>(parent)].push_back(static_cast<StorageIndex>(i));
-    } else {
-      open.push_back(static_cast<StorageIndex>(i));
-    }
+    work[static_cast<std::size_t>(i)] = count * count;
   }
-  double total = 0.0;
-  for (StorageIndex root : open) {
-    total += subtree[static_cast<std::size_t>(root)];
-  }
-  if (total < parallel_min_work) {
-    return;
-  }
-  // Move the heaviest subtree's root to the top while that subtree outweighs
-  // all the others together: then the subtrees can be dealt into two groups.
-  std::vector<char> group(static_cast<std::size_t>(n), -1);  // -1: top
-  const auto heavier = [&](StorageIndex l, StorageIndex r) {
-    return subtree[static_cast<std::size_t>(l)] > subtree[static_cast<std::size_t>(r)];
-  };
-  double top_work = 0.0;
-  for (;;) {
-    std::sort(open.begin(), open.end(), heavier);
-    double rest = 0.0;
-    for (std::size_t k = 1; k < open.size(); ++k) {
-      rest += subtree[static_cast<std::size_t>(open[k])];
-    }
-    const StorageIndex heaviest = open.front();
-    if (subtree[static_cast<std::size_t>(heaviest)] <= rest ||
-        children[static_cast<std::size_t>(heaviest)].empty()) {
-      break;
-    }
-    open.erase(open.begin());
-    const double count = m_nonZerosPerCol[heaviest];
-    top_work += count * count;
-    open.insert(open.end(), children[static_cast<std::size_t>(heaviest)].begin(),
-                children[static_cast<std::size_t>(heaviest)].end());
-  }
-  double group_work[2] = {0.0, 0.0};
-  for (StorageIndex root : open) {  // heaviest first, into the lighter group
-    const int g = group_work[0] <= group_work[1] ? 0 : 1;
-    group_work[g] += subtree[static_cast<std::size_t>(root)];
-    group[static_cast<std::size_t>(root)] = static_cast<char>(g);
-  }
-  if (total / (std::max(group_work[0], group_work[1]) + top_work) < 1.2) {
-    return;  // not worth a thread
-  }
-  for (Eigen::Index i = n - 1; i >= 0; --i) {
-    const StorageIndex parent = m_parent[i];
-    if (group[static_cast<std::size_t>(i)] < 0 && parent >= 0) {
-      group[static_cast<std::size_t>(i)] = group[static_cast<std::size_t>(parent)];
-    }
-  }
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const char g = group[static_cast<std::size_t>(i)];
-    (g < 0 ? top_rows_ : group_rows_[static_cast<std::size_t>(g)]).push_back(static_cast<StorageIndex>(i));
-  }
+  split_ = split_elimination_tree(m_parent.data(), work, parallel_min_work);
 }
 
-bool PositiveLdlt::factorize_rows(const CholMatrixType& permuted, const std::vector<StorageIndex>* rows,
-                                  Workspace& ws, const std::atomic<bool>* stop, Eigen::Index& computed)
+bool PositiveLdlt::factorize_rows(const CholMatrixType& permuted, const std::vector<int>* rows, Workspace& ws,
+                                  const std::atomic<bool>* stop, Eigen::Index& computed)
 {
   const StorageIndex n = static_cast<StorageIndex>(permuted.rows());
   // No two of these alias; saying so lets the compiler keep values in registers.
@@ -182,18 +120,18 @@ bool PositiveLdlt::factorize_positive(const Matrix& a)
     Eigen::Index computed[2] = {0, 0};
     bool group_positive[2] = {false, false};
     std::thread second([&] {
-      group_positive[1] = factorize_rows(permuted, &group_rows_[1], workspace_[1], &stop, computed[1]);
+      group_positive[1] = factorize_rows(permuted, &split_.group_rows[1], workspace_[1], &stop, computed[1]);
       if (!group_positive[1]) {
         stop.store(true, std::memory_order_relaxed);
       }
     });
-    group_positive[0] = factorize_rows(permuted, &group_rows_[0], workspace_[0], &stop, computed[0]);
+    group_positive[0] = factorize_rows(permuted, &split_.group_rows[0], workspace_[0], &stop, computed[0]);
     if (!group_positive[0]) {
       stop.store(true, std::memory_order_relaxed);
     }
     second.join();
     positive = group_positive[0] && group_positive[1] &&
-               factorize_rows(permuted, &top_rows_, workspace_[0], nullptr, computed[0]);
+               factorize_rows(permuted, &split_.top_rows, workspace_[0], nullptr, computed[0]);
     pivots_computed_ = computed[0] + computed[1];
   }
   m_info = positive ? Eigen::Success : Eigen::NumericalIssue;

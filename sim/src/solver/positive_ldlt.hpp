@@ -18,6 +18,8 @@
 #include <atomic>
 #include <vector>
 
+#include "solver/tree_split.hpp"
+
 namespace thermoform::sim {
 
 class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
@@ -37,7 +39,7 @@ class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
   /// Pivots computed by the last factorize_positive (all of them on success).
   [[nodiscard]] Eigen::Index pivots_computed() const { return pivots_computed_; }
   /// Whether factorize_positive runs on two threads for this pattern.
-  [[nodiscard]] bool parallel() const { return !top_rows_.empty() || !group_rows_[1].empty(); }
+  [[nodiscard]] bool parallel() const { return split_.parallel(); }
 
  private:
   struct Workspace {
@@ -47,13 +49,12 @@ class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
   };
   /// Factorises `rows` (increasing) of L; false at the first non-positive pivot
   /// or once `stop` is set. Counts the pivots it computed in `computed`.
-  bool factorize_rows(const CholMatrixType& permuted, const std::vector<StorageIndex>* rows, Workspace& ws,
+  bool factorize_rows(const CholMatrixType& permuted, const std::vector<int>* rows, Workspace& ws,
                       const std::atomic<bool>* stop, Eigen::Index& computed);
 
   Eigen::Index pivots_computed_ = 0;
-  CholMatrixType permuted_;                              // a's upper triangle in the fill-reducing order
-  std::array<std::vector<StorageIndex>, 2> group_rows_;  // rows of the two subtree groups (empty: serial)
-  std::vector<StorageIndex> top_rows_;                   // rows above both groups
+  CholMatrixType permuted_;  // a's upper triangle in the fill-reducing order
+  TreeSplit split_;
   std::array<Workspace, 2> workspace_;
 };
 

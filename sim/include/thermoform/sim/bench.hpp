@@ -21,8 +21,9 @@ struct BenchRow {
   int loading_iterations = 0;
   int vacuum_iterations = 0;
   int factorizations = 0;
-  int krylov_iterations = 0;  ///< CG iterations of the lagged-factor solve (0 with the direct solve)
-  int back_solves = 0;        ///< solves with an existing factor
+  double factorization_seconds = 0.0;  ///< wall time in them: with `factorizations`, the cost of one
+  int krylov_iterations = 0;           ///< CG iterations of the lagged-factor solve (0 with the direct solve)
+  int back_solves = 0;                 ///< solves with an existing factor
   long long plastic_stress_evaluations = 0;  ///< the plastic updates' work (FormingStats)
   double attached_fraction = 0.0;
   bool converged = false;
@@ -58,6 +59,28 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
                                 const std::filesystem::path& config_dir,
                                 const std::function<void(const BenchRow&)>& on_row = {},
                                 const SimulationSettings& settings = {}, const BenchOptions& bench = {});
+
+/// One factorisation of a sheet system, scalar against vertex blocks
+/// (`bench --factorizations-only`).
+struct FactorizationRow {
+  int triangles = 0;
+  int dofs = 0;
+  long long scalar_entries = 0;      ///< nonzeros of the scalar L
+  long long block_entries = 0;       ///< 9 x the 3 x 3 blocks of the block L
+  double scalar_ms[2] = {0.0, 0.0};  ///< one factorisation on one and two threads
+  double block_ms[2] = {0.0, 0.0};
+  double scalar_solve_ms = 0.0;  ///< one back-solve
+  double block_solve_ms = 0.0;
+  double solution_difference = 0.0;  ///< |x_scalar - x_blocks| / |x_scalar|: round-off only
+};
+
+/// Per target size, the cone bench's sheet mesh with a random positive
+/// definite system on its pattern, factorised `repetitions` times each way.
+std::vector<FactorizationRow> run_factorization_bench(
+    const std::vector<int>& triangle_targets, const std::filesystem::path& config_dir, int repetitions,
+    const std::function<void(const FactorizationRow&)>& on_row = {});
+[[nodiscard]] std::string factorization_table_header();
+[[nodiscard]] std::string factorization_table_row(const FactorizationRow& row);
 
 /// Distances between the same vertices in two formings, over one region (mm).
 struct DistanceSummary {

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <string_view>
 
@@ -45,6 +46,21 @@ constexpr std::array<base::EnumName<LinearSolve>, 2> enum_names(LinearSolve)
   return {{{LinearSolve::direct, "direct"}, {LinearSolve::lagged_pcg, "lagged_pcg"}}};
 }
 
+/// How a Newton system is factorised (docs/sim.md, "The Newton solver").
+enum class Factorization {
+  /// LDL^T in 3 x 3 blocks, one per vertex: about a third of the scalar time
+  /// on the sheet's systems, with its own round-off.
+  vertex_blocks,
+  /// LDL^T row by row in Eigen's order of operations: the results published
+  /// for the paper's membrane, bit for bit.
+  scalar,
+};
+
+constexpr std::array<base::EnumName<Factorization>, 2> enum_names(Factorization)
+{
+  return {{{Factorization::vertex_blocks, "vertex_blocks"}, {Factorization::scalar, "scalar"}}};
+}
+
 /// Thrown by Simulation::run() when the cancel flag was raised.
 class Cancelled : public std::runtime_error {
  public:
@@ -77,7 +93,17 @@ struct SimulationSettings {
   /// stops and keeps the step before (a warning says where).
   double blowup_move_factor = 2.0;
   LinearSolve linear_solve = LinearSolve::direct;
+  /// Unset: vertex blocks on the relaxed membrane, scalar on the paper's
+  /// (--membrane paper reproduces its published results; see factorization_of).
+  std::optional<Factorization> factorization;
 };
+
+/// The factorisation a simulation with these settings uses.
+constexpr Factorization factorization_of(const SimulationSettings& settings)
+{
+  return settings.factorization.value_or(
+      settings.membrane == MembraneModel::paper ? Factorization::scalar : Factorization::vertex_blocks);
+}
 
 /// Per-stage counters for the plan summary and the benchmark.
 struct StageStats {
@@ -87,8 +113,9 @@ struct StageStats {
   int krylov_iterations = 0;
   int back_solves = 0;
   double seconds = 0.0;
-  double max_residual_n = 0.0;  ///< largest final residual of any step
-  bool converged = true;        ///< every step's Newton solve converged
+  double factorization_seconds = 0.0;  ///< of `seconds`, the numeric factorisations
+  double max_residual_n = 0.0;         ///< largest final residual of any step
+  bool converged = true;               ///< every step's Newton solve converged
   long long distance_queries = 0;
 };
 

@@ -1,0 +1,310 @@
+#include "solver/block_ldlt.hpp"
+
+#include <Eigen/OrderingMethods>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <thread>
+
+namespace thermoform::sim {
+
+namespace {
+
+using Block = Eigen::Matrix3d;
+using BlockMap = Eigen::Map<Eigen::Matrix3d>;
+using ConstBlockMap = Eigen::Map<const Eigen::Matrix3d>;
+
+// Index of entry (row, col) of `a` in its values, or -1 when not stored.
+int slot_in(const Eigen::SparseMatrix<double>& a, int row, int col)
+{
+  const int* begin = a.innerIndexPtr() + a.outerIndexPtr()[col];
+  const int* end = a.innerIndexPtr() + a.outerIndexPtr()[col + 1];
+  const int* it = std::lower_bound(begin, end, row);
+  return it != end && *it == row ? static_cast<int>(it - a.innerIndexPtr()) : -1;
+}
+
+// D^-1 of a symmetric 3 x 3 block (its lower triangle read) by Cholesky;
+// false when the block is not positive definite or not finite.
+bool invert_positive(const Block& d, double* inverse)
+{
+  const double a00 = d(0, 0);
+  if (!(a00 > 0.0)) {
+    return false;
+  }
+  const double c00 = std::sqrt(a00);
+  const double c10 = d(1, 0) / c00;
+  const double c20 = d(2, 0) / c00;
+  const double a11 = d(1, 1) - c10 * c10;
+  if (!(a11 > 0.0)) {
+    return false;
+  }
+  const double c11 = std::sqrt(a11);
+  const double c21 = (d(2, 1) - c20 * c10) / c11;
+  const double a22 = d(2, 2) - c20 * c20 - c21 * c21;
+  if (!(a22 > 0.0)) {
+    return false;
+  }
+  const double c22 = std::sqrt(a22);
+  // C^-1 (lower triangular), then D^-1 = C^-T C^-1.
+  const double i00 = 1.0 / c00;
+  const double i11 = 1.0 / c11;
+  const double i22 = 1.0 / c22;
+  const double i10 = -c10 * i00 * i11;
+  const double i21 = -c21 * i11 * i22;
+  const double i20 = -(c20 * i00 + c21 * i10) * i22;
+  BlockMap out(inverse);
+  out(0, 0) = i00 * i00 + i10 * i10 + i20 * i20;
+  out(1, 1) = i11 * i11 + i21 * i21;
+  out(2, 2) = i22 * i22;
+  out(1, 0) = out(0, 1) = i10 * i11 + i20 * i21;
+  out(2, 0) = out(0, 2) = i20 * i22;
+  out(2, 1) = out(1, 2) = i21 * i22;
+  return out.allFinite();
+}
+
+}  // namespace
+
+void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
+{
+  if (a.rows() != a.cols() || a.rows() % 3 != 0) {
+    throw std::invalid_argument("BlockLdlt: the matrix must be square with 3 rows per vertex");
+  }
+  const int nb = static_cast<int>(a.rows() / 3);
+  blocks_ = nb;
+  // The vertex graph, both triangles, for the ordering and the gather lists.
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(static_cast<std::size_t>(a.nonZeros() / 4 + nb));
+  for (int col = 0; col < a.outerSize(); ++col) {
+    for (Matrix::InnerIterator it(a, col); it; ++it) {
+      const int rb = static_cast<int>(it.row()) / 3;
+      const int cb = col / 3;
+      if (it.row() >= col && (rb != cb || it.row() == col)) {
+        triplets.emplace_back(rb, cb, 1.0);
+        if (rb != cb) {
+          triplets.emplace_back(cb, rb, 1.0);
+        }
+      }
+    }
+  }
+  Matrix graph(nb, nb);
+  graph.setFromTriplets(triplets.begin(), triplets.end());
+  graph.makeCompressed();
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse_order;
+  Eigen::AMDOrdering<int>()(graph, inverse_order);  // inverse_order(k): the vertex eliminated k-th
+  order_.assign(inverse_order.indices().data(), inverse_order.indices().data() + nb);
+  std::vector<int> position(static_cast<std::size_t>(nb));
+  for (int k = 0; k < nb; ++k) {
+    position[static_cast<std::size_t>(order_[static_cast<std::size_t>(k)])] = k;
+  }
+
+  // Row k's blocks left of and at the diagonal, with the slots of their entries.
+  gather_start_.assign(1, 0);
+  gather_column_.clear();
+  gather_slots_.clear();
+  for (int k = 0; k < nb; ++k) {
+    const int vk = order_[static_cast<std::size_t>(k)];
+    for (Matrix::InnerIterator it(graph, vk); it; ++it) {
+      const int vi = static_cast<int>(it.row());
+      const int i = position[static_cast<std::size_t>(vi)];
+      if (i > k) {
+        continue;
+      }
+      gather_column_.push_back(i);
+      for (int c = 0; c < 3; ++c) {
+        for (int r = 0; r < 3; ++r) {
+          // Entry (r, c) of block A(vk, vi), from the lower triangle.
+          const int row = 3 * vk + r;
+          const int col = 3 * vi + c;
+          gather_slots_.push_back(slot_in(a, std::max(row, col), std::min(row, col)));
+        }
+      }
+    }
+    gather_start_.push_back(static_cast<int>(gather_column_.size()));
+  }
+
+  // Elimination tree and column counts of L (Liu's up-looking walk).
+  parent_.assign(static_cast<std::size_t>(nb), -1);
+  std::vector<int> counts(static_cast<std::size_t>(nb), 0);
+  std::vector<int> tags(static_cast<std::size_t>(nb), -1);
+  for (int k = 0; k < nb; ++k) {
+    tags[static_cast<std::size_t>(k)] = k;
+    for (int e = gather_start_[static_cast<std::size_t>(k)];
+         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
+      for (int i = gather_column_[static_cast<std::size_t>(e)]; tags[static_cast<std::size_t>(i)] != k;
+           i = parent_[static_cast<std::size_t>(i)]) {
+        if (parent_[static_cast<std::size_t>(i)] < 0) {
+          parent_[static_cast<std::size_t>(i)] = k;
+        }
+        ++counts[static_cast<std::size_t>(i)];
+        tags[static_cast<std::size_t>(i)] = k;
+      }
+    }
+  }
+  column_start_.assign(static_cast<std::size_t>(nb) + 1, 0);
+  for (int k = 0; k < nb; ++k) {
+    column_start_[static_cast<std::size_t>(k) + 1] =
+        column_start_[static_cast<std::size_t>(k)] + counts[static_cast<std::size_t>(k)];
+  }
+  column_count_.assign(static_cast<std::size_t>(nb), 0);
+  row_index_.assign(static_cast<std::size_t>(column_start_.back()), 0);
+  lx_.assign(9 * row_index_.size(), 0.0);
+  d_inverse_.assign(9 * static_cast<std::size_t>(nb), 0.0);
+  for (Workspace& ws : workspace_) {
+    ws.y.assign(9 * static_cast<std::size_t>(nb), 0.0);
+    ws.pattern.resize(static_cast<std::size_t>(nb));
+    ws.tags.resize(static_cast<std::size_t>(nb));
+  }
+  split_ = TreeSplit{};
+  if (threads >= 2) {
+    std::vector<double> work(static_cast<std::size_t>(nb));
+    for (int k = 0; k < nb; ++k) {
+      const double scalar_count = 3.0 * counts[static_cast<std::size_t>(k)];
+      work[static_cast<std::size_t>(k)] = scalar_count * scalar_count;
+    }
+    split_ = split_elimination_tree(parent_.data(), work, parallel_min_work);
+  }
+}
+
+bool BlockLdlt::factorize_rows(const double* values, const std::vector<int>* rows, Workspace& ws,
+                               const std::atomic<bool>* stop, int& computed)
+{
+  const int nb = blocks_;
+  double* __restrict y = ws.y.data();
+  int* __restrict pattern = ws.pattern.data();
+  int* __restrict tags = ws.tags.data();
+  const int* __restrict parent = parent_.data();
+  const int* __restrict start = column_start_.data();
+  int* __restrict count = column_count_.data();
+  int* __restrict li = row_index_.data();
+  double* __restrict lx = lx_.data();
+  const int count_rows = rows != nullptr ? static_cast<int>(rows->size()) : nb;
+  for (int r = 0; r < count_rows; ++r) {
+    if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
+      return false;
+    }
+    const int k = rows != nullptr ? (*rows)[static_cast<std::size_t>(r)] : r;
+    // Pattern of row k of L in topological order, A's row k scattered into y.
+    int top = nb;
+    tags[k] = k;
+    count[k] = 0;
+    for (int e = gather_start_[static_cast<std::size_t>(k)];
+         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
+      int i = gather_column_[static_cast<std::size_t>(e)];
+      const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
+      double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
+      for (int q = 0; q < 9; ++q) {
+        if (slots[q] >= 0) {
+          yi[q] += values[slots[q]];
+        }
+      }
+      int len = 0;
+      for (; tags[i] != k; i = parent[i]) {
+        pattern[len++] = i;
+        tags[i] = k;
+      }
+      while (len > 0) {
+        pattern[--top] = pattern[--len];
+      }
+    }
+    // Row k of L by a sparse block triangular solve, and its diagonal block.
+    BlockMap yk(y + 9 * static_cast<std::ptrdiff_t>(k));
+    Block d = yk;
+    yk.setZero();
+    for (; top < nb; ++top) {
+      const int i = pattern[top];
+      BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
+      const Block w = yi;  // L_ki D_i
+      yi.setZero();
+      const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
+      const int p_end = start[i] + count[i];
+      for (int p = start[i]; p < p_end; ++p) {
+        BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
+            w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+      }
+      d.noalias() -= l_ki * w.transpose();
+      li[p_end] = k;
+      BlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
+      ++count[i];
+    }
+    ++computed;
+    if (!invert_positive(d, d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k))) {
+      return false;
+    }
+  }
+  return true;
+}
+
+bool BlockLdlt::factorize_positive(const Matrix& a)
+{
+  if (a.rows() != rows() || a.cols() != rows()) {
+    throw std::invalid_argument("BlockLdlt: the matrix is not the analysed size");
+  }
+  for (Workspace& ws : workspace_) {
+    // A factorisation that stopped early leaves rows of y and tags behind.
+    std::fill(ws.y.begin(), ws.y.end(), 0.0);
+    std::fill(ws.tags.begin(), ws.tags.end(), -1);
+  }
+  const double* values = a.valuePtr();
+  bool positive = false;
+  if (!split_.parallel()) {
+    int computed = 0;
+    positive = factorize_rows(values, nullptr, workspace_[0], nullptr, computed);
+    pivots_computed_ = computed;
+  } else {
+    std::atomic<bool> stop{false};
+    int computed[2] = {0, 0};
+    bool group_positive[2] = {false, false};
+    std::thread second([&] {
+      group_positive[1] = factorize_rows(values, &split_.group_rows[1], workspace_[1], &stop, computed[1]);
+      if (!group_positive[1]) {
+        stop.store(true, std::memory_order_relaxed);
+      }
+    });
+    group_positive[0] = factorize_rows(values, &split_.group_rows[0], workspace_[0], &stop, computed[0]);
+    if (!group_positive[0]) {
+      stop.store(true, std::memory_order_relaxed);
+    }
+    second.join();
+    positive = group_positive[0] && group_positive[1] &&
+               factorize_rows(values, &split_.top_rows, workspace_[0], nullptr, computed[0]);
+    pivots_computed_ = computed[0] + computed[1];
+  }
+  return positive;
+}
+
+void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
+{
+  const int nb = blocks_;
+  Eigen::VectorXd z(3 * static_cast<Eigen::Index>(nb));
+  for (int k = 0; k < nb; ++k) {
+    z.segment<3>(3 * k) = b.segment<3>(3 * order_[static_cast<std::size_t>(k)]);
+  }
+  for (int k = 0; k < nb; ++k) {  // L z = b
+    const Eigen::Vector3d zk = z.segment<3>(3 * k);
+    for (int p = column_start_[static_cast<std::size_t>(k)];
+         p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
+      z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
+          ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
+    }
+  }
+  for (int k = 0; k < nb; ++k) {  // D z = z
+    const Eigen::Vector3d zk = z.segment<3>(3 * k);
+    z.segment<3>(3 * k).noalias() =
+        ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k)) * zk;
+  }
+  for (int k = nb - 1; k >= 0; --k) {  // L^T z = z
+    Eigen::Vector3d zk = z.segment<3>(3 * k);
+    for (int p = column_start_[static_cast<std::size_t>(k)];
+         p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
+      zk.noalias() -= ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)).transpose() *
+                      z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]);
+    }
+    z.segment<3>(3 * k) = zk;
+  }
+  x.resize(z.size());
+  for (int k = 0; k < nb; ++k) {
+    x.segment<3>(3 * order_[static_cast<std::size_t>(k)]) = z.segment<3>(3 * k);
+  }
+}
+
+}  // namespace thermoform::sim

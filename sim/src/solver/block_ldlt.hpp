@@ -1,0 +1,79 @@
+#pragma once
+// A sparse LDL^T of the sheet's Newton systems in 3 x 3 blocks, one per
+// vertex: L is block unit lower triangular and D block diagonal with positive
+// definite 3 x 3 blocks. The algorithm is PositiveLdlt's up-looking one with
+// a vertex where that has a scalar row, so the pattern walks, the index loads
+// and the scattered updates are a ninth of the scalar ones and each update is
+// a fixed-size 3 x 3 product (docs/notes/block-factorisation.md). Its
+// round-off differs from the scalar factors'; the paper's membrane keeps those.
+//
+// Fails at the first diagonal block that is not positive definite (Cholesky
+// of the 3 x 3 block), as PositiveLdlt does at its first non-positive pivot.
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <atomic>
+#include <vector>
+
+#include "solver/tree_split.hpp"
+
+namespace thermoform::sim {
+
+class BlockLdlt {
+ public:
+  using Matrix = Eigen::SparseMatrix<double>;
+
+  /// Symbolic analysis of `a` (n x n, n a multiple of 3, rows 3v..3v+2 one
+  /// vertex's; its lower triangle is read): a fill-reducing order of the
+  /// vertices (AMD on the vertex graph), the elimination tree, the pattern of
+  /// L and the split for `threads` (1 or 2) threads. Matrices with less work
+  /// than `parallel_min_work` (flops, about) stay serial.
+  void analyze(const Matrix& a, int threads, double parallel_min_work = 2e6);
+
+  /// Numeric factorisation of `a`, whose pattern must be the analysed one's.
+  /// True when every diagonal block of D is positive definite; false as soon
+  /// as one is not (or is not finite), and then the factors must not be used.
+  bool factorize_positive(const Matrix& a);
+
+  /// x = A^-1 b with the last successful factorisation.
+  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
+
+  [[nodiscard]] Eigen::Index rows() const { return 3 * static_cast<Eigen::Index>(blocks_); }
+  /// Off-diagonal 3 x 3 blocks of L.
+  [[nodiscard]] std::size_t factor_blocks() const { return row_index_.size(); }
+  /// Whether factorize_positive runs on two threads for this pattern.
+  [[nodiscard]] bool parallel() const { return split_.parallel(); }
+  /// The vertices in elimination order (the fill-reducing order).
+  [[nodiscard]] const std::vector<int>& elimination_order() const { return order_; }
+  /// Diagonal blocks computed by the last factorize_positive (all on success).
+  [[nodiscard]] int pivots_computed() const { return pivots_computed_; }
+
+ private:
+  struct Workspace {
+    std::vector<double> y;  // 9 per block row: the row of L being computed, times D
+    std::vector<int> pattern;
+    std::vector<int> tags;
+  };
+  bool factorize_rows(const double* values, const std::vector<int>* rows, Workspace& ws,
+                      const std::atomic<bool>* stop, int& computed);
+
+  int blocks_ = 0;
+  std::vector<int> order_;         // order_[k]: the vertex block eliminated k-th
+  std::vector<int> parent_;        // elimination tree over eliminated positions
+  std::vector<int> column_start_;  // per column of L, its first block
+  std::vector<int> column_count_;  // per column, blocks filled so far (up-looking)
+  std::vector<int> row_index_;     // per block of L, its row
+  std::vector<double> lx_;         // per block of L, 9 values column-major
+  std::vector<double> d_inverse_;  // per column, D^-1 (9 values)
+  // Per eliminated position k, the blocks of A's row k left of and at the diagonal (in
+  // eliminated positions): their column and the 9 value indices into a.valuePtr(), column-major
+  // over the block as it appears in row k (transposed where only its mirror is stored).
+  std::vector<int> gather_start_;
+  std::vector<int> gather_column_;
+  std::vector<int> gather_slots_;
+  TreeSplit split_;
+  Workspace workspace_[2];
+  int pivots_computed_ = 0;
+};
+
+}  // namespace thermoform::sim

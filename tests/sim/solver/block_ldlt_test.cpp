@@ -1,0 +1,227 @@
+// BlockLdlt: the sheet's Newton systems factorised in 3 x 3 vertex blocks.
+#include "solver/block_ldlt.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "mesh/sheet_mesher.hpp"
+#include "solver/factorization_timing.hpp"
+#include "solver/positive_ldlt.hpp"
+
+namespace thermoform::sim {
+namespace {
+
+using Matrix = Eigen::SparseMatrix<double>;
+
+// The sheet mesher's triangulation of (side - 1) x (side - 1) cells (side x side
+// vertices) with a random positive semidefinite block per triangle and
+// `diagonal` added: the pattern of the sheet's Hessian.
+Matrix sheet_matrix(int side, double diagonal, unsigned seed, bool lower_only = false)
+{
+  const double cells = side - 1;
+  const SheetMesh sheet = make_sheet_mesh(cells, cells, 0.5 * (1.0 + 1e-9));
+  EXPECT_EQ(sheet.rest_mm.rows(), side * side);
+  return random_sheet_system(sheet.triangles, static_cast<int>(sheet.rest_mm.rows()), diagonal, seed,
+                             lower_only);
+}
+
+Eigen::VectorXd random_vector(Eigen::Index n, unsigned seed)
+{
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  Eigen::VectorXd v(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    v[i] = uniform(random);
+  }
+  return v;
+}
+
+double smallest_eigenvalue(const Matrix& a)
+{
+  const Eigen::MatrixXd dense = Eigen::MatrixXd(a);
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense, Eigen::EigenvaluesOnly).eigenvalues()[0];
+}
+
+TEST(BlockLdlt, SolvesASheetSystemAsEigensLdltDoes)
+{
+  const Matrix a = sheet_matrix(20, 1e-3, 7);
+  const Eigen::VectorXd b = random_vector(a.rows(), 1);
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  ASSERT_TRUE(blocks.factorize_positive(a));
+  EXPECT_EQ(blocks.pivots_computed(), 400);
+  Eigen::VectorXd x;
+  blocks.solve(b, x);
+  Eigen::SimplicialLDLT<Matrix> eigen(a);
+  ASSERT_EQ(eigen.info(), Eigen::Success);
+  const Eigen::VectorXd reference = eigen.solve(b);
+  EXPECT_LT((a * x - b).norm(), 1e-10 * b.norm());
+  EXPECT_LT((x - reference).norm(), 1e-8 * reference.norm());
+  EXPECT_GT((x - reference).norm(), 0.0) << "bit-identical to the scalar factors: not a block algorithm";
+}
+
+TEST(BlockLdlt, HasAboutTheScalarFactorsFill)
+{
+  // The vertex graph's AMD order is as good as the scalar one: the factor holds
+  // no more entries than the scalar LDL^T's (its 3 x 3 diagonal blocks aside).
+  const Matrix a = sheet_matrix(30, 1e-3, 3);
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  PositiveLdlt scalar;
+  scalar.analyze(a, 1);
+  ASSERT_TRUE(scalar.factorize_positive(a));
+  const auto scalar_entries = static_cast<double>(scalar.matrixL().nestedExpression().nonZeros());
+  const double block_entries = 9.0 * static_cast<double>(blocks.factor_blocks());
+  EXPECT_LT(block_entries, 1.1 * scalar_entries);
+  EXPECT_GT(block_entries, 0.5 * scalar_entries);
+}
+
+TEST(BlockLdlt, ReadsOnlyTheLowerTriangle)
+{
+  const Matrix full = sheet_matrix(12, 1e-3, 5, false);
+  const Matrix lower = sheet_matrix(12, 1e-3, 5, true);
+  const Eigen::VectorXd b = random_vector(full.rows(), 2);
+  Eigen::VectorXd x_full;
+  Eigen::VectorXd x_lower;
+  BlockLdlt blocks;
+  blocks.analyze(full, 1);
+  ASSERT_TRUE(blocks.factorize_positive(full));
+  blocks.solve(b, x_full);
+  BlockLdlt from_lower;
+  from_lower.analyze(lower, 1);
+  ASSERT_TRUE(from_lower.factorize_positive(lower));
+  from_lower.solve(b, x_lower);
+  EXPECT_EQ(x_full, x_lower);
+}
+
+TEST(BlockLdlt, RefactorisingWithNewValuesReusesTheAnalysis)
+{
+  const Matrix a = sheet_matrix(15, 1e-3, 11);
+  Matrix scaled = a;
+  scaled *= 3.0;
+  const Eigen::VectorXd b = random_vector(a.rows(), 3);
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  Eigen::VectorXd x;
+  ASSERT_TRUE(blocks.factorize_positive(a));
+  blocks.solve(b, x);
+  EXPECT_LT((a * x - b).norm(), 1e-10 * b.norm());
+  ASSERT_TRUE(blocks.factorize_positive(scaled));
+  blocks.solve(b, x);
+  EXPECT_LT((scaled * x - b).norm(), 1e-10 * b.norm());
+}
+
+TEST(BlockLdlt, AcceptsTheShiftsThatMakeTheMatrixPositiveDefinite)
+{
+  // A - s I is positive definite exactly for s below the smallest eigenvalue;
+  // the factorisation must say so on either side of it, and a failed attempt
+  // must not spoil the next one.
+  const Matrix a = sheet_matrix(8, 0.0, 13);
+  const double lambda = smallest_eigenvalue(a);
+  ASSERT_GT(lambda, 0.0);
+  Matrix identity(a.rows(), a.cols());
+  identity.setIdentity();
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  PositiveLdlt scalar;
+  scalar.analyze(a, 1);
+  const Eigen::VectorXd b = random_vector(a.rows(), 4);
+  for (double factor : {1.5, 1.01, 0.99, 0.5, 2.0, 0.9}) {
+    const Matrix shifted = a - factor * lambda * identity;
+    const bool positive = factor < 1.0;
+    EXPECT_EQ(blocks.factorize_positive(shifted), positive) << "shift " << factor << " x lambda_min";
+    EXPECT_EQ(scalar.factorize_positive(shifted), positive) << "shift " << factor << " x lambda_min";
+    if (positive) {
+      Eigen::VectorXd x;
+      blocks.solve(b, x);
+      EXPECT_LT((shifted * x - b).norm(), 1e-8 * b.norm() / (1.0 - factor));
+    }
+  }
+}
+
+TEST(BlockLdlt, StopsAtTheFirstBlockThatIsNotPositiveDefinite)
+{
+  // A negative diagonal entry stays negative in the block's Schur complement
+  // (the updates only subtract), so the factorisation fails at that vertex.
+  Matrix a = sheet_matrix(10, 1e-3, 17);
+  const int vertex = 57;
+  a.coeffRef(3 * vertex + 1, 3 * vertex + 1) = -1.0;
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  EXPECT_FALSE(blocks.factorize_positive(a));
+  const std::vector<int>& order = blocks.elimination_order();
+  const auto position = std::find(order.begin(), order.end(), vertex) - order.begin();
+  EXPECT_EQ(blocks.pivots_computed(), position + 1);
+}
+
+TEST(BlockLdlt, ANanEntryFailsTheFactorisation)
+{
+  Matrix a = sheet_matrix(10, 1e-3, 19);
+  a.coeffRef(3 * 20 + 2, 3 * 20) = std::numeric_limits<double>::quiet_NaN();
+  a.coeffRef(3 * 20, 3 * 20 + 2) = std::numeric_limits<double>::quiet_NaN();
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  EXPECT_FALSE(blocks.factorize_positive(a));
+}
+
+TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
+{
+  const Matrix a = sheet_matrix(60, 1e-3, 23);
+  const Eigen::VectorXd b = random_vector(a.rows(), 5);
+  BlockLdlt serial;
+  serial.analyze(a, 1);
+  BlockLdlt parallel;
+  parallel.analyze(a, 2);
+  ASSERT_FALSE(serial.parallel());
+  ASSERT_TRUE(parallel.parallel());
+  ASSERT_TRUE(serial.factorize_positive(a));
+  ASSERT_TRUE(parallel.factorize_positive(a));
+  Eigen::VectorXd x_serial;
+  Eigen::VectorXd x_parallel;
+  serial.solve(b, x_serial);
+  parallel.solve(b, x_parallel);
+  EXPECT_EQ(x_serial, x_parallel);
+  // An indefinite matrix fails on two threads too (whichever group meets it).
+  Matrix indefinite = a;
+  indefinite.coeffRef(0, 0) = -1.0;
+  EXPECT_FALSE(parallel.factorize_positive(indefinite));
+  ASSERT_TRUE(parallel.factorize_positive(a));
+  parallel.solve(b, x_parallel);
+  EXPECT_EQ(x_serial, x_parallel);
+}
+
+TEST(BlockLdlt, TheBenchTimesBothFactorisationsOnTheSameSystem)
+{
+  const FactorizationRow row = time_factorizations(sheet_matrix(20, 1e-3, 29), 2);
+  EXPECT_EQ(row.dofs, 1200);
+  EXPECT_GT(row.scalar_entries, 0);
+  EXPECT_GT(row.block_entries, 0);
+  for (int t = 0; t < 2; ++t) {
+    EXPECT_GT(row.scalar_ms[t], 0.0);
+    EXPECT_GT(row.block_ms[t], 0.0);
+  }
+  EXPECT_GT(row.solution_difference, 0.0);
+  EXPECT_LT(row.solution_difference, 1e-8);
+  Matrix indefinite = sheet_matrix(6, 1e-3, 31);
+  indefinite.coeffRef(0, 0) = -1.0;
+  EXPECT_THROW((void)time_factorizations(indefinite, 1), std::logic_error);
+}
+
+TEST(BlockLdlt, RejectsAMatrixThatIsNotInVertexBlocks)
+{
+  Matrix a(7, 7);
+  a.setIdentity();
+  BlockLdlt blocks;
+  EXPECT_THROW(blocks.analyze(a, 1), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace thermoform::sim
