@@ -101,7 +101,9 @@ TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
   TensionField f;
   // Principal Green strains g1 >= g2 of the symmetric 2x2 G.
   const double mean = 0.5 * (green(0, 0) + green(1, 1));
-  const double half_gap = std::hypot(0.5 * (green(0, 0) - green(1, 1)), green(0, 1));
+  // sqrt, not std::hypot: strains are far from overflow, and hypot's care cost 4 % of a calibration run.
+  const double half_difference = 0.5 * (green(0, 0) - green(1, 1));
+  const double half_gap = std::sqrt(half_difference * half_difference + green(0, 1) * green(0, 1));
   f.major_strain = mean + half_gap;
   f.minor_strain = mean - half_gap;
   // The rest state is the relaxed energy's kink. There, and within round-off
