@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
-#include <thread>
 
 namespace thermoform::sim {
 
@@ -251,23 +250,11 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
     positive = factorize_rows(values, nullptr, workspace_[0], nullptr, computed);
     pivots_computed_ = computed;
   } else {
-    std::atomic<bool> stop{false};
-    int computed[2] = {0, 0};
-    bool group_positive[2] = {false, false};
-    std::thread second([&] {
-      group_positive[1] = factorize_rows(values, &split_.group_rows[1], workspace_[1], &stop, computed[1]);
-      if (!group_positive[1]) {
-        stop.store(true, std::memory_order_relaxed);
-      }
-    });
-    group_positive[0] = factorize_rows(values, &split_.group_rows[0], workspace_[0], &stop, computed[0]);
-    if (!group_positive[0]) {
-      stop.store(true, std::memory_order_relaxed);
-    }
-    second.join();
-    positive = group_positive[0] && group_positive[1] &&
-               factorize_rows(values, &split_.top_rows, workspace_[0], nullptr, computed[0]);
-    pivots_computed_ = computed[0] + computed[1];
+    positive = factorize_on_two_threads(
+        split_, pivots_computed_,
+        [&](const std::vector<int>& rows, int w, const std::atomic<bool>* stop, int& computed) {
+          return factorize_rows(values, &rows, workspace_[w], stop, computed);
+        });
   }
   return positive;
 }

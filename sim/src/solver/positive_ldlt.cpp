@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <thread>
 
 namespace thermoform::sim {
 
@@ -116,23 +115,11 @@ bool PositiveLdlt::factorize_positive(const Matrix& a)
     positive = factorize_rows(permuted, nullptr, workspace_[0], nullptr, computed);
     pivots_computed_ = computed;
   } else {
-    std::atomic<bool> stop{false};
-    Eigen::Index computed[2] = {0, 0};
-    bool group_positive[2] = {false, false};
-    std::thread second([&] {
-      group_positive[1] = factorize_rows(permuted, &split_.group_rows[1], workspace_[1], &stop, computed[1]);
-      if (!group_positive[1]) {
-        stop.store(true, std::memory_order_relaxed);
-      }
-    });
-    group_positive[0] = factorize_rows(permuted, &split_.group_rows[0], workspace_[0], &stop, computed[0]);
-    if (!group_positive[0]) {
-      stop.store(true, std::memory_order_relaxed);
-    }
-    second.join();
-    positive = group_positive[0] && group_positive[1] &&
-               factorize_rows(permuted, &split_.top_rows, workspace_[0], nullptr, computed[0]);
-    pivots_computed_ = computed[0] + computed[1];
+    positive = factorize_on_two_threads(
+        split_, pivots_computed_,
+        [&](const std::vector<int>& rows, int w, const std::atomic<bool>* stop, Eigen::Index& computed) {
+          return factorize_rows(permuted, &rows, workspace_[static_cast<std::size_t>(w)], stop, computed);
+        });
   }
   m_info = positive ? Eigen::Success : Eigen::NumericalIssue;
   m_factorizationIsOk = positive;
