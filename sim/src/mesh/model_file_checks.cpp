@@ -446,6 +446,13 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
       if (!count) {
         fail_at(name, lines, fmt::format("expected 'element NAME COUNT', found {}", lines.quoted()));
       }
+      // OpenMesh reads the count as a 32-bit unsigned int; a larger one fails the read and its header
+      // loop then grows without bound (a fuzz finding: 1.2 GB from a 1.8 kB file).
+      if (*count > std::numeric_limits<std::uint32_t>::max()) {
+        fail_at(name, lines,
+                fmt::format("element '{}' declares {} items, more than the {} a PLY file can hold here", w[1],
+                            *count, std::numeric_limits<std::uint32_t>::max()));
+      }
       elements.push_back({std::string(w[1]), *count, {}});
     } else if (w[0] == "property") {
       if (elements.empty()) {
