@@ -424,6 +424,7 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
     throw InputError(fmt::format("{}: line 1: a PLY file starts with the line 'ply'", name));
   }
   std::string format;
+  int format_line = 0;
   std::vector<PlyElement> elements;
   bool ended = false;
   while (!ended && lines.next(w)) {
@@ -431,6 +432,12 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
       continue;
     }
     if (w[0] == "format") {
+      // OpenMesh reads the body by the first format line, this check by the last: with two, an ASCII
+      // body passed as binary and OpenMesh read a list count of a billion (a fuzz finding).
+      if (!format.empty()) {
+        fail_at(name, lines, fmt::format("a second 'format' line; the first is line {}", format_line));
+      }
+      format_line = lines.number();
       // OpenMesh reads the version as a number and hangs on one it cannot parse (a fuzz finding).
       if (w.size() != 3 ||
           (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian") ||

@@ -137,6 +137,9 @@ TEST(ModelFileChecks, PlyHeaderAndLinesAreChecked)
   EXPECT_EQ(problem("p.ply", replace(good, "property float y\n", "")),
             "the vertex element has no property 'y'");
   EXPECT_EQ(problem("p.ply", replace(good, "end_header\n", "")), "line 9: unknown header line '0 0 0'");
+  EXPECT_EQ(
+      problem("p.ply", replace(good, "element face 1", "format binary_little_endian 1.0\nelement face 1")),
+      "line 7: a second 'format' line; the first is line 2");
   EXPECT_EQ(problem("p.ply", replace(good, "element face 1", "element face 4294967296")),
             "line 7: element 'face' declares 4294967296 items, more than the 4294967295 a PLY file can hold "
             "here");
