@@ -135,9 +135,8 @@ std::vector<FactorizationRow> run_factorization_bench(
 
 std::string factorization_table_header()
 {
-  return "| triangles | dofs | L entries (scalar / blocks) | scalar ms, 1 / 2 threads | vertex blocks ms, 1 "
-         "/ 2 "
-         "threads | back-solve ms (scalar / blocks) | solutions differ by |\n"
+  return "| triangles | dofs | L entries (scalar / blocks) | scalar ms, 1 / 2 threads | "
+         "vertex blocks ms, 1 / 2 threads | back-solve ms (scalar / blocks) | solutions differ by |\n"
          "|---:|---:|---:|---:|---:|---:|---:|\n";
 }
 

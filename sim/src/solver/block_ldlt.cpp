@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "solver/sparse_slot.hpp"
+
 namespace thermoform::sim {
 
 namespace {
@@ -12,15 +14,6 @@ namespace {
 using Block = Eigen::Matrix3d;
 using BlockMap = Eigen::Map<Eigen::Matrix3d>;
 using ConstBlockMap = Eigen::Map<const Eigen::Matrix3d>;
-
-// Index of entry (row, col) of `a` in its values, or -1 when not stored.
-int slot_in(const Eigen::SparseMatrix<double>& a, int row, int col)
-{
-  const int* begin = a.innerIndexPtr() + a.outerIndexPtr()[col];
-  const int* end = a.innerIndexPtr() + a.outerIndexPtr()[col + 1];
-  const int* it = std::lower_bound(begin, end, row);
-  return it != end && *it == row ? static_cast<int>(it - a.innerIndexPtr()) : -1;
-}
 
 // D^-1 of a symmetric 3 x 3 block (its lower triangle read) by Cholesky;
 // false when the block is not positive definite or not finite.
@@ -114,7 +107,7 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
           // Entry (r, c) of block A(vk, vi), from the lower triangle.
           const int row = 3 * vk + r;
           const int col = 3 * vi + c;
-          gather_slots_.push_back(slot_in(a, std::max(row, col), std::min(row, col)));
+          gather_slots_.push_back(slot_of(a, std::max(row, col), std::min(row, col)));
         }
       }
     }
@@ -238,9 +231,10 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
   if (a.rows() != rows() || a.cols() != rows()) {
     throw std::invalid_argument("BlockLdlt: the matrix is not the analysed size");
   }
+  // Tags left by the last factorisation's row k would stop row k's walk early.
+  // y needs no reset: a row clears every block it scattered before its pivot
+  // test, and a stopped thread stops between rows.
   for (Workspace& ws : workspace_) {
-    // A factorisation that stopped early leaves rows of y and tags behind.
-    std::fill(ws.y.begin(), ws.y.end(), 0.0);
     std::fill(ws.tags.begin(), ws.tags.end(), -1);
   }
   const double* values = a.valuePtr();

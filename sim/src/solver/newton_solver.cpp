@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "parallel/parallel_for.hpp"
+#include "solver/sparse_slot.hpp"
 
 namespace thermoform::sim {
 
@@ -43,14 +44,6 @@ void scatter(const Eigen::Matrix<double, N, N>& block, const int* slots, double*
       }
     }
   }
-}
-
-int slot_of(const Eigen::SparseMatrix<double>& m, int row, int col)
-{
-  const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
-  const int* end = m.innerIndexPtr() + m.outerIndexPtr()[col + 1];
-  const int* it = std::lower_bound(begin, end, row);
-  return static_cast<int>(it - m.innerIndexPtr());
 }
 
 }  // namespace

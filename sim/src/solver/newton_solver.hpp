@@ -137,7 +137,7 @@ class NewtonSolver {
   Positions3 previous_;
   PositiveLdlt ldlt_;
   BlockLdlt block_ldlt_;
-  bool factor_held_ = false;  // ldlt_ holds a positive factorisation of this pattern
+  bool factor_held_ = false;  // the factorisation in use holds a positive factor of this pattern
   Eigen::VectorXd pcg_r_, pcg_z_, pcg_p_, pcg_q_;
 
   std::vector<double> triangle_value_;
