@@ -94,6 +94,66 @@ Eigen::Matrix2d stress_in_state(const Eigen::Matrix2d& green, const TensionField
   return c * ((1.0 - nu) * green + nu * green.trace() * Eigen::Matrix2d::Identity());
 }
 
+// V d^2 psi / dx_m dx_n of the relaxed membrane in closed form, one 3x3 block
+// per corner pair, with f_m = F a_m (a_m: row m of the corner weights):
+//   geometric part  (a_m . S a_n) I,
+//   taut            c (1 - nu) / 2 ((a_m . a_n) F F^T + f_n f_m^T) + c nu f_m f_n^T,
+//   wrinkled        Y (p_m p_n^T + 2 g1 / (g1 - g2) q_m q_n^T), with
+//                   p_m = (a_m . u1) F u1, q_m = ((a_m . u2) F u1 + (a_m . u1) F u2) / 2.
+// These are the bilinear forms dG_m : dS(dG_n) of the comment in
+// membrane_triangle with dG_m = sym(F^T dx_m a_m^T): the same matrix as the
+// assembly through d^2 psi / dF^2 to round-off, for less than half its time.
+void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a,
+                         const Eigen::Matrix2d& stress, const TensionField& field, double c, double nu,
+                         double rest_volume_mm3, Matrix9d& hessian)
+{
+  const Eigen::Matrix3d geometric = a * stress * a.transpose();
+  Eigen::Matrix3d blocks[3][3];
+  if (field.state == MembraneState::wrinkled) {
+    const double uniaxial = c * (1.0 - nu * nu);
+    const double rotation_gain = field.major_strain / (field.major_strain - field.minor_strain);
+    const Eigen::Vector2d& u1 = field.major_direction;
+    const Eigen::Vector2d u2(-u1.y(), u1.x());
+    const Eigen::Vector3d fu1 = fe * u1;
+    const Eigen::Vector3d fu2 = fe * u2;
+    const Eigen::Vector3d along = a * u1;
+    const Eigen::Vector3d across = a * u2;
+    Eigen::Matrix3d p;
+    Eigen::Matrix3d q;
+    for (int m = 0; m < 3; ++m) {
+      p.col(m) = along[m] * fu1;
+      q.col(m) = 0.5 * (across[m] * fu1 + along[m] * fu2);
+    }
+    for (int m = 0; m < 3; ++m) {
+      for (int n = m; n < 3; ++n) {
+        blocks[m][n] = uniaxial * (p.col(m) * p.col(n).transpose() +
+                                   2.0 * rotation_gain * q.col(m) * q.col(n).transpose());
+      }
+    }
+  } else {
+    const Eigen::Matrix3d f = fe * a.transpose();  // column m: F a_m
+    const Eigen::Matrix3d metric = fe * fe.transpose();
+    const Eigen::Matrix3d gram = a * a.transpose();
+    const double shear = 0.5 * c * (1.0 - nu);
+    for (int m = 0; m < 3; ++m) {
+      for (int n = m; n < 3; ++n) {
+        blocks[m][n] = shear * (gram(m, n) * metric + f.col(n) * f.col(m).transpose()) +
+                       c * nu * f.col(m) * f.col(n).transpose();
+      }
+    }
+  }
+  for (int m = 0; m < 3; ++m) {
+    for (int n = m; n < 3; ++n) {
+      Eigen::Matrix3d block = rest_volume_mm3 * blocks[m][n];
+      block.diagonal().array() += rest_volume_mm3 * geometric(m, n);
+      hessian.block<3, 3>(3 * m, 3 * n) += block;
+      if (n != m) {
+        hessian.block<3, 3>(3 * n, 3 * m) += block.transpose();
+      }
+    }
+  }
+}
+
 }  // namespace
 
 TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
@@ -158,29 +218,12 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
       return 0.0;  // no stress, no stiffness: the sheet is loose
     }
   }
-  const bool wrinkled = field.state == MembraneState::wrinkled;
-  // Uniaxial stiffness Y = c (1 - nu^2) along the major direction when wrinkled.
-  const double uniaxial = c * (1.0 - nu * nu);
-  const Eigen::Vector2d& u1 = field.major_direction;
-  const Eigen::Vector2d u2(-u1.y(), u1.x());
   const Eigen::Matrix2d stress = stress_in_state(green, field, c, nu);
   // Wrinkled too: S : G = Y g1 (u1.G.u1) = Y g1^2, the uniaxial energy.
   const double value = rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
   if (what == Derivatives::value) {
     return value;
   }
-  // dS for a strain change dG. Wrinkled: S = Y g1 u1 u1^T with dg1 = u1.dG.u1 and
-  // d(u1 u1^T) = (u1.dG.u2) / (g1 - g2) (u1 u2^T + u2 u1^T); g1 - g2 > (1 + nu) g1 > 0.
-  const double rotation_gain =
-      wrinkled ? field.major_strain / (field.major_strain - field.minor_strain) : 0.0;
-  const auto stress_change = [&](const Eigen::Matrix2d& d_green) -> Eigen::Matrix2d {
-    if (!wrinkled) {
-      return stress_in_state(d_green, TensionField{}, c, nu);  // Eq. 2 is linear in G
-    }
-    const Eigen::Matrix2d cross = u1 * u2.transpose() + u2 * u1.transpose();
-    return uniaxial *
-           ((u1.dot(d_green * u1)) * u1 * u1.transpose() + rotation_gain * (u1.dot(d_green * u2)) * cross);
-  };
   const Eigen::Matrix<double, 3, 2> a = corner_weights(elastic_map);
   const Matrix32d piola = fe * stress;
   for (int m = 0; m < 3; ++m) {
@@ -189,14 +232,26 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   if (what == Derivatives::gradient) {
     return value;
   }
-  // d^2 psi / dF^2 column by column: dP = dF S + F dS(dG(dF)).
+  // The material part dG : dS(dG) is PSD (taut: c((1-nu) dG:dG + nu tr(dG)^2);
+  // wrinkled: Y((u1.dG.u1)^2 + 2 g1/(g1-g2) (u1.dG.u2)^2), where wrinkled
+  // dS = Y((u1.dG.u1) u1 u1^T + (u1.dG.u2) g1 / (g1 - g2) (u1 u2^T + u2 u1^T)),
+  // g1 - g2 > (1 + nu) g1 > 0), and the geometric part dF S dF^T is PSD when S
+  // is. The tension field never has a compressive S, so its Hessian is PSD as
+  // it is and never projected.
+  if (model == MembraneModel::relaxed) {
+    add_relaxed_hessian(fe, a, stress, field, c, nu, rest_volume_mm3, hessian);
+    return value;
+  }
+  // Eq. 2 keeps its general assembly through d^2 psi / dF^2: --membrane paper
+  // reproduces the published figures, which depend on this round-off.
+  // Column by column: dP = dF S + F dS(dG(dF)), dS linear in dG.
   Matrix6d dpsi;
   for (int j = 0; j < 2; ++j) {
     for (int r = 0; r < 3; ++r) {
       Eigen::Matrix2d d_green = Eigen::Matrix2d::Zero();
       d_green.row(j) += 0.5 * fe.row(r);
       d_green.col(j) += 0.5 * fe.row(r).transpose();
-      const Eigen::Matrix2d d_stress = stress_change(d_green);
+      const Eigen::Matrix2d d_stress = stress_in_state(d_green, TensionField{}, c, nu);
       Matrix32d d_piola = fe * d_stress;
       d_piola.row(r) += stress.row(j);
       dpsi.col(3 * j + r) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(d_piola.data());
@@ -214,13 +269,9 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
       local.block<3, 3>(3 * m, 3 * n) = rest_volume_mm3 * block;
     }
   }
-  // The material part dG : dS(dG) is PSD (taut: c((1-nu) dG:dG + nu tr(dG)^2);
-  // wrinkled: Y((u1.dG.u1)^2 + 2 g1/(g1-g2) (u1.dG.u2)^2)), the geometric part
-  // dF S dF^T is PSD when S is: then the exact Hessian is already its own
-  // projection and the eigen-decomposition can be skipped. The tension field
-  // never has a compressive S, so it never projects.
-  const bool stress_psd =
-      model == MembraneModel::relaxed || (stress.trace() >= 0.0 && stress.determinant() >= 0.0);
+  // A PSD stress makes the exact Hessian its own projection: the
+  // eigen-decomposition is skipped.
+  const bool stress_psd = stress.trace() >= 0.0 && stress.determinant() >= 0.0;
   if (project_psd && !stress_psd) {
     project_through_corner_weights(a, dpsi, rest_volume_mm3, local);
   }

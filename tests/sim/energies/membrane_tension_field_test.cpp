@@ -189,6 +189,30 @@ TEST(TensionField, TautAndSlackGradientAndHessianMatchFiniteDifferences)
   check_derivatives(stretched(0.9, 0.7, 0.3), map);  // slack: everything zero
 }
 
+// Where taut the relaxed energy is Eq. 2, and its closed-form Hessian must be the
+// matrix Eq. 2's general assembly through d^2 psi / dF^2 gives, to round-off.
+TEST(TensionField, ClosedFormHessianEqualsTheGeneralAssemblyWhereTaut)
+{
+  const Eigen::Matrix2d map = (Eigen::Matrix2d() << 1.1, 0.2, -0.1, 0.9).finished();
+  for (const Matrix32d& fe :
+       {stretched(1.2, 1.05, 0.4), stretched(1.1, 1.1, 0.0), stretched(1.3, 1.2, 2.5)}) {
+    const Eigen::Matrix3d corners = corners_for(fe, map);
+    ASSERT_EQ(tension_field(green_of(fe), kNu).state, MembraneState::taut);
+    Vector9d g_relaxed = Vector9d::Zero();
+    Vector9d g_paper = Vector9d::Zero();
+    Matrix9d h_relaxed = Matrix9d::Zero();
+    Matrix9d h_paper = Matrix9d::Zero();
+    membrane_triangle(corners, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g_relaxed,
+                      h_relaxed, MembraneModel::relaxed);
+    membrane_triangle(corners, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g_paper, h_paper,
+                      MembraneModel::paper);
+    EXPECT_EQ(g_relaxed, g_paper);
+    EXPECT_LT((h_relaxed - h_paper).cwiseAbs().maxCoeff(), 1e-13 * h_paper.cwiseAbs().maxCoeff());
+    EXPECT_LE((h_relaxed - h_relaxed.transpose()).cwiseAbs().maxCoeff(),
+              4e-16 * h_relaxed.cwiseAbs().maxCoeff());
+  }
+}
+
 TEST(TensionField, StressIsUniaxialAlongTheMajorDirectionWhenWrinkled)
 {
   const double angle = 0.9;
