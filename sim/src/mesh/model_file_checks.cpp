@@ -277,25 +277,9 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
     fail_at(name, lines, fmt::format("expected an OFF header ([ST][C][N]OFF), found {}", lines.quoted()));
   }
   if (w.size() == 2 && w[1] == "BINARY") {
-    // Three big-endian int32 counts follow the header line; a vertex takes at least 12 bytes, a face 8.
-    const std::size_t begin = lines.offset();
-    if (bytes.size() < begin + 12) {
-      throw InputError(fmt::format("{}: binary OFF ends before its vertex and face counts", name));
-    }
-    auto be32 = [&](std::size_t k) {
-      std::uint32_t v = 0;
-      for (std::size_t b = 0; b < 4; ++b) {
-        v = (v << 8) | static_cast<unsigned char>(bytes[begin + 4 * k + b]);
-      }
-      return std::uint64_t{v};
-    };
-    const std::uint64_t body = bytes.size() - begin - 12;
-    if (be32(0) * 12 + be32(1) * 8 > body) {
-      throw InputError(
-          fmt::format("{}: binary OFF declares {} vertices and {} faces, more than its {} bytes hold", name,
-                      be32(0), be32(1), body));
-    }
-    return {be32(0), be32(1)};
+    // The format is big-endian; OpenMesh reads it little-endian and trusts every count it reads (a
+    // correct file took 2 GB under the fuzzer), so it is refused rather than misread.
+    fail_at(name, lines, "binary OFF is not supported: save the model as ASCII OFF, STL or PLY");
   }
   if (w.size() > 1) {
     // OpenMesh takes the next line for the counts (a fuzz finding: it then reads past the data).
@@ -305,13 +289,15 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
     throw InputError(fmt::format("{}: the file ends before the vertex and face counts", name));
   }
   no_comment();
-  const std::size_t at = 0;
-  if (w.size() < at + 2 || w.size() > at + 3) {
-    fail_at(name, lines, fmt::format("expected the counts 'vertices faces edges', found {}", lines.quoted()));
+  if (w.size() != 3) {
+    // OpenMesh always reads a third count: without it the first vertex's x would be taken for it.
+    fail_at(name, lines,
+            fmt::format("expected the three counts 'vertices faces edges' (edges may be 0), found {}",
+                        lines.quoted()));
   }
-  const auto nv = to_count(w[at]);
-  const auto nf = to_count(w[at + 1]);
-  if (!nv || !nf || (w.size() == at + 3 && !to_count(w[at + 2]))) {
+  const auto nv = to_count(w[0]);
+  const auto nf = to_count(w[1]);
+  if (!nv || !nf || !to_count(w[2])) {
     fail_at(name, lines, fmt::format("the counts must be non-negative integers, found {}", lines.quoted()));
   }
   // Each vertex line takes at least 6 bytes, each face line 8: a count the file cannot hold is a typo.
@@ -366,6 +352,14 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
                 fmt::format("face {} refers to vertex '{}', the file has vertices 0..{}", f, w[k],
                             static_cast<long long>(*nv) - 1));
       }
+    }
+    if (!colours && w.size() > 1 + *corners) {
+      // OpenMesh reads the rest of a face line (a face colour) only under a C header; otherwise
+      // the first extra value becomes the next face's corner count (a fuzz finding: 1.6 GB).
+      fail_at(name, lines,
+              fmt::format("face {} has {} more values after its {} corners; a face colour needs a C "
+                          "header (COFF), an '{}' face has none ({})",
+                          f, w.size() - 1 - *corners, *corners, header, lines.quoted()));
     }
     for (std::size_t k = 1 + *corners; k < w.size(); ++k) {
       if (!is_number(w[k])) {

@@ -110,7 +110,14 @@ TEST(ModelFileChecks, OffLinesAreChecked)
   EXPECT_EQ(problem("s.off", replace(square_off, "4 0 1 2 3", "4 0 1 2")),
             "line 7: face 0 declares 4 corners but lists 3");
   EXPECT_EQ(problem("s.off", replace(square_off, "4 0 1 2 3\n", "")), "the file ends after 0 of 1 faces");
-  EXPECT_EQ(problem("s.off", replace(square_off, "4 1 0", "4 1")), "");
+  // A face colour only under a C header: OpenMesh reads the rest of a face line only then.
+  EXPECT_EQ(problem("s.off", replace(square_off, "4 0 1 2 3", "4 0 1 2 3 255 0 0")),
+            "line 7: face 0 has 3 more values after its 4 corners; a face colour needs a C header (COFF), an "
+            "'OFF' face has none ('4 0 1 2 3 255 0 0')");
+  EXPECT_EQ(problem("s.off", "COFF\n4 1 0\n0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n4 0 1 2 3 255 0 0\n"), "");
+  // OpenMesh reads three counts whatever the line holds.
+  EXPECT_EQ(problem("s.off", replace(square_off, "4 1 0", "4 1")),
+            "line 2: expected the three counts 'vertices faces edges' (edges may be 0), found '4 1'");
   EXPECT_EQ(problem("s.off", replace(square_off, "4 1 0", "4 x 0")),
             "line 2: the counts must be non-negative integers, found '4 x 0'");
   EXPECT_EQ(problem("s.off", replace(square_off, "4 1 0", "4 99999999 0")),
@@ -118,7 +125,7 @@ TEST(ModelFileChecks, OffLinesAreChecked)
   EXPECT_EQ(problem("s.off", replace(square_off, "OFF\n4 1 0", "OFF 4 1 0")),
             "line 1: put the counts on the line after 'OFF' ('OFF 4 1 0')");
   EXPECT_EQ(problem("s.off", std::string("OFF BINARY\n\0\0\0\x04\0\0\0\x01\0\0\0\0", 23)),
-            "binary OFF declares 4 vertices and 1 faces, more than its 0 bytes hold");
+            "line 1: binary OFF is not supported: save the model as ASCII OFF, STL or PLY");
   EXPECT_EQ(problem("s.off", replace(square_off, "OFF\n", "OFF\n# made by hand\n")),
             "line 2: comments ('#') are not supported in OFF files here; remove the line");
 }
