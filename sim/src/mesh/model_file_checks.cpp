@@ -376,6 +376,8 @@ struct PlyProperty {
   std::size_t size = 0;       ///< bytes of a scalar, or of a list's count
   std::size_t item_size = 0;  ///< list: bytes of one item; 0 for a scalar
   std::string name;
+  std::string type;       ///< the scalar's type, or the list count's
+  std::string item_type;  ///< list: the items' type
 };
 
 struct PlyElement {
@@ -408,6 +410,85 @@ std::optional<std::size_t> ply_type_size(std::string_view type)
     }
   }
   return std::nullopt;
+}
+
+// The integer of PLY type `type` (`size` bytes) at `bytes[at]`; nothing for a float type.
+std::optional<std::int64_t> ply_integer(const std::string& bytes, std::size_t at, std::size_t size,
+                                        std::string_view type, bool big_endian)
+{
+  if (type.starts_with("float") || type == "double") {
+    return std::nullopt;
+  }
+  std::uint64_t raw = 0;
+  for (std::size_t b = 0; b < size; ++b) {
+    const auto byte = static_cast<unsigned char>(bytes[at + (big_endian ? b : size - 1 - b)]);
+    raw = (raw << 8) | byte;
+  }
+  const bool is_signed = type == "char" || type == "short" || type == "int" || type.starts_with("int");
+  if (is_signed && size < 8 && (raw >> (8 * size - 1)) != 0) {
+    return static_cast<std::int64_t>(raw) - (std::int64_t{1} << (8 * size));
+  }
+  return static_cast<std::int64_t>(raw);
+}
+
+// Walks a binary PLY body element by element: every list count must be an integer that the
+// bytes left can hold, every face's vertex index must name a vertex. OpenMesh sizes a list by
+// its count before reading it (a hand-made input to fuzz_mesh_ply: a count of 2^31 - 1 took 1 GiB).
+void check_ply_binary_body(const std::string& bytes, std::size_t at, const std::vector<PlyElement>& elements,
+                           bool big_endian, std::size_t vertex_count, const std::string& name)
+{
+  for (const auto& e : elements) {
+    bool has_list = false;
+    std::size_t fixed = 0;
+    for (const auto& p : e.properties) {
+      has_list = has_list || p.item_size != 0;
+      fixed += p.size;
+    }
+    if (!has_list) {
+      if (fixed * e.count > bytes.size() - at) {
+        throw InputError(fmt::format("{}: the binary data ends before the {} {} items of {} bytes", name,
+                                     e.count, e.name, fixed));
+      }
+      at += fixed * e.count;
+      continue;
+    }
+    // Each item takes at least one byte (a list count), so this loop is bounded by the file.
+    for (std::size_t i = 0; i < e.count; ++i) {
+      for (const auto& p : e.properties) {
+        if (bytes.size() - at < p.size) {
+          throw InputError(fmt::format("{}: the binary data ends in {} {} of {}", name, e.name, i, e.count));
+        }
+        if (p.item_size == 0) {
+          at += p.size;
+          continue;
+        }
+        const auto items = ply_integer(bytes, at, p.size, p.type, big_endian);
+        at += p.size;
+        if (!items || *items < 0) {
+          throw InputError(fmt::format("{}: {} {}: the list {} has a count of type {} that is {}", name,
+                                       e.name, i, p.name, p.type, items ? "negative" : "not an integer"));
+        }
+        const auto count = static_cast<std::uint64_t>(*items);
+        if (count > (bytes.size() - at) / p.item_size) {
+          throw InputError(
+              fmt::format("{}: {} {}: the list {} declares {} values, more than the {} bytes "
+                          "left in the file hold",
+                          name, e.name, i, p.name, count, bytes.size() - at));
+        }
+        const bool index_list = e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+        for (std::uint64_t k = 0; index_list && k < count; ++k) {
+          const auto index = ply_integer(bytes, at + k * p.item_size, p.item_size, p.item_type, big_endian);
+          if (!index || *index < 0 || static_cast<std::uint64_t>(*index) >= vertex_count) {
+            throw InputError(fmt::format("{}: face {} refers to vertex '{}', the file has vertices 0..{}",
+                                         name, i,
+                                         index ? fmt::format("{}", *index) : std::string("(not an integer)"),
+                                         static_cast<long long>(vertex_count) - 1));
+          }
+        }
+        at += count * p.item_size;
+      }
+    }
+  }
 }
 
 DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
@@ -466,13 +547,13 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
         if (!count_size || !item_size) {
           fail_at(name, lines, fmt::format("unknown type in {}", lines.quoted()));
         }
-        p = {*count_size, *item_size, std::string(w[4])};
+        p = {*count_size, *item_size, std::string(w[4]), std::string(w[2]), std::string(w[3])};
       } else if (w.size() == 3) {
         const auto size = ply_type_size(w[1]);
         if (!size) {
           fail_at(name, lines, fmt::format("unknown type '{}'", w[1]));
         }
-        p = {*size, 0, std::string(w[2])};
+        p = {*size, 0, std::string(w[2]), std::string(w[1]), {}};
       } else {
         fail_at(name, lines,
                 fmt::format("expected 'property TYPE NAME' or 'property list TYPE TYPE NAME', found {}",
@@ -533,6 +614,7 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
                       "bytes of binary data, but {} bytes follow end_header",
                       name, vertex_count, declared.faces.value_or(0), need, body));
     }
+    check_ply_binary_body(bytes, lines.offset(), elements, format == "binary_big_endian", vertex_count, name);
     return declared;
   }
   for (const auto& e : elements) {

@@ -2,6 +2,8 @@
 // wrong, not a consequence ("no triangles"). Also every input the fuzzers found (tests/fuzz/regressions).
 #include "mesh/model_file_checks.hpp"
 
+#include <array>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -159,6 +161,59 @@ TEST(ModelFileChecks, PlyHeaderAndLinesAreChecked)
   EXPECT_EQ(problem("p.ply", binary),
             "the header declares 3 vertices and 1 faces, which need at least 37 bytes of binary data, but 4 "
             "bytes follow end_header");
+}
+
+// A binary PLY triangle: three float vertices and one face whose list count has type `count_type`.
+std::string binary_ply(const std::string& count_type, std::int64_t count, std::array<std::int32_t, 3> corners,
+                       bool big_endian = false)
+{
+  std::string text = "ply\nformat " + std::string(big_endian ? "binary_big_endian" : "binary_little_endian") +
+                     " 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                     "element face 1\nproperty list " +
+                     count_type + " int vertex_indices\nend_header\n";
+  const auto put = [&](const void* value, std::size_t size) {
+    const auto* b = static_cast<const char*>(value);
+    for (std::size_t k = 0; k < size; ++k) {
+      text += b[big_endian ? size - 1 - k : k];  // the host is little-endian
+    }
+  };
+  for (const float v : {0.0F, 0.0F, 0.0F, 10.0F, 0.0F, 0.0F, 0.0F, 10.0F, 0.0F}) {
+    put(&v, 4);
+  }
+  if (count_type == "uchar") {
+    const auto c = static_cast<std::uint8_t>(count);
+    put(&c, 1);
+  } else if (count_type == "float") {
+    const auto c = static_cast<float>(count);
+    put(&c, 4);
+  } else {
+    const auto c = static_cast<std::int32_t>(count);
+    put(&c, 4);
+  }
+  for (const std::int32_t corner : corners) {
+    put(&corner, 4);
+  }
+  return text;
+}
+
+// OpenMesh sizes a binary list by its count before reading it: every count is checked against the
+// bytes left (a count of 2^31 - 1 took 1 GiB), every face index against the vertices.
+TEST(ModelFileChecks, BinaryPlyListsAreChecked)
+{
+  EXPECT_EQ(problem("b.ply", binary_ply("uchar", 3, {0, 1, 2})), "");
+  EXPECT_EQ(problem("b.ply", binary_ply("int", 3, {0, 1, 2})), "");
+  EXPECT_EQ(problem("b.ply", binary_ply("int", 3, {0, 1, 2}, true)), "");
+  EXPECT_EQ(problem("b.ply", binary_ply("int", 2147483647, {0, 1, 2})),
+            "face 0: the list vertex_indices declares 2147483647 values, more than the 12 bytes left in the "
+            "file hold");
+  EXPECT_EQ(problem("b.ply", binary_ply("int", -3, {0, 1, 2})),
+            "face 0: the list vertex_indices has a count of type int that is negative");
+  EXPECT_EQ(problem("b.ply", binary_ply("float", 3, {0, 1, 2})),
+            "face 0: the list vertex_indices has a count of type float that is not an integer");
+  EXPECT_EQ(problem("b.ply", binary_ply("int", 3, {0, 1, 3})),
+            "face 0 refers to vertex '3', the file has vertices 0..2");
+  EXPECT_EQ(problem("b.ply", binary_ply("int", 3, {0, -1, 2}, true)),
+            "face 0 refers to vertex '-1', the file has vertices 0..2");
 }
 
 TEST(ModelFileChecks, FuzzFindingsAreCleanErrors)
