@@ -102,16 +102,23 @@ Eigen::Matrix2d stress_in_state(const Eigen::Matrix2d& green, const TensionField
 //                   p_m = (a_m . u1) F u1, q_m = ((a_m . u2) F u1 + (a_m . u1) F u2) / 2.
 // These are the bilinear forms dG_m : dS(dG_n) of the comment in
 // membrane_triangle with dG_m = sym(F^T dx_m a_m^T): the same matrix as the
-// assembly through d^2 psi / dF^2 to round-off, for less than half its time.
+// assembly through d^2 psi / dF^2 to round-off, for about a third of its time.
 void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a,
                          const Eigen::Matrix2d& stress, const TensionField& field, double c, double nu,
                          double rest_volume_mm3, Matrix9d& hessian)
 {
-  const Eigen::Matrix3d geometric = a * stress * a.transpose();
-  Eigen::Matrix3d blocks[3][3];
+  const double v = rest_volume_mm3;
+  const Eigen::Matrix3d geometric = v * (a * stress * a.transpose());
+  // Entry (i, j) of block (m, n) and its mirror; scalar sums keep every term in registers.
+  const auto add = [&hessian](int m, int n, int i, int j, double value) {
+    hessian(3 * m + i, 3 * n + j) += value;
+    if (n != m) {
+      hessian(3 * n + j, 3 * m + i) += value;
+    }
+  };
   if (field.state == MembraneState::wrinkled) {
-    const double uniaxial = c * (1.0 - nu * nu);
-    const double rotation_gain = field.major_strain / (field.major_strain - field.minor_strain);
+    const double uniaxial = v * c * (1.0 - nu * nu);
+    const double rotation = 2.0 * uniaxial * field.major_strain / (field.major_strain - field.minor_strain);
     const Eigen::Vector2d& u1 = field.major_direction;
     const Eigen::Vector2d u2(-u1.y(), u1.x());
     const Eigen::Vector3d fu1 = fe * u1;
@@ -126,29 +133,30 @@ void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>&
     }
     for (int m = 0; m < 3; ++m) {
       for (int n = m; n < 3; ++n) {
-        blocks[m][n] = uniaxial * (p.col(m) * p.col(n).transpose() +
-                                   2.0 * rotation_gain * q.col(m) * q.col(n).transpose());
+        for (int j = 0; j < 3; ++j) {
+          for (int i = 0; i < 3; ++i) {
+            add(m, n, i, j,
+                uniaxial * p(i, m) * p(j, n) + rotation * q(i, m) * q(j, n) +
+                    (i == j ? geometric(m, n) : 0.0));
+          }
+        }
       }
     }
-  } else {
-    const Eigen::Matrix3d f = fe * a.transpose();  // column m: F a_m
-    const Eigen::Matrix3d metric = fe * fe.transpose();
-    const Eigen::Matrix3d gram = a * a.transpose();
-    const double shear = 0.5 * c * (1.0 - nu);
-    for (int m = 0; m < 3; ++m) {
-      for (int n = m; n < 3; ++n) {
-        blocks[m][n] = shear * (gram(m, n) * metric + f.col(n) * f.col(m).transpose()) +
-                       c * nu * f.col(m) * f.col(n).transpose();
-      }
-    }
+    return;
   }
+  const Eigen::Matrix3d f = fe * a.transpose();  // column m: F a_m
+  const Eigen::Matrix3d metric = fe * fe.transpose();
+  const Eigen::Matrix3d gram = a * a.transpose();
+  const double shear = 0.5 * v * c * (1.0 - nu);
+  const double dilation = v * c * nu;
   for (int m = 0; m < 3; ++m) {
     for (int n = m; n < 3; ++n) {
-      Eigen::Matrix3d block = rest_volume_mm3 * blocks[m][n];
-      block.diagonal().array() += rest_volume_mm3 * geometric(m, n);
-      hessian.block<3, 3>(3 * m, 3 * n) += block;
-      if (n != m) {
-        hessian.block<3, 3>(3 * n, 3 * m) += block.transpose();
+      for (int j = 0; j < 3; ++j) {
+        for (int i = 0; i < 3; ++i) {
+          add(m, n, i, j,
+              shear * (gram(m, n) * metric(i, j) + f(i, n) * f(j, m)) + dilation * f(i, m) * f(j, n) +
+                  (i == j ? geometric(m, n) : 0.0));
+        }
       }
     }
   }
