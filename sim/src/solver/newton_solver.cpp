@@ -388,8 +388,13 @@ double NewtonSolver::max_residual(const std::vector<char>& fixed) const
 void NewtonSolver::apply_fixed(const std::vector<char>& fixed, double shift)
 {
   // Vertices fixed during this solve keep their rows: identity, no coupling.
+  // Most solves fix none after the pattern was built: then there is nothing to clear.
+  bool newly_fixed = false;
+  for (std::size_t v = 0; v < fixed.size() && !newly_fixed; ++v) {
+    newly_fixed = fixed[v] != 0 && pattern_fixed_[v] == 0;
+  }
   double* values = hessian_.valuePtr();
-  for (std::size_t k = 0; k < slot_row_.size(); ++k) {
+  for (std::size_t k = 0; newly_fixed && k < slot_row_.size(); ++k) {
     const int r = slot_row_[k];
     const int c = slot_col_[k];
     if (fixed[static_cast<std::size_t>(row_vertex_[static_cast<std::size_t>(r)])] != 0 ||
