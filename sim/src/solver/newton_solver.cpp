@@ -8,7 +8,6 @@
 #include <optional>
 
 #include "parallel/parallel_for.hpp"
-#include "solver/sparse_slot.hpp"
 
 namespace thermoform::sim {
 
@@ -89,62 +88,90 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       }
     }
   }
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(static_cast<std::size_t>(triangles_.rows()) * 81 + static_cast<std::size_t>(dofs) * 3);
+  // The free vertices' couplings (itself, the corners of its triangles and hinges), each a dense
+  // 3 x 3 block. Dofs follow the vertex order, so sorted vertex lists are sorted rows, and a
+  // block's column holds its three rows one after another: the matrix and every slot follow from
+  // the vertex graph without triplets or a search per entry.
+  std::vector<std::vector<int>> coupled(static_cast<std::size_t>(vertex_count_));
+  const auto is_free = [&](int v) { return fixed[static_cast<std::size_t>(v)] == 0; };
+  const auto couple = [&](int a, int b) {
+    if (is_free(a) && is_free(b)) {
+      coupled[static_cast<std::size_t>(b)].push_back(a);
+    }
+  };
+  for (int v = 0; v < vertex_count_; ++v) {
+    couple(v, v);
+  }
   for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
-    for (int r = 0; r < 9; ++r) {
-      const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
-      for (int c = 0; c < 9 && row >= 0; ++c) {
-        const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
-        if (col >= 0) {
-          triplets.emplace_back(row, col, 1.0);
-        }
+    for (int m = 0; m < 3; ++m) {
+      for (int n = 0; n < 3; ++n) {
+        couple(triangles_(t, m), triangles_(t, n));
       }
     }
   }
-  const auto hinge_dof = [&](Eigen::Index h, int r) {
-    return dof_index_[static_cast<std::size_t>(3 * bending_->hinges()(h, r / 3) + r % 3)];
-  };
   const Eigen::Index hinge_count = bending_ != nullptr ? bending_->hinges().rows() : 0;
   for (Eigen::Index h = 0; h < hinge_count; ++h) {
-    for (int r = 0; r < 12; ++r) {
-      const int row = hinge_dof(h, r);
-      for (int c = 0; c < 12 && row >= 0; ++c) {
-        const int col = hinge_dof(h, c);
-        if (col >= 0) {
-          triplets.emplace_back(row, col, 1.0);
+    for (int m = 0; m < 4; ++m) {
+      for (int n = 0; n < 4; ++n) {
+        couple(bending_->hinges()(h, m), bending_->hinges()(h, n));
+      }
+    }
+  }
+  std::vector<int> outer(static_cast<std::size_t>(dofs) + 1, 0);
+  for (int v = 0; v < vertex_count_; ++v) {
+    auto& list = coupled[static_cast<std::size_t>(v)];
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+    if (is_free(v)) {
+      const int first = dof_index_[static_cast<std::size_t>(3 * v)];
+      for (int j = 0; j < 3; ++j) {
+        outer[static_cast<std::size_t>(first + j) + 1] = 3 * static_cast<int>(list.size());
+      }
+    }
+  }
+  for (int col = 0; col < dofs; ++col) {
+    outer[static_cast<std::size_t>(col) + 1] += outer[static_cast<std::size_t>(col)];
+  }
+  std::vector<int> inner(static_cast<std::size_t>(outer.back()));
+  for (int v = 0; v < vertex_count_; ++v) {
+    if (!is_free(v)) {
+      continue;
+    }
+    const int first = dof_index_[static_cast<std::size_t>(3 * v)];
+    for (int j = 0; j < 3; ++j) {
+      int k = outer[static_cast<std::size_t>(first + j)];
+      for (const int a : coupled[static_cast<std::size_t>(v)]) {
+        for (int i = 0; i < 3; ++i) {
+          inner[static_cast<std::size_t>(k++)] = dof_index_[static_cast<std::size_t>(3 * a + i)];
         }
       }
     }
   }
-  for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
-    const int row = dof_index_[static_cast<std::size_t>(dof)];
-    if (row >= 0) {
-      for (int j = 0; j < 3; ++j) {
-        triplets.emplace_back(row, dof_index_[static_cast<std::size_t>(3 * (dof / 3) + j)], 1.0);
-      }
+  const std::vector<double> zeros(inner.size(), 0.0);
+  hessian_ = Eigen::Map<const Eigen::SparseMatrix<double>>(
+      dofs, dofs, static_cast<Eigen::Index>(inner.size()), outer.data(), inner.data(), zeros.data());
+  // Slot of entry (3a + i, 3b + j): column 3b + j's start, then a's place among b's couplings.
+  const auto slot = [&](int a, int i, int b, int j) {
+    if (!is_free(a) || !is_free(b)) {
+      return -1;
     }
-  }
-  hessian_.resize(dofs, dofs);
-  hessian_.setFromTriplets(triplets.begin(), triplets.end());
-  hessian_.makeCompressed();
+    const auto& list = coupled[static_cast<std::size_t>(b)];
+    const auto place = static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
+    return outer[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(3 * b + j)])] + 3 * place + i;
+  };
   for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
     for (int r = 0; r < 9; ++r) {
       for (int c = 0; c < 9; ++c) {
-        const int row = dof_index_[static_cast<std::size_t>(3 * triangles_(t, r / 3) + r % 3)];
-        const int col = dof_index_[static_cast<std::size_t>(3 * triangles_(t, c / 3) + c % 3)];
         triangle_slots_[static_cast<std::size_t>(t) * 81 + static_cast<std::size_t>(9 * r + c)] =
-            row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
+            slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
       }
     }
   }
   for (Eigen::Index h = 0; h < hinge_count; ++h) {
     for (int r = 0; r < 12; ++r) {
       for (int c = 0; c < 12; ++c) {
-        const int row = hinge_dof(h, r);
-        const int col = hinge_dof(h, c);
         hinge_slots_[static_cast<std::size_t>(h) * 144 + static_cast<std::size_t>(12 * r + c)] =
-            row >= 0 && col >= 0 ? slot_of(hessian_, row, col) : -1;
+            slot(bending_->hinges()(h, r / 3), r % 3, bending_->hinges()(h, c / 3), c % 3);
       }
     }
   }
@@ -152,14 +179,11 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
   for (int v = 0; v < vertex_count_; ++v) {
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
-        const int col = dof_index_[static_cast<std::size_t>(3 * v + j)];
-        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] =
-            row >= 0 ? slot_of(hessian_, row, col) : -1;
+        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot(v, i, v, j);
       }
       const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
       if (row >= 0) {
-        diagonal_slots_[static_cast<std::size_t>(row)] = slot_of(hessian_, row, row);
+        diagonal_slots_[static_cast<std::size_t>(row)] = slot(v, i, v, i);
       }
     }
   }
