@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -220,8 +221,11 @@ TEST(ModelFileChecks, FuzzFindingsAreCleanErrors)
 {
   const std::filesystem::path root = std::filesystem::path(THERMOFORM_SOURCE_DIR) / "tests/fuzz/regressions";
   int checked = 0;
-  for (const char* format : {"stl", "obj", "ply", "off"}) {
-    const auto dir = root / (std::string("fuzz_mesh_") + format);
+  // Target name and the extension its inputs are read under (the glTF target reads .glb).
+  const std::array<std::pair<const char*, const char*>, 5> targets{
+      {{"stl", "stl"}, {"obj", "obj"}, {"ply", "ply"}, {"off", "off"}, {"gltf", "glb"}}};
+  for (const auto& [target, format] : targets) {
+    const auto dir = root / (std::string("fuzz_mesh_") + target);
     if (!std::filesystem::is_directory(dir)) {
       continue;
     }

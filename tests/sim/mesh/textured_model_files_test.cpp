@@ -269,6 +269,9 @@ TEST(GltfModel, BadFilesGiveOneLineNamingTheFile)
       "image 0 lies outside its buffer (buffer view 2");
   expect_error(write("cycle.glb", [](tinygltf::Model& m) { m.nodes[1].children = {0}; }),
                "node 0 is its own ancestor");
+  // tinygltf 2.7 throws std::out_of_range on a .glb buffer of length 0 (a fuzz finding).
+  expect_error(write("empty_buffer.glb", [](tinygltf::Model& m) { m.buffers.emplace_back(); }),
+               "buffer 1 needs a byteLength of at least 1 (glTF 2.0), found");
   expect_error(dir.write("text.glb", "not a glb at all"), "cannot read the file as glTF 2.0");
   expect_error(dir.write("empty_object.gltf", "{}"), "cannot read the file as glTF 2.0");
 }
