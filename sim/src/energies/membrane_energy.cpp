@@ -133,7 +133,9 @@ void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>&
     }
     for (int m = 0; m < 3; ++m) {
       for (int n = m; n < 3; ++n) {
+#pragma GCC unroll 3
         for (int j = 0; j < 3; ++j) {
+#pragma GCC unroll 3
           for (int i = 0; i < 3; ++i) {
             add(m, n, i, j,
                 uniaxial * p(i, m) * p(j, n) + rotation * q(i, m) * q(j, n) +
@@ -151,7 +153,9 @@ void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>&
   const double dilation = v * c * nu;
   for (int m = 0; m < 3; ++m) {
     for (int n = m; n < 3; ++n) {
+#pragma GCC unroll 3
       for (int j = 0; j < 3; ++j) {
+#pragma GCC unroll 3
         for (int i = 0; i < 3; ++i) {
           add(m, n, i, j,
               shear * (gram(m, n) * metric(i, j) + f(i, n) * f(j, m)) + dilation * f(i, m) * f(j, n) +
