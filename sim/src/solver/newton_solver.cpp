@@ -88,14 +88,16 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       }
     }
   }
-  // The free vertices' couplings (itself, the corners of its triangles and hinges), each a dense
-  // 3 x 3 block. Dofs follow the vertex order, so sorted vertex lists are sorted rows, and a
-  // block's column holds its three rows one after another: the matrix and every slot follow from
-  // the vertex graph without triplets or a search per entry.
+  // The lower triangle only (both factorisations read no more): per free vertex b, the free
+  // vertices a >= b it is coupled to (itself, the corners of its triangles and hinges), each
+  // coupling a dense 3 x 3 block, of which the diagonal one keeps its lower half. Dofs follow the
+  // vertex order, so sorted vertex lists are sorted rows and a block's column holds its rows one
+  // after another: the matrix and every slot follow from the vertex graph without triplets or a
+  // search per entry.
   std::vector<std::vector<int>> coupled(static_cast<std::size_t>(vertex_count_));
   const auto is_free = [&](int v) { return fixed[static_cast<std::size_t>(v)] == 0; };
   const auto couple = [&](int a, int b) {
-    if (is_free(a) && is_free(b)) {
+    if (a >= b && is_free(a) && is_free(b)) {
       coupled[static_cast<std::size_t>(b)].push_back(a);
     }
   };
@@ -125,7 +127,7 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     if (is_free(v)) {
       const int first = dof_index_[static_cast<std::size_t>(3 * v)];
       for (int j = 0; j < 3; ++j) {
-        outer[static_cast<std::size_t>(first + j) + 1] = 3 * static_cast<int>(list.size());
+        outer[static_cast<std::size_t>(first + j) + 1] = (3 - j) + 3 * (static_cast<int>(list.size()) - 1);
       }
     }
   }
@@ -141,7 +143,7 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     for (int j = 0; j < 3; ++j) {
       int k = outer[static_cast<std::size_t>(first + j)];
       for (const int a : coupled[static_cast<std::size_t>(v)]) {
-        for (int i = 0; i < 3; ++i) {
+        for (int i = a == v ? j : 0; i < 3; ++i) {
           inner[static_cast<std::size_t>(k++)] = dof_index_[static_cast<std::size_t>(3 * a + i)];
         }
       }
@@ -150,14 +152,19 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
   const std::vector<double> zeros(inner.size(), 0.0);
   hessian_ = Eigen::Map<const Eigen::SparseMatrix<double>>(
       dofs, dofs, static_cast<Eigen::Index>(inner.size()), outer.data(), inner.data(), zeros.data());
-  // Slot of entry (3a + i, 3b + j): column 3b + j's start, then a's place among b's couplings.
+  // Slot of entry (3a + i, 3b + j) of the lower triangle (-1 above it): column 3b + j's start,
+  // then the diagonal block's rows from j, then a's place among b's couplings.
   const auto slot = [&](int a, int i, int b, int j) {
-    if (!is_free(a) || !is_free(b)) {
+    if (!is_free(a) || !is_free(b) || a < b || (a == b && i < j)) {
       return -1;
+    }
+    const int start = outer[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(3 * b + j)])];
+    if (a == b) {
+      return start + (i - j);
     }
     const auto& list = coupled[static_cast<std::size_t>(b)];
     const auto place = static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
-    return outer[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(3 * b + j)])] + 3 * place + i;
+    return start + (3 - j) + 3 * (place - 1) + i;
   };
   for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
     for (int r = 0; r < 9; ++r) {
@@ -482,7 +489,7 @@ bool NewtonSolver::lagged_pcg(const std::vector<char>& fixed, const Eigen::Vecto
   pcg_p_ = pcg_z_;
   double rz = pcg_r_.dot(pcg_z_);
   for (int k = 0; k < settings_.max_krylov_iterations; ++k) {
-    pcg_q_.noalias() = hessian_ * pcg_p_;
+    pcg_q_.noalias() = hessian_.selfadjointView<Eigen::Lower>() * pcg_p_;
     ++stats.krylov_iterations;
     const double curvature = pcg_p_.dot(pcg_q_);
     if (!(curvature > 0.0) || !(rz > 0.0)) {

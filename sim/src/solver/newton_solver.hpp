@@ -115,9 +115,9 @@ class NewtonSolver {
   const std::vector<TriangleEnergy*>* triangle_terms_ = nullptr;
   const std::vector<VertexEnergy*>* vertex_terms_ = nullptr;
 
-  Eigen::SparseMatrix<double> hessian_;
-  std::vector<int> triangle_slots_;  // per triangle 81 value indices, row-major over the 9x9
-  std::vector<int> vertex_slots_;    // per vertex 9 value indices
+  Eigen::SparseMatrix<double> hessian_;  // its lower triangle: what the factorisations read
+  std::vector<int> triangle_slots_;      // per triangle 81 value indices (-1 above the diagonal), row-major
+  std::vector<int> vertex_slots_;        // per vertex 9 value indices
   const BendingEnergy* bending_ = nullptr;
   std::vector<int> hinge_slots_;  // per hinge 144 value indices, row-major over the 12x12
   std::vector<double> hinge_value_;
