@@ -51,7 +51,7 @@ NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonS
     : triangles_(triangles), vertex_count_(vertex_count), settings_(settings)
 {
   const auto tcount = static_cast<std::size_t>(triangles.rows());
-  triangle_slots_.resize(tcount * 81);
+  triangle_scatter_start_.assign(tcount + 1, 0);
   vertex_slots_.resize(static_cast<std::size_t>(vertex_count) * 9);
   triangle_value_.resize(tcount);
   triangle_gradient_.resize(tcount);
@@ -166,13 +166,17 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     const auto place = static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
     return start + (3 - j) + 3 * (place - 1) + i;
   };
+  triangle_scatter_.clear();
   for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
     for (int r = 0; r < 9; ++r) {
       for (int c = 0; c < 9; ++c) {
-        triangle_slots_[static_cast<std::size_t>(t) * 81 + static_cast<std::size_t>(9 * r + c)] =
-            slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
+        const int at = slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
+        if (at >= 0) {
+          triangle_scatter_.push_back({9 * c + r, at});  // Matrix9d is column-major
+        }
       }
     }
+    triangle_scatter_start_[static_cast<std::size_t>(t) + 1] = static_cast<int>(triangle_scatter_.size());
   }
   for (Eigen::Index h = 0; h < hinge_count; ++h) {
     for (int r = 0; r < 12; ++r) {
@@ -378,8 +382,12 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
     if (triangle_skipped(t, triangles_, fixed)) {
       continue;
     }
-    scatter(triangle_hessian_[static_cast<std::size_t>(t)],
-            &triangle_slots_[static_cast<std::size_t>(t) * 81], values);
+    const double* local = triangle_hessian_[static_cast<std::size_t>(t)].data();
+    for (int k = triangle_scatter_start_[static_cast<std::size_t>(t)];
+         k < triangle_scatter_start_[static_cast<std::size_t>(t) + 1]; ++k) {
+      const ScatterEntry& e = triangle_scatter_[static_cast<std::size_t>(k)];
+      values[e.slot] += local[e.entry];
+    }
   }
   for (int h = 0; h < hinge_count; ++h) {
     if (hinge_fixed(h, bending_->hinges(), fixed)) {

@@ -116,8 +116,15 @@ class NewtonSolver {
   const std::vector<VertexEnergy*>* vertex_terms_ = nullptr;
 
   Eigen::SparseMatrix<double> hessian_;  // its lower triangle: what the factorisations read
-  std::vector<int> triangle_slots_;      // per triangle 81 value indices (-1 above the diagonal), row-major
-  std::vector<int> vertex_slots_;        // per vertex 9 value indices
+  // Per triangle, the entries of its 9x9 Hessian that land in the matrix (in the lower triangle, no
+  // fixed dof): index into the element matrix's data and slot in hessian_'s values, row-major order.
+  struct ScatterEntry {
+    int entry;
+    int slot;
+  };
+  std::vector<int> triangle_scatter_start_;
+  std::vector<ScatterEntry> triangle_scatter_;
+  std::vector<int> vertex_slots_;  // per vertex 9 value indices
   const BendingEnergy* bending_ = nullptr;
   std::vector<int> hinge_slots_;  // per hinge 144 value indices, row-major over the 12x12
   std::vector<double> hinge_value_;
