@@ -103,19 +103,35 @@ Eigen::Matrix2d stress_in_state(const Eigen::Matrix2d& green, const TensionField
 // These are the bilinear forms dG_m : dS(dG_n) of the comment in
 // membrane_triangle with dG_m = sym(F^T dx_m a_m^T): the same matrix as the
 // assembly through d^2 psi / dF^2 to round-off, for about a third of its time.
+// Adds entry(m, n, i, j), plus the geometric part on the diagonal, at (3m + i, 3n + j) for every
+// block m <= n and at its mirror. Scalar sums keep every term in registers (3x3 temporaries went
+// through the stack); the loops are unrolled by hand, as GCC does not for the mirror branch.
+template <class Entry>
+void add_blocks(const Eigen::Matrix3d& geometric, Matrix9d& hessian, const Entry& entry)
+{
+  for (int m = 0; m < 3; ++m) {
+    for (int n = m; n < 3; ++n) {
+#pragma GCC unroll 3
+      for (int j = 0; j < 3; ++j) {
+#pragma GCC unroll 3
+        for (int i = 0; i < 3; ++i) {
+          const double value = entry(m, n, i, j) + (i == j ? geometric(m, n) : 0.0);
+          hessian(3 * m + i, 3 * n + j) += value;
+          if (n != m) {
+            hessian(3 * n + j, 3 * m + i) += value;
+          }
+        }
+      }
+    }
+  }
+}
+
 void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a,
                          const Eigen::Matrix2d& stress, const TensionField& field, double c, double nu,
                          double rest_volume_mm3, Matrix9d& hessian)
 {
   const double v = rest_volume_mm3;
   const Eigen::Matrix3d geometric = v * (a * stress * a.transpose());
-  // Entry (i, j) of block (m, n) and its mirror; scalar sums keep every term in registers.
-  const auto add = [&hessian](int m, int n, int i, int j, double value) {
-    hessian(3 * m + i, 3 * n + j) += value;
-    if (n != m) {
-      hessian(3 * n + j, 3 * m + i) += value;
-    }
-  };
   if (field.state == MembraneState::wrinkled) {
     const double uniaxial = v * c * (1.0 - nu * nu);
     const double rotation = 2.0 * uniaxial * field.major_strain / (field.major_strain - field.minor_strain);
@@ -131,19 +147,9 @@ void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>&
       p.col(m) = along[m] * fu1;
       q.col(m) = 0.5 * (across[m] * fu1 + along[m] * fu2);
     }
-    for (int m = 0; m < 3; ++m) {
-      for (int n = m; n < 3; ++n) {
-#pragma GCC unroll 3
-        for (int j = 0; j < 3; ++j) {
-#pragma GCC unroll 3
-          for (int i = 0; i < 3; ++i) {
-            add(m, n, i, j,
-                uniaxial * p(i, m) * p(j, n) + rotation * q(i, m) * q(j, n) +
-                    (i == j ? geometric(m, n) : 0.0));
-          }
-        }
-      }
-    }
+    add_blocks(geometric, hessian, [&](int m, int n, int i, int j) {
+      return uniaxial * p(i, m) * p(j, n) + rotation * q(i, m) * q(j, n);
+    });
     return;
   }
   const Eigen::Matrix3d f = fe * a.transpose();  // column m: F a_m
@@ -151,19 +157,9 @@ void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>&
   const Eigen::Matrix3d gram = a * a.transpose();
   const double shear = 0.5 * v * c * (1.0 - nu);
   const double dilation = v * c * nu;
-  for (int m = 0; m < 3; ++m) {
-    for (int n = m; n < 3; ++n) {
-#pragma GCC unroll 3
-      for (int j = 0; j < 3; ++j) {
-#pragma GCC unroll 3
-        for (int i = 0; i < 3; ++i) {
-          add(m, n, i, j,
-              shear * (gram(m, n) * metric(i, j) + f(i, n) * f(j, m)) + dilation * f(i, m) * f(j, n) +
-                  (i == j ? geometric(m, n) : 0.0));
-        }
-      }
-    }
-  }
+  add_blocks(geometric, hessian, [&](int m, int n, int i, int j) {
+    return shear * (gram(m, n) * metric(i, j) + f(i, n) * f(j, m)) + dilation * f(i, m) * f(j, n);
+  });
 }
 
 }  // namespace
