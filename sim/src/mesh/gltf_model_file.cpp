@@ -80,6 +80,13 @@ std::optional<std::string> gltf_json(const fs::path& path, bool binary)
       u32(12) > view.size() - 20) {
     return std::nullopt;
   }
+  // The BIN chunk, when there is one, must fit after its 8-byte header. tinygltf 2.7 leaves those
+  // 8 bytes out of its own check and then copied up to 8 bytes past the file (a fuzz finding).
+  const std::size_t bin = 20 + std::size_t{u32(12)};
+  if (view.size() - bin >= 8 && std::size_t{u32(bin)} > view.size() - bin - 8) {
+    throw InputError(fmt::format("{}: the .glb's BIN chunk declares {} bytes, but only {} follow its header",
+                                 path.string(), u32(bin), view.size() - bin - 8));
+  }
   return std::string(view.substr(20, u32(12)));
 }
 

@@ -3,7 +3,10 @@
 // and its UVs (embedded and external), the --units / --up overrides, the formed.glb writer's model read
 // back, and each bad file's one-line error.
 
+#include <cstdint>
+#include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -272,6 +275,19 @@ TEST(GltfModel, BadFilesGiveOneLineNamingTheFile)
   // tinygltf 2.7 throws std::out_of_range on a .glb buffer of length 0 (a fuzz finding).
   expect_error(write("empty_buffer.glb", [](tinygltf::Model& m) { m.buffers.emplace_back(); }),
                "buffer 1 needs a byteLength of at least 1 (glTF 2.0), found");
+  // tinygltf 2.7 copies a BIN chunk up to 8 bytes past the file when its length leaves out the
+  // chunk header (a fuzz finding): a valid box with its BIN length 4 bytes too long.
+  {
+    std::ifstream in(write_box_glb(dir, "long_bin.glb"), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::uint32_t json = 0;
+    std::uint32_t bin = 0;
+    std::memcpy(&json, bytes.data() + 12, 4);  // little-endian, as is the host
+    std::memcpy(&bin, bytes.data() + 20 + json, 4);
+    bin += 4;
+    std::memcpy(bytes.data() + 20 + json, &bin, 4);
+    expect_error(dir.write("long_bin.glb", bytes), "the .glb's BIN chunk declares");
+  }
   expect_error(dir.write("text.glb", "not a glb at all"), "cannot read the file as glTF 2.0");
   expect_error(dir.write("empty_object.gltf", "{}"), "cannot read the file as glTF 2.0");
 }
