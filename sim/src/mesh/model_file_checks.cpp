@@ -115,13 +115,26 @@ std::optional<std::size_t> to_count(std::string_view word)
 
 // ---- STL ----
 
-std::uint32_t le32(const std::string& bytes, std::size_t at)
+// The unsigned integer of `size` bytes (at most 8) at `bytes[at]`.
+std::uint64_t unsigned_at(const std::string& bytes, std::size_t at, std::size_t size, bool big_endian)
 {
-  std::uint32_t v = 0;
-  for (int k = 3; k >= 0; --k) {
-    v = (v << 8) | static_cast<unsigned char>(bytes[at + static_cast<std::size_t>(k)]);
+  std::uint64_t v = 0;
+  for (std::size_t b = 0; b < size; ++b) {
+    v = (v << 8) | static_cast<unsigned char>(bytes[at + (big_endian ? b : size - 1 - b)]);
   }
   return v;
+}
+
+std::uint32_t le32(const std::string& bytes, std::size_t at)
+{
+  return static_cast<std::uint32_t>(unsigned_at(bytes, at, 4, false));
+}
+
+// The message for a face corner that names no vertex; `index` as written.
+std::string missing_vertex(std::size_t face, std::string_view index, std::size_t vertex_count)
+{
+  return fmt::format("face {} refers to vertex '{}', the file has vertices 0..{}", face, index,
+                     static_cast<long long>(vertex_count) - 1);
 }
 
 void check_stl(const std::string& bytes, const std::string& name)
@@ -348,9 +361,7 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
     for (std::size_t k = 1; k <= *corners; ++k) {
       const auto index = to_count(w[k]);
       if (!index || *index >= *nv) {
-        fail_at(name, lines,
-                fmt::format("face {} refers to vertex '{}', the file has vertices 0..{}", f, w[k],
-                            static_cast<long long>(*nv) - 1));
+        fail_at(name, lines, missing_vertex(f, w[k], *nv));
       }
     }
     if (!colours && w.size() > 1 + *corners) {
@@ -372,12 +383,19 @@ DeclaredCounts check_off(const std::string& bytes, const std::string& name)
 
 // ---- PLY ----
 
+// A PLY scalar type, resolved once from its name.
+struct PlyType {
+  std::string_view name;  ///< as the header writes it
+  std::size_t size = 0;   ///< bytes
+  bool is_signed = false;
+  bool is_float = false;
+};
+
 struct PlyProperty {
-  std::size_t size = 0;       ///< bytes of a scalar, or of a list's count
-  std::size_t item_size = 0;  ///< list: bytes of one item; 0 for a scalar
+  PlyType type;       ///< the scalar's type, or the list count's
+  PlyType item_type;  ///< list: the items' type; size 0 for a scalar
   std::string name;
-  std::string type;       ///< the scalar's type, or the list count's
-  std::string item_type;  ///< list: the items' type
+  bool vertex_indices = false;  ///< a face's vertex index list
 };
 
 struct PlyElement {
@@ -386,47 +404,44 @@ struct PlyElement {
   std::vector<PlyProperty> properties;
 };
 
-std::optional<std::size_t> ply_type_size(std::string_view type)
+std::optional<PlyType> ply_type(std::string_view name)
 {
-  static constexpr std::array<std::pair<std::string_view, std::size_t>, 16> sizes{{{"char", 1},
-                                                                                   {"uchar", 1},
-                                                                                   {"int8", 1},
-                                                                                   {"uint8", 1},
-                                                                                   {"short", 2},
-                                                                                   {"ushort", 2},
-                                                                                   {"int16", 2},
-                                                                                   {"uint16", 2},
-                                                                                   {"int", 4},
-                                                                                   {"uint", 4},
-                                                                                   {"int32", 4},
-                                                                                   {"uint32", 4},
-                                                                                   {"float", 4},
-                                                                                   {"float32", 4},
-                                                                                   {"double", 8},
-                                                                                   {"float64", 8}}};
-  for (const auto& [name, size] : sizes) {
-    if (name == type) {
-      return size;
+  static constexpr std::array<PlyType, 16> types{{
+      {"char", 1, true, false},
+      {"uchar", 1, false, false},
+      {"int8", 1, true, false},
+      {"uint8", 1, false, false},
+      {"short", 2, true, false},
+      {"ushort", 2, false, false},
+      {"int16", 2, true, false},
+      {"uint16", 2, false, false},
+      {"int", 4, true, false},
+      {"uint", 4, false, false},
+      {"int32", 4, true, false},
+      {"uint32", 4, false, false},
+      {"float", 4, true, true},
+      {"float32", 4, true, true},
+      {"double", 8, true, true},
+      {"float64", 8, true, true},
+  }};
+  for (const PlyType& type : types) {
+    if (type.name == name) {
+      return type;
     }
   }
   return std::nullopt;
 }
 
-// The integer of PLY type `type` (`size` bytes) at `bytes[at]`; nothing for a float type.
-std::optional<std::int64_t> ply_integer(const std::string& bytes, std::size_t at, std::size_t size,
-                                        std::string_view type, bool big_endian)
+// The integer of `type` at `bytes[at]`; nothing for a float type.
+std::optional<std::int64_t> ply_integer(const std::string& bytes, std::size_t at, const PlyType& type,
+                                        bool big_endian)
 {
-  if (type.starts_with("float") || type == "double") {
+  if (type.is_float) {
     return std::nullopt;
   }
-  std::uint64_t raw = 0;
-  for (std::size_t b = 0; b < size; ++b) {
-    const auto byte = static_cast<unsigned char>(bytes[at + (big_endian ? b : size - 1 - b)]);
-    raw = (raw << 8) | byte;
-  }
-  const bool is_signed = type == "char" || type == "short" || type == "int" || type.starts_with("int");
-  if (is_signed && size < 8 && (raw >> (8 * size - 1)) != 0) {
-    return static_cast<std::int64_t>(raw) - (std::int64_t{1} << (8 * size));
+  const std::uint64_t raw = unsigned_at(bytes, at, type.size, big_endian);
+  if (type.is_signed && type.size < 8 && (raw >> (8 * type.size - 1)) != 0) {
+    return static_cast<std::int64_t>(raw) - (std::int64_t{1} << (8 * type.size));
   }
   return static_cast<std::int64_t>(raw);
 }
@@ -441,8 +456,8 @@ void check_ply_binary_body(const std::string& bytes, std::size_t at, const std::
     bool has_list = false;
     std::size_t fixed = 0;
     for (const auto& p : e.properties) {
-      has_list = has_list || p.item_size != 0;
-      fixed += p.size;
+      has_list = has_list || p.item_type.size != 0;
+      fixed += p.type.size;
     }
     if (!has_list) {
       if (fixed * e.count > bytes.size() - at) {
@@ -455,37 +470,38 @@ void check_ply_binary_body(const std::string& bytes, std::size_t at, const std::
     // Each item takes at least one byte (a list count), so this loop is bounded by the file.
     for (std::size_t i = 0; i < e.count; ++i) {
       for (const auto& p : e.properties) {
-        if (bytes.size() - at < p.size) {
+        if (bytes.size() - at < p.type.size) {
           throw InputError(fmt::format("{}: the binary data ends in {} {} of {}", name, e.name, i, e.count));
         }
-        if (p.item_size == 0) {
-          at += p.size;
+        if (p.item_type.size == 0) {
+          at += p.type.size;
           continue;
         }
-        const auto items = ply_integer(bytes, at, p.size, p.type, big_endian);
-        at += p.size;
+        const auto items = ply_integer(bytes, at, p.type, big_endian);
+        at += p.type.size;
         if (!items || *items < 0) {
           throw InputError(fmt::format("{}: {} {}: the list {} has a count of type {} that is {}", name,
-                                       e.name, i, p.name, p.type, items ? "negative" : "not an integer"));
+                                       e.name, i, p.name, p.type.name,
+                                       items ? "negative" : "not an integer"));
         }
         const auto count = static_cast<std::uint64_t>(*items);
-        if (count > (bytes.size() - at) / p.item_size) {
+        const std::size_t item_size = p.item_type.size;
+        if (count > (bytes.size() - at) / item_size) {
           throw InputError(
               fmt::format("{}: {} {}: the list {} declares {} values, more than the {} bytes "
                           "left in the file hold",
                           name, e.name, i, p.name, count, bytes.size() - at));
         }
-        const bool index_list = e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
-        for (std::uint64_t k = 0; index_list && k < count; ++k) {
-          const auto index = ply_integer(bytes, at + k * p.item_size, p.item_size, p.item_type, big_endian);
+        for (std::uint64_t k = 0; p.vertex_indices && k < count; ++k) {
+          const auto index = ply_integer(bytes, at + k * item_size, p.item_type, big_endian);
           if (!index || *index < 0 || static_cast<std::uint64_t>(*index) >= vertex_count) {
-            throw InputError(fmt::format("{}: face {} refers to vertex '{}', the file has vertices 0..{}",
-                                         name, i,
-                                         index ? fmt::format("{}", *index) : std::string("(not an integer)"),
-                                         static_cast<long long>(vertex_count) - 1));
+            throw InputError(fmt::format(
+                "{}: {}", name,
+                missing_vertex(i, index ? fmt::format("{}", *index) : std::string("(not an integer)"),
+                               vertex_count)));
           }
         }
-        at += count * p.item_size;
+        at += count * item_size;
       }
     }
   }
@@ -542,18 +558,19 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
       }
       PlyProperty p;
       if (w.size() == 5 && w[1] == "list") {
-        const auto count_size = ply_type_size(w[2]);
-        const auto item_size = ply_type_size(w[3]);
-        if (!count_size || !item_size) {
+        const auto count_type = ply_type(w[2]);
+        const auto item_type = ply_type(w[3]);
+        if (!count_type || !item_type) {
           fail_at(name, lines, fmt::format("unknown type in {}", lines.quoted()));
         }
-        p = {*count_size, *item_size, std::string(w[4]), std::string(w[2]), std::string(w[3])};
+        p = {*count_type, *item_type, std::string(w[4]),
+             elements.back().name == "face" && (w[4] == "vertex_indices" || w[4] == "vertex_index")};
       } else if (w.size() == 3) {
-        const auto size = ply_type_size(w[1]);
-        if (!size) {
+        const auto type = ply_type(w[1]);
+        if (!type) {
           fail_at(name, lines, fmt::format("unknown type '{}'", w[1]));
         }
-        p = {*size, 0, std::string(w[2]), std::string(w[1]), {}};
+        p = {*type, PlyType{}, std::string(w[2]), false};
       } else {
         fail_at(name, lines,
                 fmt::format("expected 'property TYPE NAME' or 'property list TYPE TYPE NAME', found {}",
@@ -580,7 +597,7 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
       for (const char* axis : {"x", "y", "z"}) {
         bool found = false;
         for (const auto& p : e.properties) {
-          found = found || (p.name == axis && p.item_size == 0);
+          found = found || (p.name == axis && p.item_type.size == 0);
         }
         if (!found) {
           throw InputError(fmt::format("{}: the vertex element has no property '{}'", name, axis));
@@ -600,7 +617,7 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
     for (const auto& e : elements) {
       std::size_t per = 0;
       for (const auto& p : e.properties) {
-        per += p.size;
+        per += p.type.size;
       }
       if (per > 0 && e.count > (std::numeric_limits<std::size_t>::max() - need) / per) {
         need = std::numeric_limits<std::size_t>::max();
@@ -629,7 +646,7 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
           fail_at(name, lines,
                   fmt::format("{} {} has too few values for its properties ({})", e.name, i, lines.quoted()));
         }
-        if (p.item_size == 0) {
+        if (p.item_type.size == 0) {
           if (!is_number(w[at])) {
             fail_at(name, lines, fmt::format("{} {}: '{}' is not a number", e.name, i, w[at]));
           }
@@ -643,13 +660,10 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
                               p.name, w[at], lines.quoted()));
         }
         for (std::size_t k = at + 1; k <= at + *items; ++k) {
-          const bool index_list =
-              e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
-          if (index_list ? !to_count(w[k]) || *to_count(w[k]) >= vertex_count : !is_number(w[k])) {
+          if (p.vertex_indices ? !to_count(w[k]) || *to_count(w[k]) >= vertex_count : !is_number(w[k])) {
             fail_at(name, lines,
-                    index_list ? fmt::format("face {} refers to vertex '{}', the file has vertices 0..{}", i,
-                                             w[k], static_cast<long long>(vertex_count) - 1)
-                               : fmt::format("{} {}: '{}' is not a number", e.name, i, w[k]));
+                    p.vertex_indices ? missing_vertex(i, w[k], vertex_count)
+                                     : fmt::format("{} {}: '{}' is not a number", e.name, i, w[k]));
           }
         }
         at += 1 + *items;
