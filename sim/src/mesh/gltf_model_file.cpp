@@ -10,17 +10,14 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <cstdint>
 #include <cstring>
-#include <fstream>
-#include <iterator>
-#include <nlohmann/json.hpp>
+#include <limits>
 #include <optional>
-#include <string_view>
 
 #include "thermoform/sim/errors.hpp"
 
 #include "mesh/mesh_soup.hpp"
+#include "mesh/model_file_checks.hpp"
 
 namespace thermoform::sim::detail {
 namespace {
@@ -57,65 +54,6 @@ std::string first_line(const std::string& text)
     line.pop_back();
   }
   return line;
-}
-
-// The JSON of a .gltf file, or of a .glb's first chunk; nothing when the container is not that.
-std::optional<std::string> gltf_json(const fs::path& path, bool binary)
-{
-  std::ifstream in(path, std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (!binary) {
-    return bytes;
-  }
-  // Header: magic, version, length; then the first chunk: length, type "JSON", data (all little-endian).
-  const auto u32 = [&](std::size_t at) {
-    std::uint32_t v = 0;
-    for (std::size_t b = 0; b < 4; ++b) {
-      v |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + b])) << (8 * b);
-    }
-    return v;
-  };
-  const std::string_view view(bytes);
-  if (view.size() < 20 || view.substr(0, 4) != "glTF" || view.substr(16, 4) != "JSON" ||
-      u32(12) > view.size() - 20) {
-    return std::nullopt;
-  }
-  // The BIN chunk, when there is one, must fit after its 8-byte header. tinygltf 2.7 leaves those
-  // 8 bytes out of its own check and then copied up to 8 bytes past the file (a fuzz finding).
-  const std::size_t bin = 20 + std::size_t{u32(12)};
-  if (view.size() - bin >= 8 && std::size_t{u32(bin)} > view.size() - bin - 8) {
-    throw InputError(fmt::format("{}: the .glb's BIN chunk declares {} bytes, but only {} follow its header",
-                                 path.string(), u32(bin), view.size() - bin - 8));
-  }
-  return std::string(view.substr(20, u32(12)));
-}
-
-// glTF 2.0 requires every buffer's byteLength, at least 1. tinygltf 2.7 takes the address of a
-// .glb buffer's first byte before it copies, so a buffer of length 0 threw std::out_of_range from
-// inside the library (a fuzz finding).
-void check_buffer_lengths(const fs::path& path, bool binary)
-{
-  const std::optional<std::string> text = gltf_json(path, binary);
-  if (!text) {
-    return;
-  }
-  // Parsed as tinygltf parses it (nlohmann's reader, the last of duplicate keys wins), not by our
-  // strict reader: the check must see the buffers tinygltf will see.
-  const nlohmann::json doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
-  const auto buffers = doc.is_object() ? doc.find("buffers") : doc.end();
-  if (!doc.is_object() || buffers == doc.end() || !buffers->is_array()) {
-    return;
-  }
-  for (std::size_t i = 0; i < buffers->size(); ++i) {
-    const nlohmann::json& buffer = (*buffers)[i];
-    const auto length = buffer.is_object() ? buffer.find("byteLength") : buffer.end();
-    if (!buffer.is_object() || length == buffer.end() || !length->is_number() ||
-        !(length->get<double>() >= 1.0)) {
-      throw InputError(
-          fmt::format("{}: buffer {} needs a byteLength of at least 1 (glTF 2.0), found {}", path.string(), i,
-                      !buffer.is_object() || length == buffer.end() ? std::string("none") : length->dump()));
-    }
-  }
 }
 
 /// Reads accessors with their bounds checked; every problem is an InputError naming the file.
@@ -492,16 +430,26 @@ class SoupBuilder {
 
 MeshSoup read_gltf_file(const fs::path& path, bool binary)
 {
+  // Read once: checked as the other formats are, then parsed by tinygltf from memory (external
+  // buffers and images relative to the file's directory, as tinygltf's file readers do).
+  const std::string bytes = read_model_bytes(path);
+  check_model_file(bytes, binary ? "glb" : "gltf", path.string());
+  if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
+    throw InputError(fmt::format("{}: {} bytes, more than tinygltf reads", path.string(), bytes.size()));
+  }
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keep_encoded, &model);
   std::string error;
   std::string warning;
-  check_buffer_lengths(path, binary);
+  const std::string base_dir = path.parent_path().string();
+  const auto length = static_cast<unsigned int>(bytes.size());
   bool ok = false;
   try {
-    ok = binary ? loader.LoadBinaryFromFile(&model, &error, &warning, path.string())
-                : loader.LoadASCIIFromFile(&model, &error, &warning, path.string());
+    ok = binary ? loader.LoadBinaryFromMemory(&model, &error, &warning,
+                                              reinterpret_cast<const unsigned char*>(bytes.data()), length,
+                                              base_dir)
+                : loader.LoadASCIIFromString(&model, &error, &warning, bytes.data(), length, base_dir);
   } catch (const std::exception& e) {
     // A library that throws on input it should refuse: still the user's file that is wrong.
     throw InputError(fmt::format("{}: cannot read the file as glTF 2.0 (tinygltf failed on it: {})",

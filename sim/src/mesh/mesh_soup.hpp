@@ -32,6 +32,9 @@ struct MeshSoup {
 /// Reads `path` by extension; throws InputError "<file>: <problem>".
 MeshSoup read_mesh_file(const std::string& path);
 
+/// The whole content of the model file `path`; throws InputError "<file>: cannot read the file".
+std::string read_model_bytes(const std::filesystem::path& path);
+
 /// Reads a glTF 2.0 file (`binary`: .glb, else .gltf with its external files), in the file's frame
 /// (metres, +Y up; node transforms applied); gltf_model_file.cpp. Throws InputError "<file>: <problem>".
 MeshSoup read_gltf_file(const std::filesystem::path& path, bool binary);

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <string_view>
 #include <vector>
 
@@ -678,6 +679,53 @@ DeclaredCounts check_ply(const std::string& bytes, const std::string& name)
   return declared;
 }
 
+// ---- glTF ----
+
+// glTF 2.0 requires every buffer's byteLength, at least 1. tinygltf 2.7 takes the address of a
+// .glb buffer's first byte before it copies, so a buffer of length 0 threw std::out_of_range from
+// inside the library (a fuzz finding).
+void check_gltf_buffers(std::string_view json_text, const std::string& name)
+{
+  // Parsed as tinygltf parses it (nlohmann's reader, the last of duplicate keys wins), not by our
+  // strict reader: the check must see the buffers tinygltf will see. JSON it cannot parse is
+  // left to tinygltf to report.
+  const nlohmann::json doc = nlohmann::json::parse(json_text, nullptr, /*allow_exceptions=*/false);
+  if (!doc.is_object()) {
+    return;
+  }
+  const auto buffers = doc.find("buffers");
+  if (buffers == doc.end() || !buffers->is_array()) {
+    return;
+  }
+  for (std::size_t i = 0; i < buffers->size(); ++i) {
+    const nlohmann::json& buffer = (*buffers)[i];
+    const auto length = buffer.is_object() ? buffer.find("byteLength") : buffer.end();
+    const bool present = buffer.is_object() && length != buffer.end();
+    if (!present || !length->is_number() || !(length->get<double>() >= 1.0)) {
+      throw InputError(fmt::format("{}: buffer {} needs a byteLength of at least 1 (glTF 2.0), found {}",
+                                   name, i, present ? length->dump() : std::string("none")));
+    }
+  }
+}
+
+// A .glb: 12-byte header (magic, version, length), then chunks of length, type and data, all
+// little-endian; the first is the JSON. A container tinygltf refuses anyway is left to it.
+void check_glb(const std::string& bytes, const std::string& name)
+{
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || bytes.compare(16, 4, "JSON") != 0 ||
+      le32(bytes, 12) > bytes.size() - 20) {
+    return;
+  }
+  // The BIN chunk, when there is one, must fit after its 8-byte header. tinygltf 2.7 leaves those
+  // 8 bytes out of its own check and then copied up to 8 bytes past the file (a fuzz finding).
+  const std::size_t bin = 20 + std::size_t{le32(bytes, 12)};
+  if (bytes.size() - bin >= 8 && std::size_t{le32(bytes, bin)} > bytes.size() - bin - 8) {
+    throw InputError(fmt::format("{}: the .glb's BIN chunk declares {} bytes, but only {} follow its header",
+                                 name, le32(bytes, bin), bytes.size() - bin - 8));
+  }
+  check_gltf_buffers(std::string_view(bytes).substr(20, le32(bytes, 12)), name);
+}
+
 }  // namespace
 
 DeclaredCounts check_model_file(const std::string& bytes, const std::string& format, const std::string& name)
@@ -691,6 +739,11 @@ DeclaredCounts check_model_file(const std::string& bytes, const std::string& for
   }
   if (format == "ply") {
     return check_ply(bytes, name);
+  }
+  if (format == "glb") {
+    check_glb(bytes, name);
+  } else if (format == "gltf") {
+    check_gltf_buffers(bytes, name);
   }
   return {};
 }

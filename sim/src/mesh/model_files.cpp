@@ -190,16 +190,7 @@ class SoupImporter final : public OpenMesh::IO::BaseImporter {
 
 MeshSoup read_with_openmesh(const fs::path& path, const std::string& format)
 {
-  std::string bytes;
-  {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (!in) {
-      throw InputError(fmt::format("{}: cannot read the file", path.string()));
-    }
-    bytes = std::move(text).str();
-  }
+  std::string bytes = read_model_bytes(path);
   const DeclaredCounts declared = check_model_file(bytes, format, path.string());
   bytes = {};
   MeshSoup soup;
@@ -406,6 +397,17 @@ MeshSoup read_obj(const fs::path& path)
 }
 
 }  // namespace
+
+std::string read_model_bytes(const fs::path& path)
+{
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in) {
+    throw InputError(fmt::format("{}: cannot read the file", path.string()));
+  }
+  return std::move(text).str();
+}
 
 MeshSoup read_mesh_file(const std::string& path_text)
 {
