@@ -30,28 +30,38 @@ bool hinge_fixed(int h, const Hinges& hinges, const std::vector<char>& fixed)
   return true;
 }
 
-// Adds an element's N x N Hessian block into the matrix values at its slots
-// (row-major; -1 for a fixed dof's row or column).
-template <int N>
-void scatter(const Eigen::Matrix<double, N, N>& block, const int* slots, double* values)
+}  // namespace
+
+template <class Slot>
+void NewtonSolver::ElementScatter::build(Eigen::Index elements, int n, const Slot& slot)
 {
-  for (int r = 0; r < N; ++r) {
-    for (int c = 0; c < N; ++c) {
-      const int slot = slots[N * r + c];
-      if (slot >= 0) {
-        values[slot] += block(r, c);
+  start_.assign(1, 0);
+  entries_.clear();
+  for (Eigen::Index e = 0; e < elements; ++e) {
+    for (int r = 0; r < n; ++r) {
+      for (int c = 0; c < n; ++c) {
+        const int at = slot(e, r, c);
+        if (at >= 0) {
+          entries_.push_back({n * c + r, at});
+        }
       }
     }
+    start_.push_back(static_cast<int>(entries_.size()));
   }
 }
 
-}  // namespace
+void NewtonSolver::ElementScatter::add(Eigen::Index e, const double* local, double* values) const
+{
+  for (int k = start_[static_cast<std::size_t>(e)]; k < start_[static_cast<std::size_t>(e) + 1]; ++k) {
+    const Entry& entry = entries_[static_cast<std::size_t>(k)];
+    values[entry.slot] += local[entry.entry];
+  }
+}
 
 NewtonSolver::NewtonSolver(const Triangles& triangles, int vertex_count, NewtonSettings settings)
     : triangles_(triangles), vertex_count_(vertex_count), settings_(settings)
 {
   const auto tcount = static_cast<std::size_t>(triangles.rows());
-  triangle_scatter_start_.assign(tcount + 1, 0);
   vertex_slots_.resize(static_cast<std::size_t>(vertex_count) * 9);
   triangle_value_.resize(tcount);
   triangle_gradient_.resize(tcount);
@@ -67,7 +77,6 @@ void NewtonSolver::set_bending(const BendingEnergy* bending)
   bending_ = bending;
   pattern_fixed_.clear();  // the pattern changes: rebuild at the next solve
   const auto count = static_cast<std::size_t>(bending != nullptr ? bending->hinges().rows() : 0);
-  hinge_slots_.assign(count * 144, -1);
   hinge_value_.assign(count, 0.0);
   hinge_gradient_.resize(count);
   hinge_hessian_.resize(count);
@@ -166,26 +175,12 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     const auto place = static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
     return start + (3 - j) + 3 * (place - 1) + i;
   };
-  triangle_scatter_.clear();
-  for (Eigen::Index t = 0; t < triangles_.rows(); ++t) {
-    for (int r = 0; r < 9; ++r) {
-      for (int c = 0; c < 9; ++c) {
-        const int at = slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
-        if (at >= 0) {
-          triangle_scatter_.push_back({9 * c + r, at});  // Matrix9d is column-major
-        }
-      }
-    }
-    triangle_scatter_start_[static_cast<std::size_t>(t) + 1] = static_cast<int>(triangle_scatter_.size());
-  }
-  for (Eigen::Index h = 0; h < hinge_count; ++h) {
-    for (int r = 0; r < 12; ++r) {
-      for (int c = 0; c < 12; ++c) {
-        hinge_slots_[static_cast<std::size_t>(h) * 144 + static_cast<std::size_t>(12 * r + c)] =
-            slot(bending_->hinges()(h, r / 3), r % 3, bending_->hinges()(h, c / 3), c % 3);
-      }
-    }
-  }
+  triangle_scatter_.build(triangles_.rows(), 9, [&](Eigen::Index t, int r, int c) {
+    return slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
+  });
+  hinge_scatter_.build(hinge_count, 12, [&](Eigen::Index h, int r, int c) {
+    return slot(bending_->hinges()(h, r / 3), r % 3, bending_->hinges()(h, c / 3), c % 3);
+  });
   diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
   for (int v = 0; v < vertex_count_; ++v) {
     for (int i = 0; i < 3; ++i) {
@@ -382,19 +377,13 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
     if (triangle_skipped(t, triangles_, fixed)) {
       continue;
     }
-    const double* local = triangle_hessian_[static_cast<std::size_t>(t)].data();
-    for (int k = triangle_scatter_start_[static_cast<std::size_t>(t)];
-         k < triangle_scatter_start_[static_cast<std::size_t>(t) + 1]; ++k) {
-      const ScatterEntry& e = triangle_scatter_[static_cast<std::size_t>(k)];
-      values[e.slot] += local[e.entry];
-    }
+    triangle_scatter_.add(t, triangle_hessian_[static_cast<std::size_t>(t)].data(), values);
   }
   for (int h = 0; h < hinge_count; ++h) {
     if (hinge_fixed(h, bending_->hinges(), fixed)) {
       continue;
     }
-    scatter(hinge_hessian_[static_cast<std::size_t>(h)], &hinge_slots_[static_cast<std::size_t>(h) * 144],
-            values);
+    hinge_scatter_.add(h, hinge_hessian_[static_cast<std::size_t>(h)].data(), values);
   }
   for (int v = 0; v < vertex_count_; ++v) {
     if (fixed[static_cast<std::size_t>(v)] != 0) {

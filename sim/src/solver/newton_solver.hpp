@@ -116,17 +116,28 @@ class NewtonSolver {
   const std::vector<VertexEnergy*>* vertex_terms_ = nullptr;
 
   Eigen::SparseMatrix<double> hessian_;  // its lower triangle: what the factorisations read
-  // Per triangle, the entries of its 9x9 Hessian that land in the matrix (in the lower triangle, no
-  // fixed dof): index into the element matrix's data and slot in hessian_'s values, row-major order.
-  struct ScatterEntry {
-    int entry;
-    int slot;
+  /// Per element, the entries of its N x N Hessian that land in the matrix (in the lower triangle,
+  /// no fixed dof), in row-major order: so adding them needs no test per entry.
+  class ElementScatter {
+   public:
+    /// `slot(e, r, c)`: the value index of entry (r, c) of element e's Hessian, or -1.
+    template <class Slot>
+    void build(Eigen::Index elements, int n, const Slot& slot);
+    /// Adds element e's Hessian (`local`, column-major n x n) into `values`.
+    void add(Eigen::Index e, const double* local, double* values) const;
+
+   private:
+    struct Entry {
+      int entry;  // index into the column-major element matrix
+      int slot;
+    };
+    std::vector<int> start_{0};
+    std::vector<Entry> entries_;
   };
-  std::vector<int> triangle_scatter_start_;
-  std::vector<ScatterEntry> triangle_scatter_;
+  ElementScatter triangle_scatter_;
   std::vector<int> vertex_slots_;  // per vertex 9 value indices
   const BendingEnergy* bending_ = nullptr;
-  std::vector<int> hinge_slots_;  // per hinge 144 value indices, row-major over the 12x12
+  ElementScatter hinge_scatter_;
   std::vector<double> hinge_value_;
   std::vector<Vector12d> hinge_gradient_;
   std::vector<Matrix12d> hinge_hessian_;
