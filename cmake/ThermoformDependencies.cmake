@@ -22,6 +22,9 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 # through lib3MF.pc, whose "-lzip -lz" are for static linking and would need libzip-dev as well.
 find_path(LIB3MF_INCLUDE_DIR Model/COM/NMR_DLLInterfaces.h PATH_SUFFIXES lib3mf REQUIRED)
 find_library(LIB3MF_LIBRARY NAMES 3MF REQUIRED)
+# METIS 5 (libmetis-dev): nested dissection of the sheet's vertex graph for the block factorisation.
+find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+find_library(METIS_LIBRARY NAMES metis REQUIRED)
 # Little CMS (liblcms2-dev): sRGB -> Lab and CIEDE2000 for the predicted colour error.
 pkg_check_modules(LCMS2 REQUIRED IMPORTED_TARGET lcms2)
 # tinygltf (libtinygltf-dev): Debian ships it as a shared library, so no TINYGLTF_IMPLEMENTATION here.

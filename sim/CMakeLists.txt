@@ -13,7 +13,7 @@ target_link_libraries(thermoform_sim
   PUBLIC thermoform::base Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE thermoform::warnings OpenMeshCore CGAL::CGAL fmt::fmt
           PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::CAIRO ${LIB3MF_LIBRARY}
-          PkgConfig::LCMS2 TinyGLTF::TinyGLTF PkgConfig::OSMESA)
+          PkgConfig::LCMS2 TinyGLTF::TinyGLTF PkgConfig::OSMESA ${METIS_LIBRARY})
 set_source_files_properties(src/kit/kit_files.cpp src/mesh/threemf_model_file.cpp
   PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
 

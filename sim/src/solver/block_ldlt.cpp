@@ -1,8 +1,11 @@
 #include "solver/block_ldlt.hpp"
 
+#include <metis.h>
+
 #include <Eigen/OrderingMethods>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "solver/sparse_slot.hpp"
@@ -54,6 +57,83 @@ bool invert_positive(const Block& d, double* inverse)
   return out.allFinite();
 }
 
+// AMD on the vertex graph (both triangles): order[k] is the vertex eliminated k-th.
+std::vector<int> minimum_degree_order(const Eigen::SparseMatrix<double>& graph)
+{
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse_order;
+  Eigen::AMDOrdering<int>()(graph, inverse_order);
+  return {inverse_order.indices().data(), inverse_order.indices().data() + graph.rows()};
+}
+
+// METIS's multilevel nested dissection of the vertex graph, as above.
+std::vector<int> nested_dissection_order(const Eigen::SparseMatrix<double>& graph)
+{
+  const auto nb = static_cast<idx_t>(graph.rows());
+  std::vector<idx_t> offsets(1, 0);
+  std::vector<idx_t> neighbours;
+  neighbours.reserve(static_cast<std::size_t>(graph.nonZeros()));
+  for (idx_t v = 0; v < nb; ++v) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(graph, v); it; ++it) {
+      if (it.row() != v) {
+        neighbours.push_back(static_cast<idx_t>(it.row()));
+      }
+    }
+    offsets.push_back(static_cast<idx_t>(neighbours.size()));
+  }
+  std::vector<idx_t> order(static_cast<std::size_t>(nb));
+  std::vector<idx_t> position(static_cast<std::size_t>(nb));
+  idx_t options[METIS_NOPTIONS];
+  METIS_SetDefaultOptions(options);
+  idx_t count = nb;
+  if (nb == 0 || METIS_NodeND(&count, offsets.data(), neighbours.data(), nullptr, options, order.data(),
+                              position.data()) != METIS_OK) {
+    return {};  // no order: the caller keeps AMD's
+  }
+  return {order.begin(), order.end()};
+}
+
+struct EliminationTree {
+  std::vector<int> parent;                                 // over eliminated positions, -1 at a root
+  std::vector<int> counts;                                 // blocks below the diagonal per column of L
+  double flops = std::numeric_limits<double>::infinity();  // sum of squared column counts, about
+};
+
+// Liu's up-looking walk for the elimination tree and L's column counts of the
+// vertex graph eliminated in `order` (empty: no tree, infinite flops).
+EliminationTree elimination_tree(const Eigen::SparseMatrix<double>& graph, const std::vector<int>& order)
+{
+  EliminationTree tree;
+  const auto nb = static_cast<int>(graph.rows());
+  if (static_cast<int>(order.size()) != nb) {
+    return tree;
+  }
+  std::vector<int> position(static_cast<std::size_t>(nb));
+  for (int k = 0; k < nb; ++k) {
+    position[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = k;
+  }
+  tree.parent.assign(static_cast<std::size_t>(nb), -1);
+  tree.counts.assign(static_cast<std::size_t>(nb), 0);
+  std::vector<int> tags(static_cast<std::size_t>(nb), -1);
+  for (int k = 0; k < nb; ++k) {
+    tags[static_cast<std::size_t>(k)] = k;
+    for (Eigen::SparseMatrix<double>::InnerIterator it(graph, order[static_cast<std::size_t>(k)]); it; ++it) {
+      for (int i = position[static_cast<std::size_t>(it.row())];
+           i < k && tags[static_cast<std::size_t>(i)] != k; i = tree.parent[static_cast<std::size_t>(i)]) {
+        if (tree.parent[static_cast<std::size_t>(i)] < 0) {
+          tree.parent[static_cast<std::size_t>(i)] = k;
+        }
+        ++tree.counts[static_cast<std::size_t>(i)];
+        tags[static_cast<std::size_t>(i)] = k;
+      }
+    }
+  }
+  tree.flops = 0.0;
+  for (const int c : tree.counts) {
+    tree.flops += static_cast<double>(c) * c;
+  }
+  return tree;
+}
+
 }  // namespace
 
 void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
@@ -81,9 +161,19 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
   Matrix graph(nb, nb);
   graph.setFromTriplets(triplets.begin(), triplets.end());
   graph.makeCompressed();
-  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse_order;
-  Eigen::AMDOrdering<int>()(graph, inverse_order);  // inverse_order(k): the vertex eliminated k-th
-  order_.assign(inverse_order.indices().data(), inverse_order.indices().data() + nb);
+  // Of AMD's and METIS's nested dissection, the order with fewer flops: AMD is
+  // the cheaper up to about 10k triangles, nested dissection past that
+  // (docs/notes/block-factorisation.md).
+  ordering_ = Ordering::minimum_degree;
+  order_ = minimum_degree_order(graph);
+  EliminationTree tree = elimination_tree(graph, order_);
+  std::vector<int> dissection = nested_dissection_order(graph);
+  EliminationTree dissection_tree = elimination_tree(graph, dissection);
+  if (dissection_tree.flops < tree.flops) {
+    ordering_ = Ordering::nested_dissection;
+    order_ = std::move(dissection);
+    tree = std::move(dissection_tree);
+  }
   std::vector<int> position(static_cast<std::size_t>(nb));
   for (int k = 0; k < nb; ++k) {
     position[static_cast<std::size_t>(order_[static_cast<std::size_t>(k)])] = k;
@@ -113,25 +203,8 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
     }
     gather_start_.push_back(static_cast<int>(gather_column_.size()));
   }
-
-  // Elimination tree and column counts of L (Liu's up-looking walk).
-  parent_.assign(static_cast<std::size_t>(nb), -1);
-  std::vector<int> counts(static_cast<std::size_t>(nb), 0);
-  std::vector<int> tags(static_cast<std::size_t>(nb), -1);
-  for (int k = 0; k < nb; ++k) {
-    tags[static_cast<std::size_t>(k)] = k;
-    for (int e = gather_start_[static_cast<std::size_t>(k)];
-         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
-      for (int i = gather_column_[static_cast<std::size_t>(e)]; tags[static_cast<std::size_t>(i)] != k;
-           i = parent_[static_cast<std::size_t>(i)]) {
-        if (parent_[static_cast<std::size_t>(i)] < 0) {
-          parent_[static_cast<std::size_t>(i)] = k;
-        }
-        ++counts[static_cast<std::size_t>(i)];
-        tags[static_cast<std::size_t>(i)] = k;
-      }
-    }
-  }
+  parent_ = std::move(tree.parent);
+  const std::vector<int>& counts = tree.counts;
   column_start_.assign(static_cast<std::size_t>(nb) + 1, 0);
   for (int k = 0; k < nb; ++k) {
     column_start_[static_cast<std::size_t>(k) + 1] =

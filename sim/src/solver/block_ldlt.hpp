@@ -22,10 +22,13 @@ namespace thermoform::sim {
 class BlockLdlt {
  public:
   using Matrix = Eigen::SparseMatrix<double>;
+  /// The fill-reducing orders analyze() chooses between.
+  enum class Ordering { minimum_degree, nested_dissection };
 
   /// Symbolic analysis of `a` (n x n, n a multiple of 3, rows 3v..3v+2 one
   /// vertex's; its lower triangle is read): a fill-reducing order of the
-  /// vertices (AMD on the vertex graph), the elimination tree, the pattern of
+  /// vertices (AMD's or METIS's nested dissection on the vertex graph,
+  /// whichever needs fewer flops), the elimination tree, the pattern of
   /// L and the split for `threads` (1 or 2) threads. Matrices with less work
   /// than `parallel_min_work` (flops, about) stay serial.
   void analyze(const Matrix& a, int threads, double parallel_min_work = 2e6);
@@ -45,6 +48,8 @@ class BlockLdlt {
   [[nodiscard]] bool parallel() const { return split_.parallel(); }
   /// The vertices in elimination order (the fill-reducing order).
   [[nodiscard]] const std::vector<int>& elimination_order() const { return order_; }
+  /// The order analyze() chose.
+  [[nodiscard]] Ordering ordering() const { return ordering_; }
   /// Diagonal blocks computed by the last factorize_positive (all on success).
   [[nodiscard]] int pivots_computed() const { return pivots_computed_; }
 
@@ -58,6 +63,7 @@ class BlockLdlt {
                       const std::atomic<bool>* stop, int& computed);
 
   int blocks_ = 0;
+  Ordering ordering_ = Ordering::minimum_degree;
   std::vector<int> order_;         // order_[k]: the vertex block eliminated k-th
   std::vector<int> parent_;        // elimination tree over eliminated positions
   std::vector<int> column_start_;  // per column of L, its first block

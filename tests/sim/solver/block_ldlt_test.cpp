@@ -84,6 +84,32 @@ TEST(BlockLdlt, HasAboutTheScalarFactorsFill)
   EXPECT_GT(block_entries, 0.5 * scalar_entries);
 }
 
+TEST(BlockLdlt, TakesNestedDissectionWhereItNeedsFewerFlops)
+{
+  // On a small sheet AMD's order is the cheaper; on a 141 x 141 vertex sheet
+  // (the 40k cone's size) METIS's nested dissection has less fill than the
+  // scalar AMD factors, and it still solves the system.
+  const Matrix small = sheet_matrix(30, 1e-3, 3);
+  BlockLdlt small_blocks;
+  small_blocks.analyze(small, 1);
+  EXPECT_EQ(small_blocks.ordering(), BlockLdlt::Ordering::minimum_degree);
+
+  const Matrix large = sheet_matrix(141, 1e-3, 13);
+  BlockLdlt blocks;
+  blocks.analyze(large, 2);
+  EXPECT_EQ(blocks.ordering(), BlockLdlt::Ordering::nested_dissection);
+  PositiveLdlt scalar;
+  scalar.analyze(large, 1);
+  ASSERT_TRUE(scalar.factorize_positive(large));
+  const auto scalar_entries = static_cast<double>(scalar.matrixL().nestedExpression().nonZeros());
+  EXPECT_LT(9.0 * static_cast<double>(blocks.factor_blocks()), 0.95 * scalar_entries);
+  ASSERT_TRUE(blocks.factorize_positive(large));
+  const Eigen::VectorXd b = random_vector(large.rows(), 4);
+  Eigen::VectorXd x;
+  blocks.solve(b, x);
+  EXPECT_LT((large * x - b).norm(), 1e-10 * b.norm());
+}
+
 TEST(BlockLdlt, ReadsOnlyTheLowerTriangle)
 {
   const Matrix full = sheet_matrix(12, 1e-3, 5, false);
