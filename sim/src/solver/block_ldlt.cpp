@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 #include "solver/sparse_slot.hpp"
 
@@ -219,14 +220,53 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
     ws.pattern.resize(static_cast<std::size_t>(nb));
     ws.tags.resize(static_cast<std::size_t>(nb));
   }
-  split_ = TreeSplit{};
-  if (threads >= 2) {
-    std::vector<double> work(static_cast<std::size_t>(nb));
-    for (int k = 0; k < nb; ++k) {
-      const double scalar_count = 3.0 * counts[static_cast<std::size_t>(k)];
-      work[static_cast<std::size_t>(k)] = scalar_count * scalar_count;
+  // The split is made whatever the thread count, so one thread and two do the same sums.
+  threads_ = threads;
+  std::vector<double> work(static_cast<std::size_t>(nb));
+  for (int k = 0; k < nb; ++k) {
+    const double scalar_count = 3.0 * counts[static_cast<std::size_t>(k)];
+    work[static_cast<std::size_t>(k)] = scalar_count * scalar_count;
+  }
+  split_ = split_elimination_tree(parent_.data(), work, parallel_min_work);
+  analyze_top_rows();
+}
+
+void BlockLdlt::analyze_top_rows()
+{
+  const int nb = blocks_;
+  owner_.assign(static_cast<std::size_t>(nb), kTop);
+  for (int g = 0; g < 2; ++g) {
+    for (const int k : split_.group_rows[g]) {
+      owner_[static_cast<std::size_t>(k)] = static_cast<char>(g);
     }
-    split_ = split_elimination_tree(parent_.data(), work, parallel_min_work);
+  }
+  // Row k's pattern over the top columns (they are all ancestors of A's row k
+  // entries, so a walk up the tree from each finds them), increasing.
+  top_pattern_start_.assign(1, 0);
+  top_pattern_.clear();
+  share_start_.assign(1, 0);
+  std::vector<int> tags(static_cast<std::size_t>(nb), -1);
+  std::vector<int> row;
+  for (const int k : split_.top_rows) {
+    row.clear();
+    tags[static_cast<std::size_t>(k)] = k;
+    for (int e = gather_start_[static_cast<std::size_t>(k)];
+         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
+      for (int i = gather_column_[static_cast<std::size_t>(e)]; tags[static_cast<std::size_t>(i)] != k;
+           i = parent_[static_cast<std::size_t>(i)]) {
+        tags[static_cast<std::size_t>(i)] = k;
+        if (owner_[static_cast<std::size_t>(i)] == kTop) {
+          row.push_back(i);
+        }
+      }
+    }
+    std::sort(row.begin(), row.end());
+    top_pattern_.insert(top_pattern_.end(), row.begin(), row.end());
+    top_pattern_start_.push_back(static_cast<int>(top_pattern_.size()));
+    share_start_.push_back(share_start_.back() + static_cast<int>(row.size()) + 1);  // and the diagonal
+  }
+  for (std::vector<double>& share : shares_) {
+    share.assign(9 * static_cast<std::size_t>(share_start_.back()), 0.0);
   }
 }
 
@@ -299,6 +339,141 @@ bool BlockLdlt::factorize_rows(const double* values, const std::vector<int>* row
   return true;
 }
 
+void BlockLdlt::share_top_rows(int group, const double* values, Workspace& ws, const std::atomic<bool>* stop)
+{
+  const int nb = blocks_;
+  double* __restrict y = ws.y.data();
+  int* __restrict pattern = ws.pattern.data();
+  int* __restrict tags = ws.tags.data();
+  const int* __restrict parent = parent_.data();
+  const char* __restrict owner = owner_.data();
+  const int* __restrict start = column_start_.data();
+  int* __restrict count = column_count_.data();
+  int* __restrict li = row_index_.data();
+  double* __restrict lx = lx_.data();
+  double* __restrict share = shares_[static_cast<std::size_t>(group)].data();
+  for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
+    if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
+      return;
+    }
+    const int k = split_.top_rows[t];
+    // Row k's pattern over this group's columns in topological order, A's entries there into y.
+    int top = nb;
+    for (int e = gather_start_[static_cast<std::size_t>(k)];
+         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
+      int i = gather_column_[static_cast<std::size_t>(e)];
+      if (owner[i] != group) {
+        continue;
+      }
+      const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
+      double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
+      for (int q = 0; q < 9; ++q) {
+        if (slots[q] >= 0) {
+          yi[q] += values[slots[q]];
+        }
+      }
+      int len = 0;
+      for (; owner[i] == group && tags[i] != k; i = parent[i]) {
+        pattern[len++] = i;
+        tags[i] = k;
+      }
+      while (len > 0) {
+        pattern[--top] = pattern[--len];
+      }
+    }
+    // The group's part of the triangular solve; its updates of the top columns and of D_k stay in y.
+    BlockMap d_share(y + 9 * static_cast<std::ptrdiff_t>(k));
+    for (; top < nb; ++top) {
+      const int i = pattern[top];
+      BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
+      const Block w = yi;  // L_ki D_i
+      yi.setZero();
+      const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
+      const int p_end = start[i] + count[i];
+      for (int p = start[i]; p < p_end; ++p) {
+        BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
+            w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+      }
+      d_share.noalias() -= l_ki * w.transpose();
+      li[p_end] = k;
+      BlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
+      ++count[i];
+    }
+    // Move the share out of y: the top columns of row k's pattern, then the diagonal.
+    double* out = share + 9 * static_cast<std::ptrdiff_t>(share_start_[t]);
+    for (int p = top_pattern_start_[t]; p < top_pattern_start_[t + 1]; ++p, out += 9) {
+      double* yj = y + 9 * static_cast<std::ptrdiff_t>(top_pattern_[static_cast<std::size_t>(p)]);
+      std::copy(yj, yj + 9, out);
+      std::fill(yj, yj + 9, 0.0);
+    }
+    std::copy(d_share.data(), d_share.data() + 9, out);
+    d_share.setZero();
+  }
+}
+
+bool BlockLdlt::finish_top_rows(const double* values, Workspace& ws, int& computed)
+{
+  double* __restrict y = ws.y.data();
+  const char* __restrict owner = owner_.data();
+  const int* __restrict start = column_start_.data();
+  int* __restrict count = column_count_.data();
+  int* __restrict li = row_index_.data();
+  double* __restrict lx = lx_.data();
+  const double* __restrict share0 = shares_[0].data();
+  const double* __restrict share1 = shares_[1].data();
+  for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
+    const int k = split_.top_rows[t];
+    count[k] = 0;
+    // y = the two groups' shares, then A's entries over the top columns.
+    std::ptrdiff_t s = 9 * static_cast<std::ptrdiff_t>(share_start_[t]);
+    for (int p = top_pattern_start_[t]; p <= top_pattern_start_[t + 1]; ++p, s += 9) {
+      const int j = p < top_pattern_start_[t + 1] ? top_pattern_[static_cast<std::size_t>(p)] : k;
+      double* yj = y + 9 * static_cast<std::ptrdiff_t>(j);
+      for (int q = 0; q < 9; ++q) {
+        yj[q] = share0[s + q] + share1[s + q];
+      }
+    }
+    for (int e = gather_start_[static_cast<std::size_t>(k)];
+         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
+      const int i = gather_column_[static_cast<std::size_t>(e)];
+      if (owner[i] != kTop) {
+        continue;
+      }
+      const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
+      double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
+      for (int q = 0; q < 9; ++q) {
+        if (slots[q] >= 0) {
+          yi[q] += values[slots[q]];
+        }
+      }
+    }
+    BlockMap yk(y + 9 * static_cast<std::ptrdiff_t>(k));
+    Block d = yk;
+    yk.setZero();
+    for (int p = top_pattern_start_[t]; p < top_pattern_start_[t + 1]; ++p) {
+      const int i = top_pattern_[static_cast<std::size_t>(p)];
+      BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
+      const Block w = yi;  // L_ki D_i
+      yi.setZero();
+      const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
+      const int p_end = start[i] + count[i];
+      for (int q = start[i]; q < p_end; ++q) {
+        BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[q])).noalias() -=
+            w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(q)).transpose();
+      }
+      d.noalias() -= l_ki * w.transpose();
+      li[p_end] = k;
+      BlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
+      ++count[i];
+    }
+    ++computed;
+    if (!invert_positive(d, d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k))) {
+      return false;
+    }
+  }
+  return true;
+}
+
 bool BlockLdlt::factorize_positive(const Matrix& a)
 {
   if (a.rows() != rows() || a.cols() != rows()) {
@@ -316,13 +491,31 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
     int computed = 0;
     positive = factorize_rows(values, nullptr, workspace_[0], nullptr, computed);
     pivots_computed_ = computed;
-  } else {
-    positive = factorize_on_two_threads(
-        split_, pivots_computed_,
-        [&](const std::vector<int>& rows, int w, const std::atomic<bool>* stop, int& computed) {
-          return factorize_rows(values, &rows, workspace_[w], stop, computed);
-        });
+    return positive;
   }
+  // Each group's rows, then its share of the top rows (its columns' updates of
+  // them), on its own thread when there are two; then the top rows.
+  std::atomic<bool> stop{false};
+  int computed[2] = {0, 0};
+  bool group_positive[2] = {false, false};
+  const auto group = [&](int g) {
+    group_positive[g] = factorize_rows(values, &split_.group_rows[g], workspace_[g], &stop, computed[g]);
+    if (!group_positive[g]) {
+      stop.store(true, std::memory_order_relaxed);
+      return;
+    }
+    share_top_rows(g, values, workspace_[g], &stop);
+  };
+  if (threads_ >= 2) {
+    std::thread second(group, 1);
+    group(0);
+    second.join();
+  } else {
+    group(0);
+    group(1);
+  }
+  positive = group_positive[0] && group_positive[1] && finish_top_rows(values, workspace_[0], computed[0]);
+  pivots_computed_ = computed[0] + computed[1];
   return positive;
 }
 

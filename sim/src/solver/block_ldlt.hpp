@@ -45,7 +45,7 @@ class BlockLdlt {
   /// Off-diagonal 3 x 3 blocks of L.
   [[nodiscard]] std::size_t factor_blocks() const { return row_index_.size(); }
   /// Whether factorize_positive runs on two threads for this pattern.
-  [[nodiscard]] bool parallel() const { return split_.parallel(); }
+  [[nodiscard]] bool parallel() const { return threads_ >= 2 && split_.parallel(); }
   /// The vertices in elimination order (the fill-reducing order).
   [[nodiscard]] const std::vector<int>& elimination_order() const { return order_; }
   /// The order analyze() chose.
@@ -61,6 +61,13 @@ class BlockLdlt {
   };
   bool factorize_rows(const double* values, const std::vector<int>* rows, Workspace& ws,
                       const std::atomic<bool>* stop, int& computed);
+  void analyze_top_rows();
+  // A group's columns' part of every top row (into shares_[group]), after the group's own rows.
+  void share_top_rows(int group, const double* values, Workspace& ws, const std::atomic<bool>* stop);
+  // The top rows: the two shares, A's entries over the top columns and the solve over them.
+  bool finish_top_rows(const double* values, Workspace& ws, int& computed);
+
+  static constexpr char kTop = 2;
 
   int blocks_ = 0;
   Ordering ordering_ = Ordering::minimum_degree;
@@ -78,6 +85,14 @@ class BlockLdlt {
   std::vector<int> gather_column_;
   std::vector<int> gather_slots_;
   TreeSplit split_;
+  int threads_ = 1;
+  // With a split: per row its group (0, 1) or kTop; per top row t its pattern over the top columns
+  // (top_pattern_start_[t]..), and where its share (those blocks and the diagonal) starts in shares_.
+  std::vector<char> owner_;
+  std::vector<int> top_pattern_start_;
+  std::vector<int> top_pattern_;
+  std::vector<int> share_start_;
+  std::vector<double> shares_[2];
   Workspace workspace_[2];
   int pivots_computed_ = 0;
 };

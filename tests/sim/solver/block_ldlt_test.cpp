@@ -200,6 +200,9 @@ TEST(BlockLdlt, ANanEntryFailsTheFactorisation)
 
 TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
 {
+  // The split into two subtree groups and the top rows above them is made for
+  // one thread too (each group's share of the top rows is summed apart), so
+  // the thread count changes the schedule and not the sums.
   const Matrix a = sheet_matrix(60, 1e-3, 23);
   const Eigen::VectorXd b = random_vector(a.rows(), 5);
   BlockLdlt serial;
@@ -210,15 +213,32 @@ TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
   ASSERT_TRUE(parallel.parallel());
   ASSERT_TRUE(serial.factorize_positive(a));
   ASSERT_TRUE(parallel.factorize_positive(a));
+  EXPECT_EQ(parallel.pivots_computed(), 3600);
   Eigen::VectorXd x_serial;
   Eigen::VectorXd x_parallel;
   serial.solve(b, x_serial);
   parallel.solve(b, x_parallel);
   EXPECT_EQ(x_serial, x_parallel);
-  // An indefinite matrix fails on two threads too (whichever group meets it).
+  EXPECT_LT((a * x_parallel - b).norm(), 1e-10 * b.norm());
+  // The same system without the split (all rows one after another) solves it to round-off.
+  BlockLdlt unsplit;
+  unsplit.analyze(a, 1, std::numeric_limits<double>::infinity());
+  ASSERT_TRUE(unsplit.factorize_positive(a));
+  Eigen::VectorXd x_unsplit;
+  unsplit.solve(b, x_unsplit);
+  EXPECT_LT((x_unsplit - x_parallel).norm(), 1e-10 * x_unsplit.norm());
+  // An indefinite matrix fails on two threads too, whether a group meets it or
+  // the top rows do (the vertex eliminated last is a top row).
   Matrix indefinite = a;
   indefinite.coeffRef(0, 0) = -1.0;
   EXPECT_FALSE(parallel.factorize_positive(indefinite));
+  EXPECT_LT(parallel.pivots_computed(), 3600);
+  const int last = 3 * parallel.elimination_order().back();
+  Matrix top_indefinite = a;
+  top_indefinite.coeffRef(last, last) = -1.0;
+  EXPECT_FALSE(parallel.factorize_positive(top_indefinite));
+  EXPECT_EQ(parallel.pivots_computed(), 3600);
+  EXPECT_FALSE(serial.factorize_positive(top_indefinite));
   ASSERT_TRUE(parallel.factorize_positive(a));
   parallel.solve(b, x_parallel);
   EXPECT_EQ(x_serial, x_parallel);
