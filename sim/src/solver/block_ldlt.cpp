@@ -270,66 +270,85 @@ void BlockLdlt::analyze_top_rows()
   }
 }
 
-bool BlockLdlt::factorize_rows(const double* values, const std::vector<int>* rows, Workspace& ws,
-                               const std::atomic<bool>* stop, int& computed)
+template <bool restricted>
+int BlockLdlt::scatter_row(int k, const double* values, Workspace& ws, char owner) const
 {
   const int nb = blocks_;
   double* __restrict y = ws.y.data();
   int* __restrict pattern = ws.pattern.data();
   int* __restrict tags = ws.tags.data();
   const int* __restrict parent = parent_.data();
-  const int* __restrict start = column_start_.data();
-  int* __restrict count = column_count_.data();
-  int* __restrict li = row_index_.data();
-  double* __restrict lx = lx_.data();
+  const char* __restrict owners = owner_.data();
+  int top = nb;
+  tags[k] = k;
+  for (int e = gather_start_[static_cast<std::size_t>(k)]; e < gather_start_[static_cast<std::size_t>(k) + 1];
+       ++e) {
+    int i = gather_column_[static_cast<std::size_t>(e)];
+    if (restricted && owners[i] != owner) {
+      continue;
+    }
+    const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
+    double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
+    for (int q = 0; q < 9; ++q) {
+      if (slots[q] >= 0) {
+        yi[q] += values[slots[q]];
+      }
+    }
+    if (restricted && owner == kTop) {
+      continue;  // the top rows' pattern over the top columns is top_pattern_
+    }
+    int len = 0;
+    for (; (!restricted || owners[i] == owner) && tags[i] != k; i = parent[i]) {
+      pattern[len++] = i;
+      tags[i] = k;
+    }
+    while (len > 0) {
+      pattern[--top] = pattern[--len];
+    }
+  }
+  return top;
+}
+
+// Inlined into the row loops, so that d stays in registers across a row.
+[[gnu::always_inline]] inline void BlockLdlt::eliminate_column(int k, int i, double* __restrict y, Block& d)
+{
+  BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
+  const Block w = yi;  // L_ki D_i
+  yi.setZero();
+  const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
+  const int* __restrict li = row_index_.data();
+  const double* __restrict lx = lx_.data();
+  const int p_begin = column_start_[static_cast<std::size_t>(i)];
+  const int p_end = p_begin + column_count_[static_cast<std::size_t>(i)];
+  for (int p = p_begin; p < p_end; ++p) {
+    BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
+        w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+  }
+  d.noalias() -= l_ki * w.transpose();
+  row_index_[static_cast<std::size_t>(p_end)] = k;
+  BlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
+  ++column_count_[static_cast<std::size_t>(i)];
+}
+
+bool BlockLdlt::factorize_rows(const double* values, const std::vector<int>* rows, Workspace& ws,
+                               const std::atomic<bool>* stop, int& computed)
+{
+  const int nb = blocks_;
+  double* y = ws.y.data();
   const int count_rows = rows != nullptr ? static_cast<int>(rows->size()) : nb;
   for (int r = 0; r < count_rows; ++r) {
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
       return false;
     }
     const int k = rows != nullptr ? (*rows)[static_cast<std::size_t>(r)] : r;
-    // Pattern of row k of L in topological order, A's row k scattered into y.
-    int top = nb;
-    tags[k] = k;
-    count[k] = 0;
-    for (int e = gather_start_[static_cast<std::size_t>(k)];
-         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
-      int i = gather_column_[static_cast<std::size_t>(e)];
-      const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
-      double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
-      for (int q = 0; q < 9; ++q) {
-        if (slots[q] >= 0) {
-          yi[q] += values[slots[q]];
-        }
-      }
-      int len = 0;
-      for (; tags[i] != k; i = parent[i]) {
-        pattern[len++] = i;
-        tags[i] = k;
-      }
-      while (len > 0) {
-        pattern[--top] = pattern[--len];
-      }
-    }
-    // Row k of L by a sparse block triangular solve, and its diagonal block.
+    // Row k of L by a sparse block triangular solve over its pattern, and its diagonal block.
+    column_count_[static_cast<std::size_t>(k)] = 0;
+    int top = scatter_row<false>(k, values, ws, 0);
     BlockMap yk(y + 9 * static_cast<std::ptrdiff_t>(k));
     Block d = yk;
     yk.setZero();
     for (; top < nb; ++top) {
-      const int i = pattern[top];
-      BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
-      const Block w = yi;  // L_ki D_i
-      yi.setZero();
-      const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
-      const int p_end = start[i] + count[i];
-      for (int p = start[i]; p < p_end; ++p) {
-        BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
-            w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
-      }
-      d.noalias() -= l_ki * w.transpose();
-      li[p_end] = k;
-      BlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
-      ++count[i];
+      eliminate_column(k, ws.pattern[static_cast<std::size_t>(top)], y, d);
     }
     ++computed;
     if (!invert_positive(d, d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k))) {
@@ -342,88 +361,37 @@ bool BlockLdlt::factorize_rows(const double* values, const std::vector<int>* row
 void BlockLdlt::share_top_rows(int group, const double* values, Workspace& ws, const std::atomic<bool>* stop)
 {
   const int nb = blocks_;
-  double* __restrict y = ws.y.data();
-  int* __restrict pattern = ws.pattern.data();
-  int* __restrict tags = ws.tags.data();
-  const int* __restrict parent = parent_.data();
-  const char* __restrict owner = owner_.data();
-  const int* __restrict start = column_start_.data();
-  int* __restrict count = column_count_.data();
-  int* __restrict li = row_index_.data();
-  double* __restrict lx = lx_.data();
-  double* __restrict share = shares_[static_cast<std::size_t>(group)].data();
+  double* y = ws.y.data();
+  double* share = shares_[static_cast<std::size_t>(group)].data();
   for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
       return;
     }
+    // The group's part of row k's triangular solve; its updates of the top
+    // columns (in y) and of D_k then move to the share.
     const int k = split_.top_rows[t];
-    // Row k's pattern over this group's columns in topological order, A's entries there into y.
-    int top = nb;
-    for (int e = gather_start_[static_cast<std::size_t>(k)];
-         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
-      int i = gather_column_[static_cast<std::size_t>(e)];
-      if (owner[i] != group) {
-        continue;
-      }
-      const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
-      double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
-      for (int q = 0; q < 9; ++q) {
-        if (slots[q] >= 0) {
-          yi[q] += values[slots[q]];
-        }
-      }
-      int len = 0;
-      for (; owner[i] == group && tags[i] != k; i = parent[i]) {
-        pattern[len++] = i;
-        tags[i] = k;
-      }
-      while (len > 0) {
-        pattern[--top] = pattern[--len];
-      }
+    Block d_share = Block::Zero();
+    for (int top = scatter_row<true>(k, values, ws, static_cast<char>(group)); top < nb; ++top) {
+      eliminate_column(k, ws.pattern[static_cast<std::size_t>(top)], y, d_share);
     }
-    // The group's part of the triangular solve; its updates of the top columns and of D_k stay in y.
-    BlockMap d_share(y + 9 * static_cast<std::ptrdiff_t>(k));
-    for (; top < nb; ++top) {
-      const int i = pattern[top];
-      BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
-      const Block w = yi;  // L_ki D_i
-      yi.setZero();
-      const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
-      const int p_end = start[i] + count[i];
-      for (int p = start[i]; p < p_end; ++p) {
-        BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
-            w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
-      }
-      d_share.noalias() -= l_ki * w.transpose();
-      li[p_end] = k;
-      BlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
-      ++count[i];
-    }
-    // Move the share out of y: the top columns of row k's pattern, then the diagonal.
     double* out = share + 9 * static_cast<std::ptrdiff_t>(share_start_[t]);
     for (int p = top_pattern_start_[t]; p < top_pattern_start_[t + 1]; ++p, out += 9) {
       double* yj = y + 9 * static_cast<std::ptrdiff_t>(top_pattern_[static_cast<std::size_t>(p)]);
       std::copy(yj, yj + 9, out);
       std::fill(yj, yj + 9, 0.0);
     }
-    std::copy(d_share.data(), d_share.data() + 9, out);
-    d_share.setZero();
+    BlockMap{out} = d_share;
   }
 }
 
 bool BlockLdlt::finish_top_rows(const double* values, Workspace& ws, int& computed)
 {
-  double* __restrict y = ws.y.data();
-  const char* __restrict owner = owner_.data();
-  const int* __restrict start = column_start_.data();
-  int* __restrict count = column_count_.data();
-  int* __restrict li = row_index_.data();
-  double* __restrict lx = lx_.data();
+  double* y = ws.y.data();
   const double* __restrict share0 = shares_[0].data();
   const double* __restrict share1 = shares_[1].data();
   for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
     const int k = split_.top_rows[t];
-    count[k] = 0;
+    column_count_[static_cast<std::size_t>(k)] = 0;
     // y = the two groups' shares, then A's entries over the top columns.
     std::ptrdiff_t s = 9 * static_cast<std::ptrdiff_t>(share_start_[t]);
     for (int p = top_pattern_start_[t]; p <= top_pattern_start_[t + 1]; ++p, s += 9) {
@@ -433,38 +401,12 @@ bool BlockLdlt::finish_top_rows(const double* values, Workspace& ws, int& comput
         yj[q] = share0[s + q] + share1[s + q];
       }
     }
-    for (int e = gather_start_[static_cast<std::size_t>(k)];
-         e < gather_start_[static_cast<std::size_t>(k) + 1]; ++e) {
-      const int i = gather_column_[static_cast<std::size_t>(e)];
-      if (owner[i] != kTop) {
-        continue;
-      }
-      const int* slots = &gather_slots_[9 * static_cast<std::size_t>(e)];
-      double* yi = y + 9 * static_cast<std::ptrdiff_t>(i);
-      for (int q = 0; q < 9; ++q) {
-        if (slots[q] >= 0) {
-          yi[q] += values[slots[q]];
-        }
-      }
-    }
+    (void)scatter_row<true>(k, values, ws, kTop);
     BlockMap yk(y + 9 * static_cast<std::ptrdiff_t>(k));
     Block d = yk;
     yk.setZero();
     for (int p = top_pattern_start_[t]; p < top_pattern_start_[t + 1]; ++p) {
-      const int i = top_pattern_[static_cast<std::size_t>(p)];
-      BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
-      const Block w = yi;  // L_ki D_i
-      yi.setZero();
-      const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
-      const int p_end = start[i] + count[i];
-      for (int q = start[i]; q < p_end; ++q) {
-        BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[q])).noalias() -=
-            w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(q)).transpose();
-      }
-      d.noalias() -= l_ki * w.transpose();
-      li[p_end] = k;
-      BlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
-      ++count[i];
+      eliminate_column(k, top_pattern_[static_cast<std::size_t>(p)], y, d);
     }
     ++computed;
     if (!invert_positive(d, d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k))) {

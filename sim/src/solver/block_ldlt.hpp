@@ -62,6 +62,14 @@ class BlockLdlt {
   bool factorize_rows(const double* values, const std::vector<int>* rows, Workspace& ws,
                       const std::atomic<bool>* stop, int& computed);
   void analyze_top_rows();
+  // Adds A's row k (only its columns of `owner` when restricted) into ws.y and
+  // puts row k's pattern over those columns, in topological order, in
+  // ws.pattern[returned..blocks_) (none for the top rows: they use top_pattern_).
+  template <bool restricted>
+  int scatter_row(int k, const double* values, Workspace& ws, char owner) const;
+  // Column i's step of row k's triangular solve: L_ki from y_i, the updates of
+  // y over column i's entries so far and of d, L_ki appended to column i.
+  void eliminate_column(int k, int i, double* y, Eigen::Matrix3d& d);
   // A group's columns' part of every top row (into shares_[group]), after the group's own rows.
   void share_top_rows(int group, const double* values, Workspace& ws, const std::atomic<bool>* stop);
   // The top rows: the two shares, A's entries over the top columns and the solve over them.
