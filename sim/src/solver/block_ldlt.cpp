@@ -162,18 +162,21 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
   Matrix graph(nb, nb);
   graph.setFromTriplets(triplets.begin(), triplets.end());
   graph.makeCompressed();
-  // Of AMD's and METIS's nested dissection, the order with fewer flops: AMD is
-  // the cheaper up to about 10k triangles, nested dissection past that
-  // (docs/notes/block-factorisation.md).
+  // AMD's order, or METIS's nested dissection where that needs fewer flops. METIS costs about
+  // as much as one factorisation (12 ms at 5k vertices), so it is tried only on systems whose AMD
+  // factorisation is expensive (the 40k cone's, where it saves 10-35 %); the 10k cone's gain
+  // 0-15 % on some of their systems and lose on others (docs/notes/block-factorisation.md).
   ordering_ = Ordering::minimum_degree;
   order_ = minimum_degree_order(graph);
   EliminationTree tree = elimination_tree(graph, order_);
-  std::vector<int> dissection = nested_dissection_order(graph);
-  EliminationTree dissection_tree = elimination_tree(graph, dissection);
-  if (dissection_tree.flops < tree.flops) {
-    ordering_ = Ordering::nested_dissection;
-    order_ = std::move(dissection);
-    tree = std::move(dissection_tree);
+  if (tree.flops > kNestedDissectionMinFlops) {
+    std::vector<int> dissection = nested_dissection_order(graph);
+    EliminationTree dissection_tree = elimination_tree(graph, dissection);
+    if (dissection_tree.flops < tree.flops) {
+      ordering_ = Ordering::nested_dissection;
+      order_ = std::move(dissection);
+      tree = std::move(dissection_tree);
+    }
   }
   std::vector<int> position(static_cast<std::size_t>(nb));
   for (int k = 0; k < nb; ++k) {

@@ -27,8 +27,8 @@ class BlockLdlt {
 
   /// Symbolic analysis of `a` (n x n, n a multiple of 3, rows 3v..3v+2 one
   /// vertex's; its lower triangle is read): a fill-reducing order of the
-  /// vertices (AMD's or METIS's nested dissection on the vertex graph,
-  /// whichever needs fewer flops), the elimination tree, the pattern of
+  /// vertices (AMD on the vertex graph, or METIS's nested dissection where
+  /// AMD's is expensive and it needs fewer flops), the elimination tree, the pattern of
   /// L and the split for `threads` (1 or 2) threads. Matrices with less work
   /// than `parallel_min_work` (flops, about) stay serial.
   void analyze(const Matrix& a, int threads, double parallel_min_work = 2e6);
@@ -76,6 +76,8 @@ class BlockLdlt {
   bool finish_top_rows(const double* values, Workspace& ws, int& computed);
 
   static constexpr char kTop = 2;
+  // AMD's flops (sum of squared block column counts) above which nested dissection is tried.
+  static constexpr double kNestedDissectionMinFlops = 1e7;
 
   int blocks_ = 0;
   Ordering ordering_ = Ordering::minimum_degree;

@@ -86,9 +86,9 @@ TEST(BlockLdlt, HasAboutTheScalarFactorsFill)
 
 TEST(BlockLdlt, TakesNestedDissectionWhereItNeedsFewerFlops)
 {
-  // On a small sheet AMD's order is the cheaper; on a 141 x 141 vertex sheet
-  // (the 40k cone's size) METIS's nested dissection has less fill than the
-  // scalar AMD factors, and it still solves the system.
+  // A small sheet keeps AMD's order (METIS would cost more than it saves); on a
+  // 141 x 141 vertex sheet (the 40k cone's size) METIS's nested dissection has
+  // less fill than the scalar AMD factors, and it still solves the system.
   const Matrix small = sheet_matrix(30, 1e-3, 3);
   BlockLdlt small_blocks;
   small_blocks.analyze(small, 1);
