@@ -29,8 +29,11 @@ class BlockLdlt {
   /// vertex's; its lower triangle is read): a fill-reducing order of the
   /// vertices (AMD on the vertex graph, or METIS's nested dissection where
   /// AMD's is expensive and it needs fewer flops), the elimination tree, the pattern of
-  /// L and the split for `threads` (1 or 2) threads. Matrices with less work
-  /// than `parallel_min_work` (flops, about) stay serial.
+  /// L and the split of the tree into two subtree groups and the rows above
+  /// them, whose shares each group computes (docs/notes/block-factorisation.md).
+  /// The split does not depend on `threads` (1 or 2): that only decides whether
+  /// the groups run at once, so the factors are the same. Matrices with less
+  /// work than `parallel_min_work` (flops, about) are not split.
   void analyze(const Matrix& a, int threads, double parallel_min_work = 2e6);
 
   /// Numeric factorisation of `a`, whose pattern must be the analysed one's.
