@@ -86,10 +86,18 @@ TEST(Fanout, SixtyFourBrowsersReceiveEveryNotificationWhileAJobForms)
     t.join();
   }
   ASSERT_GT(reference.size(), 10U);
+  const auto tail = [](const std::string& text) {
+    return text.substr(text.size() > 2000 ? text.size() - 2000 : 0);
+  };
   const double first_done = *std::min_element(done_at.begin(), done_at.end());
   const double last_done = *std::max_element(done_at.begin(), done_at.end());
   for (int i = 0; i < clients; ++i) {
-    ASSERT_EQ(received[i].size(), reference.size()) << "browser " << i << " lost or gained notifications";
+    ASSERT_EQ(received[i].size(), reference.size())
+        << "browser " << i << " lost or gained notifications; its stream ended with \""
+        << browsers[i]->read_error() << "\" after "
+        << (received[i].empty() ? std::string("nothing") : received[i].back().dump())
+        << "\nthermoform-web.log ends: " << tail(slurp(rig.dir / "thermoform-web.log"))
+        << "\nthermoformd.log ends: " << tail(slurp(rig.dir / "thermoformd.log"));
     for (std::size_t k = 0; k < reference.size(); ++k) {
       ASSERT_EQ(received[i][k], reference[k]) << "browser " << i << ", notification " << k;
     }

@@ -375,10 +375,13 @@ class WsClient {
     beast::error_code ec;
     ws_.read(buffer, ec);
     if (ec) {
+      read_error_ = ec.message();
       return std::nullopt;
     }
     return Json::parse(beast::buffers_to_string(buffer.data()));
   }
+  /// Why the last next() gave nullopt (the read's error), for a failing test to print.
+  [[nodiscard]] const std::string& read_error() const { return read_error_; }
   /// The next message that is not the bridge's own "web.daemon" notice.
   std::optional<Json> next_from_daemon()
   {
@@ -396,6 +399,7 @@ class WsClient {
   websocket::stream<tcp::socket> ws_;
   websocket::response_type response_;
   beast::error_code error_;
+  std::string read_error_;
 };
 
 }  // namespace thermoform::web::testing
