@@ -3,7 +3,6 @@
 // with small synchronous HTTP and WebSocket clients for the tests.
 
 #include <sys/socket.h>
-#include <sys/time.h>
 #include <unistd.h>
 
 #include <boost/asio/connect.hpp>
@@ -339,21 +338,22 @@ class WebRig {
 };
 
 /// A blocking WebSocket client with a receive timeout (5 s unless told), so a lost message fails the test
-/// instead of hanging.
+/// instead of hanging. The handshake and every read are asynchronous operations run on the client's own
+/// io_context with that deadline: a blocking read on a socket with SO_RCVTIMEO fails with EINTR when the
+/// process is stopped and continued (signal(7)), and that ended a browser's stream in the middle of a job
+/// on a loaded machine; Asio's reactor resumes its wait instead.
 class WsClient {
  public:
   WsClient(unsigned short port, const std::string& origin,
            const std::map<std::string, std::string>& headers = {}, int receive_buffer_bytes = 0,
            int receive_timeout_seconds = 5)
-      : ws_(io_)
+      : ws_(io_), timeout_(std::chrono::seconds(receive_timeout_seconds))
   {
     auto& socket = ws_.next_layer();
     socket.open(tcp::v4());
     if (receive_buffer_bytes > 0) {
       socket.set_option(net::socket_base::receive_buffer_size(receive_buffer_bytes));
     }
-    timeval timeout{receive_timeout_seconds, 0};
-    ::setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof(timeout));
     socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
     ws_.set_option(websocket::stream_base::decorator([origin, headers](websocket::request_type& req) {
       if (!origin.empty()) {
@@ -363,17 +363,33 @@ class WsClient {
         req.set(k, v);
       }
     }));
-    ws_.handshake(response_, "127.0.0.1:" + std::to_string(port), "/ws", error_);
+    bool done = false;
+    ws_.async_handshake(response_, "127.0.0.1:" + std::to_string(port), "/ws",
+                        [&](const beast::error_code& ec) {
+                          error_ = ec;
+                          done = true;
+                        });
+    if (!run_until(done)) {
+      error_ = beast::error::timeout;
+    }
   }
   [[nodiscard]] bool connected() const { return !error_; }
   [[nodiscard]] unsigned status() const { return response_.result_int(); }
   void send(const std::string& text) { ws_.write(net::buffer(text)); }
-  /// The next message as JSON, or nullopt when the connection closed or nothing came in 5 s.
+  /// The next message as JSON, or nullopt when the connection closed or nothing came in the timeout.
   std::optional<Json> next()
   {
     beast::flat_buffer buffer;
     beast::error_code ec;
-    ws_.read(buffer, ec);
+    bool done = false;
+    ws_.async_read(buffer, [&](const beast::error_code& e, std::size_t) {
+      ec = e;
+      done = true;
+    });
+    if (!run_until(done)) {
+      read_error_ = "nothing within the receive timeout";
+      return std::nullopt;
+    }
     if (ec) {
       read_error_ = ec.message();
       return std::nullopt;
@@ -395,8 +411,25 @@ class WsClient {
   websocket::stream<tcp::socket>& stream() { return ws_; }
 
  private:
+  // Runs the one pending operation until `done` or the deadline; past the deadline cancels it and waits
+  // for its handler. False when the deadline passed.
+  bool run_until(const bool& done)
+  {
+    io_.restart();
+    io_.run_for(timeout_);
+    if (done) {
+      return true;
+    }
+    beast::error_code ignored;
+    ws_.next_layer().cancel(ignored);
+    io_.restart();
+    io_.run();
+    return false;
+  }
+
   net::io_context io_;
   websocket::stream<tcp::socket> ws_;
+  std::chrono::steady_clock::duration timeout_;
   websocket::response_type response_;
   beast::error_code error_;
   std::string read_error_;
