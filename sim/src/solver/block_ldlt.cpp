@@ -7,7 +7,6 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <thread>
 
 #include "solver/sparse_slot.hpp"
 
@@ -94,6 +93,7 @@ std::vector<int> nested_dissection_order(const Eigen::SparseMatrix<double>& grap
 }
 
 struct EliminationTree {
+  std::vector<int> position;                               // per vertex, where it is eliminated
   std::vector<int> parent;                                 // over eliminated positions, -1 at a root
   std::vector<int> counts;                                 // blocks below the diagonal per column of L
   double flops = std::numeric_limits<double>::infinity();  // sum of squared column counts, about
@@ -108,7 +108,8 @@ EliminationTree elimination_tree(const Eigen::SparseMatrix<double>& graph, const
   if (static_cast<int>(order.size()) != nb) {
     return tree;
   }
-  std::vector<int> position(static_cast<std::size_t>(nb));
+  std::vector<int>& position = tree.position;
+  position.resize(static_cast<std::size_t>(nb));
   for (int k = 0; k < nb; ++k) {
     position[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = k;
   }
@@ -178,10 +179,7 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
       tree = std::move(dissection_tree);
     }
   }
-  std::vector<int> position(static_cast<std::size_t>(nb));
-  for (int k = 0; k < nb; ++k) {
-    position[static_cast<std::size_t>(order_[static_cast<std::size_t>(k)])] = k;
-  }
+  const std::vector<int>& position = tree.position;
 
   // Row k's blocks left of and at the diagonal, with the slots of their entries.
   gather_start_.assign(1, 0);
@@ -431,37 +429,22 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
     std::fill(ws.tags.begin(), ws.tags.end(), -1);
   }
   const double* values = a.valuePtr();
-  bool positive = false;
+  pivots_computed_ = 0;
   if (!split_.parallel()) {
-    int computed = 0;
-    positive = factorize_rows(values, nullptr, workspace_[0], nullptr, computed);
-    pivots_computed_ = computed;
-    return positive;
+    return factorize_rows(values, nullptr, workspace_[0], nullptr, pivots_computed_);
   }
   // Each group's rows, then its share of the top rows (its columns' updates of
   // them), on its own thread when there are two; then the top rows.
-  std::atomic<bool> stop{false};
-  int computed[2] = {0, 0};
-  bool group_positive[2] = {false, false};
-  const auto group = [&](int g) {
-    group_positive[g] = factorize_rows(values, &split_.group_rows[g], workspace_[g], &stop, computed[g]);
-    if (!group_positive[g]) {
-      stop.store(true, std::memory_order_relaxed);
-      return;
-    }
-    share_top_rows(g, values, workspace_[g], &stop);
-  };
-  if (threads_ >= 2) {
-    std::thread second(group, 1);
-    group(0);
-    second.join();
-  } else {
-    group(0);
-    group(1);
-  }
-  positive = group_positive[0] && group_positive[1] && finish_top_rows(values, workspace_[0], computed[0]);
-  pivots_computed_ = computed[0] + computed[1];
-  return positive;
+  return factorize_split(
+      threads_ >= 2, pivots_computed_,
+      [&](int g, const std::atomic<bool>* stop, int& computed) {
+        if (!factorize_rows(values, &split_.group_rows[g], workspace_[g], stop, computed)) {
+          return false;
+        }
+        share_top_rows(g, values, workspace_[g], stop);
+        return true;
+      },
+      [&](int& computed) { return finish_top_rows(values, workspace_[0], computed); });
 }
 
 void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const

@@ -115,10 +115,14 @@ bool PositiveLdlt::factorize_positive(const Matrix& a)
     positive = factorize_rows(permuted, nullptr, workspace_[0], nullptr, computed);
     pivots_computed_ = computed;
   } else {
-    positive = factorize_on_two_threads(
-        split_, pivots_computed_,
-        [&](const std::vector<int>& rows, int w, const std::atomic<bool>* stop, Eigen::Index& computed) {
-          return factorize_rows(permuted, &rows, workspace_[static_cast<std::size_t>(w)], stop, computed);
+    positive = factorize_split(
+        true, pivots_computed_,
+        [&](int g, const std::atomic<bool>* stop, Eigen::Index& computed) {
+          return factorize_rows(permuted, &split_.group_rows[static_cast<std::size_t>(g)],
+                                workspace_[static_cast<std::size_t>(g)], stop, computed);
+        },
+        [&](Eigen::Index& computed) {
+          return factorize_rows(permuted, &split_.top_rows, workspace_[0], nullptr, computed);
         });
   }
   m_info = positive ? Eigen::Success : Eigen::NumericalIssue;

@@ -20,28 +20,32 @@ struct TreeSplit {
 /// below `min_work` or two threads would not gain a fifth.
 TreeSplit split_elimination_tree(const int* parent, const std::vector<double>& work, double min_work);
 
-/// Runs `factorize_rows(rows, workspace, stop, computed)` on the two groups at
-/// once (workspaces 1 and 0), then on the top rows (workspace 0). A group that
-/// fails sets `stop` for the other; false as soon as one part fails. `computed`
-/// gets the rows computed in all.
-template <class Count, class FactorizeRows>
-bool factorize_on_two_threads(const TreeSplit& split, Count& computed, FactorizeRows&& factorize_rows)
+/// Runs `group(g, stop, computed)` for the two groups g = 0, 1 (the caller's
+/// workspace g), at once when `two_threads` (group 1 on a second thread), one
+/// after the other otherwise; a group that fails sets `stop` for the other.
+/// Then `top(computed)` on the calling thread, unless a group failed. False as
+/// soon as one part fails; `computed` gets the rows computed in all.
+template <class Count, class Group, class Top>
+bool factorize_split(bool two_threads, Count& computed, Group&& group, Top&& top)
 {
   std::atomic<bool> stop{false};
   Count counts[2] = {0, 0};
   bool positive[2] = {false, false};
-  std::thread second([&] {
-    positive[1] = factorize_rows(split.group_rows[1], 1, &stop, counts[1]);
-    if (!positive[1]) {
+  const auto run = [&](int g) {
+    positive[g] = group(g, &stop, counts[g]);
+    if (!positive[g]) {
       stop.store(true, std::memory_order_relaxed);
     }
-  });
-  positive[0] = factorize_rows(split.group_rows[0], 0, &stop, counts[0]);
-  if (!positive[0]) {
-    stop.store(true, std::memory_order_relaxed);
+  };
+  if (two_threads) {
+    std::thread second(run, 1);
+    run(0);
+    second.join();
+  } else {
+    run(0);
+    run(1);
   }
-  second.join();
-  const bool all = positive[0] && positive[1] && factorize_rows(split.top_rows, 0, nullptr, counts[0]);
+  const bool all = positive[0] && positive[1] && top(counts[0]);
   computed = counts[0] + counts[1];
   return all;
 }
