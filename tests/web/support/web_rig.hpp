@@ -2,7 +2,6 @@
 // thermoform-web in-process, in front of a fake thermoformd (a Unix socket that answers JSON-RPC lines),
 // with small synchronous HTTP and WebSocket clients for the tests.
 
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <boost/asio/connect.hpp>
