@@ -33,4 +33,19 @@ void parallel_for(int n, int threads, Body&& body)
   }
 }
 
+/// Runs `part(0)` and `part(1)`: at once when `two_threads` (part 1 on a
+/// second thread), one after the other otherwise. `part` must not throw.
+template <class Part>
+void run_two_parts(bool two_threads, Part&& part)
+{
+  if (two_threads) {
+    std::thread second([&part] { part(1); });
+    part(0);
+    second.join();
+  } else {
+    part(0);
+    part(1);
+  }
+}
+
 }  // namespace thermoform::sim

@@ -7,7 +7,9 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
+#include "parallel/parallel_for.hpp"
 #include "solver/sparse_slot.hpp"
 
 namespace thermoform::sim {
@@ -269,6 +271,12 @@ void BlockLdlt::analyze_top_rows()
   for (std::vector<double>& share : shares_) {
     share.assign(9 * static_cast<std::size_t>(share_start_.back()), 0.0);
   }
+  top_progress_ = std::vector<std::atomic<int>>(split_.top_rows.size());
+  top_index_.assign(static_cast<std::size_t>(nb), -1);
+  group_entries_.assign(static_cast<std::size_t>(nb), 0);
+  for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
+    top_index_[static_cast<std::size_t>(split_.top_rows[t])] = static_cast<int>(t);
+  }
 }
 
 template <bool restricted>
@@ -364,6 +372,10 @@ void BlockLdlt::share_top_rows(int group, const double* values, Workspace& ws, c
   const int nb = blocks_;
   double* y = ws.y.data();
   double* share = shares_[static_cast<std::size_t>(group)].data();
+  // The group's columns hold its own rows so far; the top rows come after them.
+  for (const int i : split_.group_rows[static_cast<std::size_t>(group)]) {
+    group_entries_[static_cast<std::size_t>(i)] = column_count_[static_cast<std::size_t>(i)];
+  }
   for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
       return;
@@ -385,18 +397,38 @@ void BlockLdlt::share_top_rows(int group, const double* values, Workspace& ws, c
   }
 }
 
-bool BlockLdlt::finish_top_rows(const double* values, Workspace& ws, int& computed)
+bool BlockLdlt::wait_for_column(std::size_t t, int column, const std::atomic<bool>* stop) const
+{
+  if (t == 0) {
+    return true;
+  }
+  const std::atomic<int>& previous = top_progress_[t - 1];
+  for (int spins = 0; previous.load(std::memory_order_acquire) <= column; ++spins) {
+    if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
+      return false;
+    }
+    if (spins >= 64) {
+      std::this_thread::yield();  // the other row's thread may not be running
+    }
+  }
+  return true;
+}
+
+bool BlockLdlt::finish_top_rows(std::size_t first, std::size_t stride, const double* values, Workspace& ws,
+                                const std::atomic<bool>* stop, int& computed)
 {
   double* y = ws.y.data();
   const double* __restrict share0 = shares_[0].data();
   const double* __restrict share1 = shares_[1].data();
-  for (std::size_t t = 0; t < split_.top_rows.size(); ++t) {
+  for (std::size_t t = first; t < split_.top_rows.size(); t += stride) {
     const int k = split_.top_rows[t];
     column_count_[static_cast<std::size_t>(k)] = 0;
     // y = the two groups' shares, then A's entries over the top columns.
     std::ptrdiff_t s = 9 * static_cast<std::ptrdiff_t>(share_start_[t]);
-    for (int p = top_pattern_start_[t]; p <= top_pattern_start_[t + 1]; ++p, s += 9) {
-      const int j = p < top_pattern_start_[t + 1] ? top_pattern_[static_cast<std::size_t>(p)] : k;
+    const int p_begin = top_pattern_start_[t];
+    const int p_end = top_pattern_start_[t + 1];
+    for (int p = p_begin; p <= p_end; ++p, s += 9) {
+      const int j = p < p_end ? top_pattern_[static_cast<std::size_t>(p)] : k;
       double* yj = y + 9 * static_cast<std::ptrdiff_t>(j);
       for (int q = 0; q < 9; ++q) {
         yj[q] = share0[s + q] + share1[s + q];
@@ -406,13 +438,26 @@ bool BlockLdlt::finish_top_rows(const double* values, Workspace& ws, int& comput
     BlockMap yk(y + 9 * static_cast<std::ptrdiff_t>(k));
     Block d = yk;
     yk.setZero();
-    for (int p = top_pattern_start_[t]; p < top_pattern_start_[t + 1]; ++p) {
-      eliminate_column(k, top_pattern_[static_cast<std::size_t>(p)], y, d);
+    std::atomic<int>& progress = top_progress_[t];
+    for (int p = p_begin; p < p_end; ++p) {
+      const int i = top_pattern_[static_cast<std::size_t>(p)];
+      // Column i is complete once the row before this one went past it: the
+      // columns then get their entries in row order, as on one thread.
+      if (!wait_for_column(t, i, stop)) {
+        for (int q = p; q < p_end; ++q) {  // leave y cleared for the next factorisation
+          std::fill_n(y + 9 * static_cast<std::ptrdiff_t>(top_pattern_[static_cast<std::size_t>(q)]), 9, 0.0);
+        }
+        return false;
+      }
+      eliminate_column(k, i, y, d);
+      progress.store(p + 1 < p_end ? top_pattern_[static_cast<std::size_t>(p) + 1] : k,
+                     std::memory_order_release);
     }
     ++computed;
     if (!invert_positive(d, d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k))) {
       return false;
     }
+    progress.store(std::numeric_limits<int>::max(), std::memory_order_release);  // D_k^-1 too
   }
   return true;
 }
@@ -435,8 +480,11 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
   }
   // Each group's rows, then its share of the top rows (its columns' updates of
   // them), on its own thread when there are two; then the top rows.
+  for (std::atomic<int>& progress : top_progress_) {
+    progress.store(-1, std::memory_order_relaxed);  // no top row has started
+  }
   return factorize_split(
-      threads_ >= 2, pivots_computed_,
+      threads_ >= 2, true, pivots_computed_,
       [&](int g, const std::atomic<bool>* stop, int& computed) {
         if (!factorize_rows(values, &split_.group_rows[g], workspace_[g], stop, computed)) {
           return false;
@@ -444,7 +492,10 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
         share_top_rows(g, values, workspace_[g], stop);
         return true;
       },
-      [&](int& computed) { return finish_top_rows(values, workspace_[0], computed); });
+      [&](int first, int stride, const std::atomic<bool>* stop, int& computed) {
+        return finish_top_rows(static_cast<std::size_t>(first), static_cast<std::size_t>(stride), values,
+                               workspace_[static_cast<std::size_t>(first)], stop, computed);
+      });
 }
 
 void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
@@ -454,20 +505,42 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
   for (int k = 0; k < nb; ++k) {
     z.segment<3>(3 * k) = b.segment<3>(3 * order_[static_cast<std::size_t>(k)]);
   }
-  for (int k = 0; k < nb; ++k) {  // L z = b
+  // L z = b by columns: column k's updates of the rows below it. A group's
+  // columns update only its own rows and the top rows (after them in the
+  // column); the latter go to the group's own sums, which the top rows add
+  // before their columns run.
+  const auto forward_column = [&](int k) {
     const Eigen::Vector3d zk = z.segment<3>(3 * k);
     for (int p = column_start_[static_cast<std::size_t>(k)];
          p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
       z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
           ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
     }
-  }
-  for (int k = 0; k < nb; ++k) {  // D z = z
+  };
+  const auto forward_group_column = [&](int k, double* top_sums) {
+    const Eigen::Vector3d zk = z.segment<3>(3 * k);
+    const int begin = column_start_[static_cast<std::size_t>(k)];
+    const int end = column_start_[static_cast<std::size_t>(k) + 1];
+    const int group_end = begin + group_entries_[static_cast<std::size_t>(k)];
+    for (int p = begin; p < group_end; ++p) {
+      z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
+          ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
+    }
+    for (int p = group_end; p < end; ++p) {
+      const std::ptrdiff_t t = top_index_[static_cast<std::size_t>(row_index_[static_cast<std::size_t>(p)])];
+      Eigen::Map<Eigen::Vector3d>(top_sums + 3 * t).noalias() -=
+          ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
+    }
+  };
+  const auto diagonal = [&](int k) {  // D z = z
     const Eigen::Vector3d zk = z.segment<3>(3 * k);
     z.segment<3>(3 * k).noalias() =
         ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k)) * zk;
-  }
-  for (int k = nb - 1; k >= 0; --k) {  // L^T z = z
+  };
+  // L^T z = z by columns in reverse: column k gathers from the rows below it,
+  // which are its own group's or top rows, so the top rows go first and then
+  // the two groups apart, each sum in the same order as on one thread.
+  const auto backward_column = [&](int k) {
     Eigen::Vector3d zk = z.segment<3>(3 * k);
     for (int p = column_start_[static_cast<std::size_t>(k)];
          p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
@@ -475,6 +548,71 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
                       z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]);
     }
     z.segment<3>(3 * k) = zk;
+  };
+  // Small factors solve faster in one sweep (the split costs them a quarter
+  // more on one thread); the choice does not depend on the thread count. The
+  // sweep's loops are written out: through the lambdas it takes a fifth longer.
+  if (!split_.parallel() || row_index_.size() < kParallelSolveMinBlocks) {
+    for (int k = 0; k < nb; ++k) {  // L z = b
+      const Eigen::Vector3d zk = z.segment<3>(3 * k);
+      for (int p = column_start_[static_cast<std::size_t>(k)];
+           p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
+        z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
+            ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
+      }
+    }
+    for (int k = 0; k < nb; ++k) {  // D z = z
+      const Eigen::Vector3d zk = z.segment<3>(3 * k);
+      z.segment<3>(3 * k).noalias() =
+          ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k)) * zk;
+    }
+    for (int k = nb - 1; k >= 0; --k) {  // L^T z = z
+      Eigen::Vector3d zk = z.segment<3>(3 * k);
+      for (int p = column_start_[static_cast<std::size_t>(k)];
+           p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
+        zk.noalias() -= ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)).transpose() *
+                        z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]);
+      }
+      z.segment<3>(3 * k) = zk;
+    }
+  } else {
+    // Like the factorisation, the split is used whatever the thread count, so
+    // one thread and two give the same solution.
+    const std::vector<int>& top = split_.top_rows;
+    std::vector<double> top_sums[2];
+    const auto forward_group = [&](int g) {
+      top_sums[g].assign(3 * top.size(), 0.0);
+      for (const int k : split_.group_rows[g]) {
+        forward_group_column(k, top_sums[g].data());
+      }
+      for (const int k : split_.group_rows[g]) {
+        diagonal(k);
+      }
+    };
+    const auto backward_group = [&](int g) {
+      const std::vector<int>& rows = split_.group_rows[g];
+      for (auto k = rows.rbegin(); k != rows.rend(); ++k) {
+        backward_column(*k);
+      }
+    };
+    const bool two_threads = threads_ >= 2;
+    run_two_parts(two_threads, forward_group);
+    for (std::size_t t = 0; t < top.size(); ++t) {
+      for (int c = 0; c < 3; ++c) {
+        z[3 * top[t] + c] += top_sums[0][3 * t + c];
+        z[3 * top[t] + c] += top_sums[1][3 * t + c];
+      }
+    }
+    for (const int k : top) {
+      forward_column(k);
+    }
+    for (const int k : top) {
+      diagonal(k);
+    }
+    for (auto k = top.rbegin(); k != top.rend(); ++k) {
+      backward_column(*k);
+    }
+    run_two_parts(two_threads, backward_group);
   }
   x.resize(z.size());
   for (int k = 0; k < nb; ++k) {

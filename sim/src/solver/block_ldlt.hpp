@@ -41,7 +41,9 @@ class BlockLdlt {
   /// as one is not (or is not finite), and then the factors must not be used.
   bool factorize_positive(const Matrix& a);
 
-  /// x = A^-1 b with the last successful factorisation.
+  /// x = A^-1 b with the last successful factorisation. On a large split
+  /// factor the two groups' parts of the triangular solves run on two threads;
+  /// the sums are the same on one.
   void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
 
   [[nodiscard]] Eigen::Index rows() const { return 3 * static_cast<Eigen::Index>(blocks_); }
@@ -75,12 +77,20 @@ class BlockLdlt {
   void eliminate_column(int k, int i, double* y, Eigen::Matrix3d& d);
   // A group's columns' part of every top row (into shares_[group]), after the group's own rows.
   void share_top_rows(int group, const double* values, Workspace& ws, const std::atomic<bool>* stop);
-  // The top rows: the two shares, A's entries over the top columns and the solve over them.
-  bool finish_top_rows(const double* values, Workspace& ws, int& computed);
+  // The top rows t = first, first + stride, ...: the two shares, A's entries
+  // over the top columns and the solve over them. With stride 2 the other
+  // rows run on the other thread, one row behind or ahead (top_progress_).
+  bool finish_top_rows(std::size_t first, std::size_t stride, const double* values, Workspace& ws,
+                       const std::atomic<bool>* stop, int& computed);
+  // Waits until top row t - 1 has appended to column `column` all it will
+  // (false when `stop` is set first).
+  bool wait_for_column(std::size_t t, int column, const std::atomic<bool>* stop) const;
 
   static constexpr char kTop = 2;
   // AMD's flops (sum of squared block column counts) above which nested dissection is tried.
   static constexpr double kNestedDissectionMinFlops = 1e7;
+  // Factor blocks from which the solve uses the split (below it, one sweep is faster).
+  static constexpr std::size_t kParallelSolveMinBlocks = 200000;
 
   int blocks_ = 0;
   Ordering ordering_ = Ordering::minimum_degree;
@@ -106,6 +116,12 @@ class BlockLdlt {
   std::vector<int> top_pattern_;
   std::vector<int> share_start_;
   std::vector<double> shares_[2];
+  // Per top row, the smallest column it may still append to (int max once D_k^-1 is
+  // written too; -1 before it starts).
+  std::vector<std::atomic<int>> top_progress_;
+  std::vector<int> top_index_;  // per row, its index in split_.top_rows (-1: a group's)
+  // Per group column, its entries in its own group's rows: they come first, the top rows' after.
+  std::vector<int> group_entries_;
   Workspace workspace_[2];
   int pivots_computed_ = 0;
 };

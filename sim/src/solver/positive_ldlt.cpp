@@ -116,12 +116,12 @@ bool PositiveLdlt::factorize_positive(const Matrix& a)
     pivots_computed_ = computed;
   } else {
     positive = factorize_split(
-        true, pivots_computed_,
+        true, false, pivots_computed_,
         [&](int g, const std::atomic<bool>* stop, Eigen::Index& computed) {
           return factorize_rows(permuted, &split_.group_rows[static_cast<std::size_t>(g)],
                                 workspace_[static_cast<std::size_t>(g)], stop, computed);
         },
-        [&](Eigen::Index& computed) {
+        [&](int /*first*/, int /*stride: 1*/, const std::atomic<bool>* /*stop*/, Eigen::Index& computed) {
           return factorize_rows(permuted, &split_.top_rows, workspace_[0], nullptr, computed);
         });
   }

@@ -4,6 +4,7 @@
 // of subtrees can be factorised at the same time, then the rows above them.
 
 #include <atomic>
+#include <barrier>
 #include <thread>
 #include <vector>
 
@@ -22,32 +23,62 @@ TreeSplit split_elimination_tree(const int* parent, const std::vector<double>& w
 
 /// Runs `group(g, stop, computed)` for the two groups g = 0, 1 (the caller's
 /// workspace g), at once when `two_threads` (group 1 on a second thread), one
-/// after the other otherwise; a group that fails sets `stop` for the other.
-/// Then `top(computed)` on the calling thread, unless a group failed. False as
-/// soon as one part fails; `computed` gets the rows computed in all.
+/// after the other otherwise; a part that fails sets `stop` for the others.
+/// Then, unless a group failed, `top(first, stride, stop, computed)` for the
+/// top rows first, first + stride, ...: with `two_threads` and `split_top`,
+/// parts 0 and 1 (stride 2) on the two threads, once both groups are done (the
+/// top then keeps its rows' order itself); otherwise part 0 with stride 1 on
+/// the calling thread. False as soon as one part fails; `computed` gets the
+/// rows computed in all.
 template <class Count, class Group, class Top>
-bool factorize_split(bool two_threads, Count& computed, Group&& group, Top&& top)
+bool factorize_split(bool two_threads, bool split_top, Count& computed, Group&& group, Top&& top)
 {
   std::atomic<bool> stop{false};
   Count counts[2] = {0, 0};
   bool positive[2] = {false, false};
+  bool top_positive[2] = {true, true};
   const auto run = [&](int g) {
     positive[g] = group(g, &stop, counts[g]);
     if (!positive[g]) {
       stop.store(true, std::memory_order_relaxed);
     }
   };
-  if (two_threads) {
-    std::thread second(run, 1);
+  const auto run_top = [&](int part, int stride) {
+    top_positive[part] = top(part, stride, &stop, counts[part]);
+    if (!top_positive[part]) {
+      stop.store(true, std::memory_order_relaxed);
+    }
+  };
+  if (two_threads && split_top) {
+    std::barrier groups_done(2);
+    std::thread second([&] {
+      run(1);
+      groups_done.arrive_and_wait();
+      if (positive[0] && positive[1]) {
+        run_top(1, 2);
+      }
+    });
     run(0);
+    groups_done.arrive_and_wait();
+    if (positive[0] && positive[1]) {
+      run_top(0, 2);
+    }
     second.join();
   } else {
-    run(0);
-    run(1);
+    if (two_threads) {
+      std::thread second(run, 1);
+      run(0);
+      second.join();
+    } else {
+      run(0);
+      run(1);
+    }
+    if (positive[0] && positive[1]) {
+      run_top(0, 1);
+    }
   }
-  const bool all = positive[0] && positive[1] && top(counts[0]);
   computed = counts[0] + counts[1];
-  return all;
+  return positive[0] && positive[1] && top_positive[0] && top_positive[1];
 }
 
 }  // namespace thermoform::sim

@@ -239,9 +239,40 @@ TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
   EXPECT_FALSE(parallel.factorize_positive(top_indefinite));
   EXPECT_EQ(parallel.pivots_computed(), 3600);
   EXPECT_FALSE(serial.factorize_positive(top_indefinite));
+  // A top row in the middle fails while the other thread's row waits on it;
+  // what it leaves must not change the next factorisation.
+  const int middle = 3 * parallel.elimination_order()[parallel.elimination_order().size() - 12];
+  Matrix middle_indefinite = a;
+  middle_indefinite.coeffRef(middle, middle) = -1.0;
+  EXPECT_FALSE(parallel.factorize_positive(middle_indefinite));
+  EXPECT_LT(parallel.pivots_computed(), 3600);
+  EXPECT_GT(parallel.pivots_computed(), 3000);  // the groups were done: it was a top row
   ASSERT_TRUE(parallel.factorize_positive(a));
   parallel.solve(b, x_parallel);
   EXPECT_EQ(x_serial, x_parallel);
+}
+
+TEST(BlockLdlt, TwoThreadsGiveTheSerialSolutionBitForBitOnALargeFactor)
+{
+  // Large enough that the solve runs the groups' parts on two threads too.
+  const Matrix a = sheet_matrix(200, 1e-3, 37);
+  const Eigen::VectorXd b = random_vector(a.rows(), 7);
+  BlockLdlt serial;
+  serial.analyze(a, 1);
+  BlockLdlt parallel;
+  parallel.analyze(a, 2);
+  ASSERT_TRUE(parallel.parallel());
+  ASSERT_GE(parallel.factor_blocks(), 200000U);
+  ASSERT_TRUE(serial.factorize_positive(a));
+  ASSERT_TRUE(parallel.factorize_positive(a));
+  Eigen::VectorXd x_serial;
+  Eigen::VectorXd x_parallel;
+  serial.solve(b, x_serial);
+  for (int repeat = 0; repeat < 5; ++repeat) {
+    parallel.solve(b, x_parallel);
+    ASSERT_EQ(x_serial, x_parallel);
+  }
+  EXPECT_LT((a * x_parallel - b).norm(), 1e-10 * b.norm());
 }
 
 TEST(BlockLdlt, TheBenchTimesBothFactorisationsOnTheSameSystem)
