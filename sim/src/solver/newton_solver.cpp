@@ -33,28 +33,33 @@ bool hinge_fixed(int h, const Hinges& hinges, const std::vector<char>& fixed)
 }  // namespace
 
 template <class Slot>
-void NewtonSolver::ElementScatter::build(Eigen::Index elements, int n, const Slot& slot)
+void NewtonSolver::ElementScatter::build(Eigen::Index elements, int n, const Slot& slot, int split)
 {
-  start_.assign(1, 0);
-  entries_.clear();
+  for (int part = 0; part < 2; ++part) {
+    start_[part].assign(1, 0);
+    entries_[part].clear();
+  }
   for (Eigen::Index e = 0; e < elements; ++e) {
     for (int r = 0; r < n; ++r) {
       for (int c = 0; c < n; ++c) {
         const int at = slot(e, r, c);
         if (at >= 0) {
-          entries_.push_back({n * c + r, at});
+          entries_[at < split ? 0 : 1].push_back({n * c + r, at});
         }
       }
     }
-    start_.push_back(static_cast<int>(entries_.size()));
+    for (int part = 0; part < 2; ++part) {
+      start_[part].push_back(static_cast<int>(entries_[part].size()));
+    }
   }
 }
 
-void NewtonSolver::ElementScatter::add(Eigen::Index e, const double* local, double* values) const
+void NewtonSolver::ElementScatter::add(Eigen::Index e, const double* local, double* values, int part) const
 {
-  for (int k = start_[static_cast<std::size_t>(e)]; k < start_[static_cast<std::size_t>(e) + 1]; ++k) {
-    const Entry& entry = entries_[static_cast<std::size_t>(k)];
-    values[entry.slot] += local[entry.entry];
+  const std::vector<int>& start = start_[part];
+  const Entry* entries = entries_[part].data();
+  for (int k = start[static_cast<std::size_t>(e)]; k < start[static_cast<std::size_t>(e) + 1]; ++k) {
+    values[entries[k].slot] += local[entries[k].entry];
   }
 }
 
@@ -175,12 +180,19 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     const auto place = static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
     return start + (3 - j) + 3 * (place - 1) + i;
   };
-  triangle_scatter_.build(triangles_.rows(), 9, [&](Eigen::Index t, int r, int c) {
-    return slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
-  });
-  hinge_scatter_.build(hinge_count, 12, [&](Eigen::Index h, int r, int c) {
-    return slot(bending_->hinges()(h, r / 3), r % 3, bending_->hinges()(h, c / 3), c % 3);
-  });
+  scatter_split_ = static_cast<int>(inner.size() / 2);
+  triangle_scatter_.build(
+      triangles_.rows(), 9,
+      [&](Eigen::Index t, int r, int c) {
+        return slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
+      },
+      scatter_split_);
+  hinge_scatter_.build(
+      hinge_count, 12,
+      [&](Eigen::Index h, int r, int c) {
+        return slot(bending_->hinges()(h, r / 3), r % 3, bending_->hinges()(h, c / 3), c % 3);
+      },
+      scatter_split_);
   diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
   for (int v = 0; v < vertex_count_; ++v) {
     for (int i = 0; i < 3; ++i) {
@@ -371,34 +383,40 @@ double NewtonSolver::evaluate(const Positions3& x, const std::vector<char>& fixe
   if (what == Derivatives::gradient) {
     return total;
   }
+  // Each half of the values gets its terms in the serial order: triangles,
+  // hinges, vertices, each in index order.
   double* values = hessian_.valuePtr();
-  std::fill(values, values + hessian_.nonZeros(), 0.0);
-  for (int t = 0; t < tcount; ++t) {
-    if (triangle_skipped(t, triangles_, fixed)) {
-      continue;
+  const auto scatter_part = [&](int part) {
+    const int begin = part == 0 ? 0 : scatter_split_;
+    const int end = part == 0 ? scatter_split_ : static_cast<int>(hessian_.nonZeros());
+    std::fill(values + begin, values + end, 0.0);
+    for (int t = 0; t < tcount; ++t) {
+      if (!triangle_skipped(t, triangles_, fixed)) {
+        triangle_scatter_.add(t, triangle_hessian_[static_cast<std::size_t>(t)].data(), values, part);
+      }
     }
-    triangle_scatter_.add(t, triangle_hessian_[static_cast<std::size_t>(t)].data(), values);
-  }
-  for (int h = 0; h < hinge_count; ++h) {
-    if (hinge_fixed(h, bending_->hinges(), fixed)) {
-      continue;
+    for (int h = 0; h < hinge_count; ++h) {
+      if (!hinge_fixed(h, bending_->hinges(), fixed)) {
+        hinge_scatter_.add(h, hinge_hessian_[static_cast<std::size_t>(h)].data(), values, part);
+      }
     }
-    hinge_scatter_.add(h, hinge_hessian_[static_cast<std::size_t>(h)].data(), values);
-  }
-  for (int v = 0; v < vertex_count_; ++v) {
-    if (fixed[static_cast<std::size_t>(v)] != 0) {
-      continue;
-    }
-    const Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
-    const int* slots = &vertex_slots_[static_cast<std::size_t>(9 * v)];
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        if (slots[3 * i + j] >= 0) {
-          values[slots[3 * i + j]] += h(i, j);
+    for (int v = 0; v < vertex_count_; ++v) {
+      if (fixed[static_cast<std::size_t>(v)] != 0) {
+        continue;
+      }
+      const Eigen::Matrix3d& h = vertex_hessian_[static_cast<std::size_t>(v)];
+      const int* slots = &vertex_slots_[static_cast<std::size_t>(9 * v)];
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+          const int at = slots[3 * i + j];
+          if (at >= begin && at < end) {
+            values[at] += h(i, j);
+          }
         }
       }
     }
-  }
+  };
+  run_two_parts(settings_.threads >= 2 && hessian_.nonZeros() >= kParallelScatterMinValues, scatter_part);
   return total;
 }
 

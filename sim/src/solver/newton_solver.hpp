@@ -117,23 +117,28 @@ class NewtonSolver {
 
   Eigen::SparseMatrix<double> hessian_;  // its lower triangle: what the factorisations read
   /// Per element, the entries of its N x N Hessian that land in the matrix (in the lower triangle,
-  /// no fixed dof), in row-major order: so adding them needs no test per entry.
+  /// no fixed dof), in row-major order: so adding them needs no test per entry. The entries are
+  /// kept in two parts, the value indices below `split` and from it, so that two threads can add
+  /// into the two halves of the matrix, each value's terms in the same order as on one.
   class ElementScatter {
    public:
     /// `slot(e, r, c)`: the value index of entry (r, c) of element e's Hessian, or -1.
     template <class Slot>
-    void build(Eigen::Index elements, int n, const Slot& slot);
-    /// Adds element e's Hessian (`local`, column-major n x n) into `values`.
-    void add(Eigen::Index e, const double* local, double* values) const;
+    void build(Eigen::Index elements, int n, const Slot& slot, int split);
+    /// Adds element e's Hessian (`local`, column-major n x n) into `values`, its entries of `part`.
+    void add(Eigen::Index e, const double* local, double* values, int part) const;
 
    private:
     struct Entry {
       int entry;  // index into the column-major element matrix
       int slot;
     };
-    std::vector<int> start_{0};
-    std::vector<Entry> entries_;
+    std::vector<int> start_[2];
+    std::vector<Entry> entries_[2];
   };
+  int scatter_split_ = 0;  // the value index where the second part of the Hessian's values starts
+  // Hessian values below which a second thread costs the scatter more than it saves.
+  static constexpr Eigen::Index kParallelScatterMinValues = 100000;
   ElementScatter triangle_scatter_;
   std::vector<int> vertex_slots_;  // per vertex 9 value indices
   const BendingEnergy* bending_ = nullptr;

@@ -85,6 +85,18 @@ TEST(NewtonSolver, ThreadCountDoesNotChangeTheResult)
   EXPECT_EQ(one.stats.residual_n, two.stats.residual_n);
 }
 
+TEST(NewtonSolver, ThreadCountDoesNotChangeTheResultOnALargeSheet)
+{
+  // About 14k free vertices: the Hessian's scatter (from 1e5 values) and the
+  // back-solve (from 2e5 factor blocks) then run on two threads too.
+  const Inflation one = inflate(20.0, 50.0, 0.045, 1);
+  const Inflation two = inflate(20.0, 50.0, 0.045, 2);
+  ASSERT_TRUE(one.stats.converged);
+  EXPECT_EQ(one.centre_deflection_mm, two.centre_deflection_mm);
+  EXPECT_EQ(one.stats.iterations, two.stats.iterations);
+  EXPECT_EQ(one.stats.residual_n, two.stats.residual_n);
+}
+
 TEST(NewtonSolver, StartingTheShiftClimbWhereTheLastSolveEndedChangesNothingButTheCost)
 {
   // From a flat sheet the Hessian has no out-of-plane stiffness: the first
