@@ -86,6 +86,10 @@ std::vector<int> nested_dissection_order(const Eigen::SparseMatrix<double>& grap
   std::vector<idx_t> position(static_cast<std::size_t>(nb));
   idx_t options[METIS_NOPTIONS];
   METIS_SetDefaultOptions(options);
+  // Separators may leave the halves 1.5:1 (NodeND's default is 1.2:1): on the sheet's
+  // grid graphs that gives 8-11 % fewer factor entries and 15-25 % faster
+  // factorisations from 20k to 60k triangles (docs/notes/block-factorisation.md).
+  options[METIS_OPTION_UFACTOR] = 500;
   idx_t count = nb;
   if (nb == 0 || METIS_NodeND(&count, offsets.data(), neighbours.data(), nullptr, options, order.data(),
                               position.data()) != METIS_OK) {
