@@ -401,30 +401,45 @@ void BlockLdlt::share_top_rows(int group, const double* values, Workspace& ws, c
   }
 }
 
-bool BlockLdlt::wait_for_column(std::size_t t, int column, const std::atomic<bool>* stop) const
+bool BlockLdlt::wait_for_column(std::size_t t, int column, const std::atomic<bool>* stop)
 {
   if (t == 0) {
     return true;
   }
   const std::atomic<int>& previous = top_progress_[t - 1];
-  for (int spins = 0; previous.load(std::memory_order_acquire) <= column; ++spins) {
+  if (previous.load(std::memory_order_acquire) > column) {
+    return true;
+  }
+  const auto started = std::chrono::steady_clock::now();
+  for (int spins = 1; previous.load(std::memory_order_acquire) <= column; ++spins) {
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
       return false;
     }
-    if (spins >= 64) {
-      std::this_thread::yield();  // the other row's thread may not be running
+    if (spins % 64 == 0 && std::chrono::steady_clock::now() - started > kTopRowWait) {
+      // The other thread was descheduled: waiting for it row after row would
+      // cost a time slice per row, so part 1 ends with its row.
+      top_alone_.store(true, std::memory_order_relaxed);
+      std::this_thread::yield();
     }
   }
   return true;
 }
 
-bool BlockLdlt::finish_top_rows(std::size_t first, std::size_t stride, const double* values, Workspace& ws,
+bool BlockLdlt::finish_top_rows(int part, int parts, const double* values, Workspace& ws,
                                 const std::atomic<bool>* stop, int& computed)
 {
   double* y = ws.y.data();
   const double* __restrict share0 = shares_[0].data();
   const double* __restrict share1 = shares_[1].data();
-  for (std::size_t t = first; t < split_.top_rows.size(); t += stride) {
+  for (;;) {
+    if (parts > 1 && ((part > 0 && top_alone_.load(std::memory_order_relaxed)) ||
+                      (stop != nullptr && stop->load(std::memory_order_relaxed)))) {
+      return true;  // part 0 takes the rest (or a failure ends it)
+    }
+    const std::size_t t = next_top_row_.fetch_add(1, std::memory_order_relaxed);
+    if (t >= split_.top_rows.size()) {
+      return true;
+    }
     const int k = split_.top_rows[t];
     column_count_[static_cast<std::size_t>(k)] = 0;
     // y = the two groups' shares, then A's entries over the top columns.
@@ -463,7 +478,6 @@ bool BlockLdlt::finish_top_rows(std::size_t first, std::size_t stride, const dou
     }
     progress.store(std::numeric_limits<int>::max(), std::memory_order_release);  // D_k^-1 too
   }
-  return true;
 }
 
 bool BlockLdlt::factorize_positive(const Matrix& a)
@@ -487,6 +501,8 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
   for (std::atomic<int>& progress : top_progress_) {
     progress.store(-1, std::memory_order_relaxed);  // no top row has started
   }
+  next_top_row_.store(0, std::memory_order_relaxed);
+  top_alone_.store(false, std::memory_order_relaxed);
   return factorize_split(
       threads_ >= 2, true, pivots_computed_,
       [&](int g, const std::atomic<bool>* stop, int& computed) {
@@ -496,9 +512,9 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
         share_top_rows(g, values, workspace_[g], stop);
         return true;
       },
-      [&](int first, int stride, const std::atomic<bool>* stop, int& computed) {
-        return finish_top_rows(static_cast<std::size_t>(first), static_cast<std::size_t>(stride), values,
-                               workspace_[static_cast<std::size_t>(first)], stop, computed);
+      [&](int part, int parts, const std::atomic<bool>* stop, int& computed) {
+        return finish_top_rows(part, parts, values, workspace_[static_cast<std::size_t>(part)], stop,
+                               computed);
       });
 }
 

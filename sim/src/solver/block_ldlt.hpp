@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <atomic>
+#include <chrono>
 #include <vector>
 
 #include "solver/tree_split.hpp"
@@ -77,18 +78,22 @@ class BlockLdlt {
   void eliminate_column(int k, int i, double* y, Eigen::Matrix3d& d);
   // A group's columns' part of every top row (into shares_[group]), after the group's own rows.
   void share_top_rows(int group, const double* values, Workspace& ws, const std::atomic<bool>* stop);
-  // The top rows t = first, first + stride, ...: the two shares, A's entries
-  // over the top columns and the solve over them. With stride 2 the other
-  // rows run on the other thread, one row behind or ahead (top_progress_).
-  bool finish_top_rows(std::size_t first, std::size_t stride, const double* values, Workspace& ws,
+  // The top rows: the two shares, A's entries over the top columns and the
+  // solve over them. Each of the `parts` (1 or 2 threads) takes the next row
+  // not taken, one row behind or ahead of the other (top_progress_).
+  bool finish_top_rows(int part, int parts, const double* values, Workspace& ws,
                        const std::atomic<bool>* stop, int& computed);
   // Waits until top row t - 1 has appended to column `column` all it will
-  // (false when `stop` is set first).
-  bool wait_for_column(std::size_t t, int column, const std::atomic<bool>* stop) const;
+  // (false when `stop` is set first). A wait of more than kTopRowWait means the
+  // other thread is not running: then part 1 takes no more rows.
+  bool wait_for_column(std::size_t t, int column, const std::atomic<bool>* stop);
 
   static constexpr char kTop = 2;
   // AMD's flops (sum of squared block column counts) above which nested dissection is tried.
   static constexpr double kNestedDissectionMinFlops = 1e7;
+  // A wait for the other top row that long means its thread is not running (a row's column
+  // step takes well under a microsecond to tens of microseconds).
+  static constexpr std::chrono::microseconds kTopRowWait{50};
   // Factor blocks from which the solve uses the split (below it, one sweep is faster).
   static constexpr std::size_t kParallelSolveMinBlocks = 200000;
 
@@ -119,7 +124,9 @@ class BlockLdlt {
   // Per top row, the smallest column it may still append to (int max once D_k^-1 is
   // written too; -1 before it starts).
   std::vector<std::atomic<int>> top_progress_;
-  std::vector<int> top_index_;  // per row, its index in split_.top_rows (-1: a group's)
+  std::atomic<std::size_t> next_top_row_{0};  // the next top row a part may take
+  std::atomic<bool> top_alone_{false};        // part 0 takes the remaining top rows alone
+  std::vector<int> top_index_;                // per row, its index in split_.top_rows (-1: a group's)
   // Per group column, its entries in its own group's rows: they come first, the top rows' after.
   std::vector<int> group_entries_;
   Workspace workspace_[2];

@@ -121,7 +121,7 @@ bool PositiveLdlt::factorize_positive(const Matrix& a)
           return factorize_rows(permuted, &split_.group_rows[static_cast<std::size_t>(g)],
                                 workspace_[static_cast<std::size_t>(g)], stop, computed);
         },
-        [&](int /*first*/, int /*stride: 1*/, const std::atomic<bool>* /*stop*/, Eigen::Index& computed) {
+        [&](int /*part: 0*/, int /*parts: 1*/, const std::atomic<bool>* /*stop*/, Eigen::Index& computed) {
           return factorize_rows(permuted, &split_.top_rows, workspace_[0], nullptr, computed);
         });
   }

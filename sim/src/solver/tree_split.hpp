@@ -24,12 +24,11 @@ TreeSplit split_elimination_tree(const int* parent, const std::vector<double>& w
 /// Runs `group(g, stop, computed)` for the two groups g = 0, 1 (the caller's
 /// workspace g), at once when `two_threads` (group 1 on a second thread), one
 /// after the other otherwise; a part that fails sets `stop` for the others.
-/// Then, unless a group failed, `top(first, stride, stop, computed)` for the
-/// top rows first, first + stride, ...: with `two_threads` and `split_top`,
-/// parts 0 and 1 (stride 2) on the two threads, once both groups are done (the
-/// top then keeps its rows' order itself); otherwise part 0 with stride 1 on
-/// the calling thread. False as soon as one part fails; `computed` gets the
-/// rows computed in all.
+/// Then, unless a group failed, `top(part, parts, stop, computed)` for the
+/// top rows: with `two_threads` and `split_top`, parts 0 and 1 of 2 on the two
+/// threads, once both groups are done (the top then shares its rows out and
+/// keeps their order itself); otherwise part 0 of 1 on the calling thread. False as soon as one part fails;
+/// `computed` gets the rows computed in all.
 template <class Count, class Group, class Top>
 bool factorize_split(bool two_threads, bool split_top, Count& computed, Group&& group, Top&& top)
 {
@@ -43,8 +42,8 @@ bool factorize_split(bool two_threads, bool split_top, Count& computed, Group&& 
       stop.store(true, std::memory_order_relaxed);
     }
   };
-  const auto run_top = [&](int part, int stride) {
-    top_positive[part] = top(part, stride, &stop, counts[part]);
+  const auto run_top = [&](int part, int parts) {
+    top_positive[part] = top(part, parts, &stop, counts[part]);
     if (!top_positive[part]) {
       stop.store(true, std::memory_order_relaxed);
     }
