@@ -4,8 +4,8 @@
 // same piece and reductions can be summed in a fixed order.
 
 #include <algorithm>
-#include <thread>
-#include <vector>
+
+#include "parallel/helper_threads.hpp"
 
 namespace thermoform::sim {
 
@@ -20,28 +20,20 @@ void parallel_for(int n, int threads, Body&& body)
     body(0, n, 0);
     return;
   }
-  std::vector<std::thread> workers;
-  workers.reserve(static_cast<std::size_t>(threads - 1));
-  for (int piece = 1; piece < threads; ++piece) {
+  run_pieces(threads, [&body, n, threads](int piece) {
     const int begin = static_cast<int>(static_cast<long long>(n) * piece / threads);
     const int end = static_cast<int>(static_cast<long long>(n) * (piece + 1) / threads);
-    workers.emplace_back([&body, begin, end, piece] { body(begin, end, piece); });
-  }
-  body(0, static_cast<int>(static_cast<long long>(n) / threads), 0);
-  for (auto& worker : workers) {
-    worker.join();
-  }
+    body(begin, end, piece);
+  });
 }
 
 /// Runs `part(0)` and `part(1)`: at once when `two_threads` (part 1 on a
-/// second thread), one after the other otherwise. `part` must not throw.
+/// helper thread), one after the other otherwise. `part` must not throw.
 template <class Part>
 void run_two_parts(bool two_threads, Part&& part)
 {
   if (two_threads) {
-    std::thread second([&part] { part(1); });
-    part(0);
-    second.join();
+    run_pieces(2, part);
   } else {
     part(0);
     part(1);

@@ -5,8 +5,9 @@
 
 #include <atomic>
 #include <barrier>
-#include <thread>
 #include <vector>
+
+#include "parallel/helper_threads.hpp"
 
 namespace thermoform::sim {
 
@@ -50,24 +51,16 @@ bool factorize_split(bool two_threads, bool split_top, Count& computed, Group&& 
   };
   if (two_threads && split_top) {
     std::barrier groups_done(2);
-    std::thread second([&] {
-      run(1);
+    run_pieces(2, [&](int part) {
+      run(part);
       groups_done.arrive_and_wait();
       if (positive[0] && positive[1]) {
-        run_top(1, 2);
+        run_top(part, 2);
       }
     });
-    run(0);
-    groups_done.arrive_and_wait();
-    if (positive[0] && positive[1]) {
-      run_top(0, 2);
-    }
-    second.join();
   } else {
     if (two_threads) {
-      std::thread second(run, 1);
-      run(0);
-      second.join();
+      run_pieces(2, run);
     } else {
       run(0);
       run(1);
