@@ -476,6 +476,11 @@ bool BlockLdlt::finish_top_rows(int part, int parts, const double* values, Works
     if (!invert_positive(d, d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k))) {
       return false;
     }
+    // Rows end in order: then the rows in flight are always two consecutive
+    // ones, and the row after this one need only wait on this one.
+    if (!wait_for_column(t, std::numeric_limits<int>::max() - 1, stop)) {
+      return false;
+    }
     progress.store(std::numeric_limits<int>::max(), std::memory_order_release);  // D_k^-1 too
   }
 }
