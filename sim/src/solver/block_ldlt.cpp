@@ -576,7 +576,8 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
   };
   // Small factors solve faster in one sweep (the split costs them a quarter
   // more on one thread); the choice does not depend on the thread count. The
-  // sweep's loops are written out: through the lambdas it takes a fifth longer.
+  // sweep's forward loop is written out: through forward_column the 10k
+  // system's solve took a fifth longer (the other two lambdas cost nothing).
   if (!split_.parallel() || row_index_.size() < kParallelSolveMinBlocks) {
     for (int k = 0; k < nb; ++k) {  // L z = b
       const Eigen::Vector3d zk = z.segment<3>(3 * k);
@@ -586,19 +587,11 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
             ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
       }
     }
-    for (int k = 0; k < nb; ++k) {  // D z = z
-      const Eigen::Vector3d zk = z.segment<3>(3 * k);
-      z.segment<3>(3 * k).noalias() =
-          ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k)) * zk;
+    for (int k = 0; k < nb; ++k) {
+      diagonal(k);
     }
-    for (int k = nb - 1; k >= 0; --k) {  // L^T z = z
-      Eigen::Vector3d zk = z.segment<3>(3 * k);
-      for (int p = column_start_[static_cast<std::size_t>(k)];
-           p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
-        zk.noalias() -= ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)).transpose() *
-                        z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]);
-      }
-      z.segment<3>(3 * k) = zk;
+    for (int k = nb - 1; k >= 0; --k) {
+      backward_column(k);
     }
   } else {
     // Like the factorisation, the split is used whatever the thread count, so
