@@ -198,6 +198,17 @@ TEST(BlockLdlt, ANanEntryFailsTheFactorisation)
   EXPECT_FALSE(blocks.factorize_positive(a));
 }
 
+// `a` analysed and factorised for one thread (`serial`) and for two (`parallel`, split).
+void factorise_on_one_and_two_threads(const Matrix& a, BlockLdlt& serial, BlockLdlt& parallel)
+{
+  serial.analyze(a, 1);
+  parallel.analyze(a, 2);
+  ASSERT_FALSE(serial.parallel());
+  ASSERT_TRUE(parallel.parallel());
+  ASSERT_TRUE(serial.factorize_positive(a));
+  ASSERT_TRUE(parallel.factorize_positive(a));
+}
+
 TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
 {
   // The split into two subtree groups and the top rows above them is made for
@@ -206,13 +217,8 @@ TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
   const Matrix a = sheet_matrix(60, 1e-3, 23);
   const Eigen::VectorXd b = random_vector(a.rows(), 5);
   BlockLdlt serial;
-  serial.analyze(a, 1);
   BlockLdlt parallel;
-  parallel.analyze(a, 2);
-  ASSERT_FALSE(serial.parallel());
-  ASSERT_TRUE(parallel.parallel());
-  ASSERT_TRUE(serial.factorize_positive(a));
-  ASSERT_TRUE(parallel.factorize_positive(a));
+  ASSERT_NO_FATAL_FAILURE(factorise_on_one_and_two_threads(a, serial, parallel));
   EXPECT_EQ(parallel.pivots_computed(), 3600);
   Eigen::VectorXd x_serial;
   Eigen::VectorXd x_parallel;
@@ -258,13 +264,9 @@ TEST(BlockLdlt, TwoThreadsGiveTheSerialSolutionBitForBitOnALargeFactor)
   const Matrix a = sheet_matrix(200, 1e-3, 37);
   const Eigen::VectorXd b = random_vector(a.rows(), 7);
   BlockLdlt serial;
-  serial.analyze(a, 1);
   BlockLdlt parallel;
-  parallel.analyze(a, 2);
-  ASSERT_TRUE(parallel.parallel());
+  ASSERT_NO_FATAL_FAILURE(factorise_on_one_and_two_threads(a, serial, parallel));
   ASSERT_GE(parallel.factor_blocks(), 200000U);
-  ASSERT_TRUE(serial.factorize_positive(a));
-  ASSERT_TRUE(parallel.factorize_positive(a));
   Eigen::VectorXd x_serial;
   Eigen::VectorXd x_parallel;
   serial.solve(b, x_serial);
