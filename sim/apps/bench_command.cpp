@@ -1,6 +1,8 @@
 // thermoform-sim bench: the truncated cone at several sheet resolutions.
 #include <fmt/format.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -49,6 +51,15 @@ void add_bench_command(CLI::App& app, int& exit_code)
   cmd->add_option("--max-newton-iterations", options->settings.max_newton_iterations,
                   "Newton iterations per quasi-static step before it stops unconverged")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--bending-stiffness", options->settings.bending_stiffness_n_mm,
+                  "experimental hinge bending stiffness, N mm (0: a pure membrane)")
+      ->check(CLI::Validator(
+          [](const std::string& text) {
+            const double value = std::strtod(text.c_str(), nullptr);
+            return std::isfinite(value) && value >= 0.0 ? std::string{} : "must be a finite number >= 0";
+          },
+          "N mm >= 0"))
       ->capture_default_str();
   cmd->add_option_function<std::string>(
          "--membrane",

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/sim_cli.hpp"
+
 namespace thermoform::sim {
 namespace {
 
@@ -75,6 +77,16 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
   EXPECT_NE(header.find("| factorising s (ms each) |"), std::string::npos);
   EXPECT_NE(bench_table_row(r, bench).find("| 376 | 1.50 (4.0) |"), std::string::npos)
       << bench_table_row(r, bench);
+}
+
+TEST(BenchCli, ABendingStiffnessThatIsNotAFiniteNumberAtLeastZeroIsOneLineAndExit2)
+{
+  for (const std::string value : {"-1", "nan", "inf", "abc"}) {
+    const testing::CliRun r = testing::run_sim_cli("bench --sizes 2500 --bending-stiffness " + value);
+    EXPECT_EQ(r.exit_code, 2) << value << "\n" << r.output;
+    EXPECT_NE(r.output.find("--bending-stiffness"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("triangles"), std::string::npos) << "it ran: " << r.output;
+  }
 }
 
 }  // namespace
