@@ -14,6 +14,17 @@ namespace {
 // microseconds (consecutive fork-joins of one Newton iteration).
 constexpr int kSpinChecks = 4000;
 
+// Returns once `value` no longer holds `old`: spins, then blocks in an atomic wait.
+template <class T>
+void wait_while_equal(const std::atomic<T>& value, T old)
+{
+  for (int checks = 0; value.load(std::memory_order_acquire) == old; ++checks) {
+    if (checks >= kSpinChecks) {
+      value.wait(old, std::memory_order_acquire);
+    }
+  }
+}
+
 class HelperThreads {
  public:
   // Never destroyed: the helpers block in a wait when idle and end with the
@@ -52,13 +63,9 @@ class HelperThreads {
       helper.start.notify_one();
     }
     function(context, 0);
-    for (int checks = 0; remaining_.load(std::memory_order_acquire) != 0; ++checks) {
-      if (checks >= kSpinChecks) {
-        const int left = remaining_.load(std::memory_order_acquire);
-        if (left != 0) {
-          remaining_.wait(left, std::memory_order_acquire);
-        }
-      }
+    for (int left = remaining_.load(std::memory_order_acquire); left != 0;
+         left = remaining_.load(std::memory_order_acquire)) {
+      wait_while_equal(remaining_, left);
     }
     busy_.store(false, std::memory_order_release);
     return true;
@@ -77,11 +84,7 @@ class HelperThreads {
   {
     std::uint32_t seen = 0;
     for (;;) {
-      for (int checks = 0; helper.start.load(std::memory_order_acquire) == seen; ++checks) {
-        if (checks >= kSpinChecks) {
-          helper.start.wait(seen, std::memory_order_acquire);
-        }
-      }
+      wait_while_equal(helper.start, seen);
       seen = helper.start.load(std::memory_order_acquire);
       function_(context_, helper.piece);
       if (remaining_.fetch_sub(1, std::memory_order_acq_rel) == 1) {

@@ -478,10 +478,10 @@ bool BlockLdlt::finish_top_rows(int part, int parts, const double* values, Works
     }
     // Rows end in order: then the rows in flight are always two consecutive
     // ones, and the row after this one need only wait on this one.
-    if (!wait_for_column(t, std::numeric_limits<int>::max() - 1, stop)) {
+    if (!wait_for_column(t, kTopRowDone - 1, stop)) {
       return false;
     }
-    progress.store(std::numeric_limits<int>::max(), std::memory_order_release);  // D_k^-1 too
+    progress.store(kTopRowDone, std::memory_order_release);
   }
 }
 

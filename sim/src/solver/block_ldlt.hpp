@@ -14,6 +14,7 @@
 #include <Eigen/SparseCore>
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <vector>
 
 #include "solver/tree_split.hpp"
@@ -94,6 +95,8 @@ class BlockLdlt {
   // A wait for the other top row that long means its thread is not running (a row's column
   // step takes well under a microsecond to tens of microseconds).
   static constexpr std::chrono::microseconds kTopRowWait{50};
+  // A top row's progress once it is done: past every column.
+  static constexpr int kTopRowDone = std::numeric_limits<int>::max();
   // Factor blocks from which the solve uses the split (below it, one sweep is faster).
   static constexpr std::size_t kParallelSolveMinBlocks = 200000;
 
@@ -121,8 +124,8 @@ class BlockLdlt {
   std::vector<int> top_pattern_;
   std::vector<int> share_start_;
   std::vector<double> shares_[2];
-  // Per top row, the smallest column it may still append to (int max once D_k^-1 is
-  // written too; -1 before it starts).
+  // Per top row, the smallest column it may still append to (kTopRowDone once D_k^-1 is
+  // written too and the row before it is done; -1 before it starts).
   std::vector<std::atomic<int>> top_progress_;
   std::atomic<std::size_t> next_top_row_{0};  // the next top row a part may take
   std::atomic<bool> top_alone_{false};        // part 0 takes the remaining top rows alone

@@ -7,7 +7,7 @@
 #include <barrier>
 #include <vector>
 
-#include "parallel/helper_threads.hpp"
+#include "parallel/parallel_for.hpp"
 
 namespace thermoform::sim {
 
@@ -59,12 +59,7 @@ bool factorize_split(bool two_threads, bool split_top, Count& computed, Group&& 
       }
     });
   } else {
-    if (two_threads) {
-      run_pieces(2, run);
-    } else {
-      run(0);
-      run(1);
-    }
+    run_two_parts(two_threads, run);
     if (positive[0] && positive[1]) {
       run_top(0, 1);
     }
