@@ -106,15 +106,20 @@ void add_bench_command(CLI::App& app, int& exit_code)
   cmd->add_option("--pattern-dpi", options->bench.pattern_dpi, "pattern resolutions to time")
       ->delimiter(',')
       ->capture_default_str();
+  CLI::Option* write_systems =
+      cmd->add_option("--write-systems", options->bench.write_systems,
+                      "write these Newton systems of each size's forming (numbered from 1 in the order "
+                      "solved) as Matrix Market files into --systems-dir")
+          ->delimiter(',');
+  CLI::Option* systems_dir =
+      cmd->add_option("--systems-dir", options->bench.systems_dir, "directory for --write-systems");
+  write_systems->needs(systems_dir);
+  systems_dir->needs(write_systems);
   cmd->callback([options, &exit_code] {
     try {
       options->bench.plan_stages = !options->no_plan_stages;
       const BenchOptions bench = options->bench;
-      for (double dpi : bench.pattern_dpi) {
-        if (!(dpi >= 10.0 && dpi <= 2400.0)) {
-          throw InputError(fmt::format("--pattern-dpi: must be in [10, 2400], got {}", dpi));
-        }
-      }
+      check_bench_options(bench);
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
       if (options->factorizations_only) {
@@ -147,6 +152,13 @@ void add_bench_command(CLI::App& app, int& exit_code)
           options->sizes, config,
           [&bench](const BenchRow& row) {
             fmt::print("{}", bench_table_row(row, bench));
+            for (const std::filesystem::path& written : row.systems_written) {
+              fmt::print(stderr, "wrote {}\n", written.string());
+            }
+            if (2 * bench.write_systems.size() > row.systems_written.size()) {
+              fmt::print(stderr, "--write-systems: the {}-triangle forming solved only {} systems\n",
+                         row.triangles, row.systems_solved);
+            }
             std::fflush(stdout);
           },
           options->settings, bench);

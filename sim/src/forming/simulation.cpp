@@ -416,6 +416,11 @@ void Simulation::notify(Stage stage, const std::vector<int>& newly)
   }
 }
 
+void Simulation::set_system_observer(SystemObserver* observer)
+{
+  state_->solver.set_system_observer(observer);
+}
+
 void Simulation::check_cancel() const
 {
   if (cancel_ != nullptr && cancel_->load()) {

@@ -45,6 +45,8 @@ class Simulation {
   void set_progress(ProgressCallback progress) { progress_ = std::move(progress); }
   /// When *cancel becomes true, run() throws Cancelled at the next step.
   void set_cancel(const std::atomic<bool>* cancel) { cancel_ = cancel; }
+  /// The Newton solver shows every system it solves to `observer` (not owned).
+  void set_system_observer(SystemObserver* observer);
 
   /// Loading then vacuum; returns the formed sheet and the statistics.
   SimulationResult run();

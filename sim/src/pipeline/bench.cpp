@@ -4,16 +4,20 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <optional>
 #include <system_error>
+#include <unsupported/Eigen/SparseExtra>
 
+#include "thermoform/sim/errors.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
 #include "mesh/mold_shapes.hpp"
 #include "mesh/sheet_mesher.hpp"
+#include "output/output_file.hpp"
 #include "pattern/pattern.hpp"
 #include "pipeline/plan_pipeline.hpp"
 #include "solver/factorization_timing.hpp"
@@ -31,7 +35,66 @@ long peak_rss_mb()
   return usage.ru_maxrss / 1024;  // Linux reports kilobytes
 }
 
+// Writes the listed Newton systems of one forming (BenchOptions::write_systems).
+class SystemWriter : public SystemObserver {
+ public:
+  SystemWriter(const BenchOptions& bench, int triangles, std::vector<std::filesystem::path>& written)
+      : bench_(bench), triangles_(triangles), written_(written)
+  {
+  }
+
+  [[nodiscard]] int systems_solved() const { return number_; }
+
+  void on_system(const Eigen::SparseMatrix<double>& lower, const Eigen::VectorXd& rhs) override
+  {
+    ++number_;
+    if (std::find(bench_.write_systems.begin(), bench_.write_systems.end(), number_) ==
+        bench_.write_systems.end()) {
+      return;
+    }
+    const std::string stem = fmt::format("cone-{}-system-{}", triangles_, number_);
+    write(bench_.systems_dir / (stem + ".mtx"),
+          [&](const std::string& path) { return Eigen::saveMarket(lower, path, Eigen::Symmetric); });
+    write(bench_.systems_dir / (stem + "-rhs.mtx"),
+          [&](const std::string& path) { return Eigen::saveMarketVector(rhs, path); });
+  }
+
+ private:
+  template <class Save>
+  void write(const std::filesystem::path& target, const Save& save)
+  {
+    detail::PendingFile file(target);
+    if (!save(file.temp_path().string())) {
+      throw std::runtime_error(fmt::format("{}: cannot write the Newton system", target.string()));
+    }
+    file.commit();
+    written_.push_back(target);
+  }
+
+  const BenchOptions& bench_;
+  int triangles_;
+  std::vector<std::filesystem::path>& written_;
+  int number_ = 0;
+};
+
 }  // namespace
+
+void check_bench_options(const BenchOptions& bench)
+{
+  for (double dpi : bench.pattern_dpi) {
+    if (!(dpi >= 10.0 && dpi <= 2400.0)) {
+      throw InputError(fmt::format("--pattern-dpi: must be in [10, 2400], got {}", dpi));
+    }
+  }
+  for (int number : bench.write_systems) {
+    if (number < 1) {
+      throw InputError(fmt::format("--write-systems: systems are numbered from 1, got {}", number));
+    }
+  }
+  if (!bench.write_systems.empty() && !std::filesystem::is_directory(bench.systems_dir)) {
+    throw InputError(fmt::format("--systems-dir: {} is not a directory", bench.systems_dir.string()));
+  }
+}
 
 double bench_triangle_area_mm2(int triangles, double working_area_mm)
 {
@@ -48,6 +111,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
 {
   const MaterialProfile material = resolve_material("pe-1mm", config_dir);
   const MachineProfile machine = resolve_machine("paper-former", config_dir);
+  check_bench_options(bench);
   std::vector<BenchRow> rows;
   for (int target : triangle_targets) {
     BenchRow row;
@@ -64,6 +128,10 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
       post->title = "bench cone";
     }
     PlanPipeline pipeline(setup, material, settings, post);
+    SystemWriter writer(bench, row.triangles, row.systems_written);
+    if (!bench.write_systems.empty()) {
+      pipeline.set_system_observer(&writer);
+    }
     row.setup_seconds = std::chrono::duration<double>(Clock::now() - started).count();
     const SimulationResult result = pipeline.simulate();
     row.total_seconds = std::chrono::duration<double>(Clock::now() - started).count();
@@ -103,6 +171,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     row.plastic_stress_evaluations = result.plastic_stress_evaluations;
     row.attached_fraction = result.attached_fraction;
     row.converged = result.converged;
+    row.systems_solved = bench.write_systems.empty() ? 0 : writer.systems_solved();
     row.peak_rss_mb = peak_rss_mb();
     rows.push_back(row);
     if (on_row) {

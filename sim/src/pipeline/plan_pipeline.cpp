@@ -33,6 +33,7 @@ SimulationResult PlanPipeline::simulate() const
   }
   simulation.set_progress(progress_);
   simulation.set_cancel(cancel_);
+  simulation.set_system_observer(system_observer_);
   return simulation.run();
 }
 

@@ -44,6 +44,8 @@ class PlanPipeline {
 
   void set_progress(ProgressCallback progress) { progress_ = std::move(progress); }
   void set_cancel(const std::atomic<bool>* cancel) { cancel_ = cancel; }
+  /// The simulation's Newton systems go to `observer` (Simulation::set_system_observer; not owned).
+  void set_system_observer(SystemObserver* observer) { system_observer_ = observer; }
 
   /// Loading then vacuum. Throws Cancelled when the cancel flag turns true.
   [[nodiscard]] SimulationResult simulate() const;
@@ -66,6 +68,7 @@ class PlanPipeline {
   std::unique_ptr<PostFormingStages> post_;
   ProgressCallback progress_;
   const std::atomic<bool>* cancel_ = nullptr;
+  SystemObserver* system_observer_ = nullptr;
 };
 
 }  // namespace thermoform::sim

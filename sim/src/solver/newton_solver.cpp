@@ -473,6 +473,9 @@ bool NewtonSolver::try_shift(const std::vector<char>& fixed, const Eigen::Vector
   if (!trial_step_.allFinite() || !(trial_step_.dot(rhs) > 0.0)) {
     return false;
   }
+  if (system_observer_ != nullptr) {
+    system_observer_->on_system(hessian_, rhs);
+  }
   step_.swap(trial_step_);
   return true;
 }

@@ -59,6 +59,15 @@ class IterateHook {
   virtual bool after_iterate(const Positions3& previous, Positions3& x, std::vector<char>& fixed) = 0;
 };
 
+/// Sees every Newton system whose step a solve takes (`bench --write-systems`): the matrix as it
+/// was factorised (its lower triangle, the rows of fixed vertices identity, the diagonal shift
+/// included) and the right-hand side, minus the gradient.
+class SystemObserver {
+ public:
+  virtual ~SystemObserver() = default;
+  virtual void on_system(const Eigen::SparseMatrix<double>& lower, const Eigen::VectorXd& rhs) = 0;
+};
+
 /// One solver per sheet mesh. The system holds the vertices free at the start
 /// of a solve; its sparsity pattern and symbolic factorisation are computed
 /// when that set changes (once per quasi-static step at most) and reused by
@@ -78,6 +87,9 @@ class NewtonSolver {
   /// Adds a hinge bending term to every following solve (null: none). The
   /// sparsity pattern then also couples the two vertices opposite each edge.
   void set_bending(const BendingEnergy* bending);
+
+  /// Every following solve shows its systems to `observer` (null: none; not owned).
+  void set_system_observer(SystemObserver* observer) { system_observer_ = observer; }
 
   [[nodiscard]] const NewtonSettings& settings() const { return settings_; }
   /// Settings may change between solves (e.g. the tolerance per step).
@@ -114,6 +126,7 @@ class NewtonSolver {
   NewtonSettings settings_;
   const std::vector<TriangleEnergy*>* triangle_terms_ = nullptr;
   const std::vector<VertexEnergy*>* vertex_terms_ = nullptr;
+  SystemObserver* system_observer_ = nullptr;
 
   Eigen::SparseMatrix<double> hessian_;  // its lower triangle: what the factorisations read
   /// Per element, the entries of its N x N Hessian that land in the matrix (in the lower triangle,

@@ -36,13 +36,26 @@ struct BenchRow {
   std::vector<double> pattern_seconds;  ///< compute_pattern() alone, same order
   std::vector<int> pattern_width_px;
   std::vector<int> pattern_passes;
+  std::vector<std::filesystem::path>
+      systems_written;     ///< BenchOptions::write_systems' files, matrix then rhs
+  int systems_solved = 0;  ///< Newton systems the forming solved, when BenchOptions::write_systems is set
 };
 
 /// What run_bench() measures besides the simulation.
 struct BenchOptions {
   bool plan_stages = true;                    ///< track air pockets, place vents, cut the vented model
   std::vector<double> pattern_dpi{300, 600};  ///< grid-texture pattern resolutions to time
+  /// Newton systems to write, numbered from 1 in the order each size's forming solves them, into
+  /// `systems_dir` as Matrix Market files cone-<triangles>-system-<n>.mtx (the lower triangle,
+  /// "symmetric") and cone-<triangles>-system-<n>-rhs.mtx: inputs for trying other linear solvers
+  /// on the real systems (docs/notes/algebraic-multigrid.md).
+  std::vector<int> write_systems;
+  std::filesystem::path systems_dir;
 };
+
+/// Throws InputError, naming the option, for a pattern resolution outside [10, 2400] dpi, a system
+/// number below 1 or a systems directory that is not one. run_bench() checks this first.
+void check_bench_options(const BenchOptions& bench);
 
 /// Sheet side cells for about `triangles` triangles on the 110 mm working area:
 /// the max triangle area to pass to the mesher (mm^2).
