@@ -37,3 +37,19 @@ set_property(SOURCE src/profiles/profile_loader.cpp APPEND PROPERTY COMPILE_DEFI
   THERMOFORM_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/thermoform/config")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/machines ${PROJECT_SOURCE_DIR}/config/materials
         DESTINATION ${CMAKE_INSTALL_DATADIR}/thermoform/config)
+
+# A measurement of a design choice against a library the project does not use
+# (docs/notes/algebraic-multigrid.md). Off by default: it needs libhypre-dev, which tools/install-deps
+# leaves out.
+option(THERMOFORM_AMG_EXPERIMENT "Build amg-against-block-ldlt (needs libhypre-dev and MPI)" OFF)
+if(THERMOFORM_AMG_EXPERIMENT)
+  find_package(MPI REQUIRED COMPONENTS C)
+  find_path(HYPRE_INCLUDE_DIR HYPRE.h PATH_SUFFIXES hypre REQUIRED)
+  find_library(HYPRE_LIBRARY HYPRE REQUIRED)
+  add_executable(amg-against-block-ldlt experiments/amg_against_block_ldlt.cpp)
+  target_include_directories(amg-against-block-ldlt SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
+  # HYPRE.h includes mpi.h; the C API is all it uses, so not Open MPI's C++ bindings.
+  target_compile_definitions(amg-against-block-ldlt PRIVATE OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)
+  target_link_libraries(amg-against-block-ldlt PRIVATE thermoform::sim_internals thermoform::warnings
+    ${HYPRE_LIBRARY} MPI::MPI_C fmt::fmt)
+endif()
