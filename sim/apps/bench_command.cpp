@@ -86,17 +86,19 @@ void add_bench_command(CLI::App& app, int& exit_code)
          "the Newton systems' factorisation: vertex_blocks (3 x 3 blocks) or scalar (row by row); default "
          "vertex_blocks on the relaxed membrane, scalar on the paper's")
       ->check(CLI::IsMember({"vertex_blocks", "scalar"}));
-  cmd->add_flag("--compare", options->compare,
-                "form each size also with the tight reference (direct solve, tolerance / 100, no binding "
-                "iteration cap) and print how far the formed sheets are apart");
+  CLI::Option* compare =
+      cmd->add_flag("--compare", options->compare,
+                    "form each size also with the tight reference (direct solve, tolerance / 100, no binding "
+                    "iteration cap) and print how far the formed sheets are apart");
   cmd->add_option(
          "--compare-model", options->compare_models,
          "with --compare: also this model file (mm, +Z up, as plan reads it by default), at the plan's "
          "default mesh")
       ->check(CLI::ExistingFile);
-  cmd->add_flag("--factorizations-only", options->factorizations_only,
-                "time one factorisation, scalar against vertex blocks, of a random positive definite system "
-                "on each size's sheet mesh (no forming)");
+  CLI::Option* factorizations_only = cmd->add_flag(
+      "--factorizations-only", options->factorizations_only,
+      "time one factorisation, scalar against vertex blocks, of a random positive definite system "
+      "on each size's sheet mesh (no forming)");
   cmd->add_option("--repetitions", options->repetitions,
                   "with --factorizations-only: factorisations per kind")
       ->check(CLI::PositiveNumber)
@@ -115,6 +117,9 @@ void add_bench_command(CLI::App& app, int& exit_code)
       cmd->add_option("--systems-dir", options->bench.systems_dir, "directory for --write-systems");
   write_systems->needs(systems_dir);
   systems_dir->needs(write_systems);
+  // Only the timed forming writes them.
+  write_systems->excludes(compare);
+  write_systems->excludes(factorizations_only);
   cmd->callback([options, &exit_code] {
     try {
       options->bench.plan_stages = !options->no_plan_stages;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <system_error>
 #include <unsupported/Eigen/SparseExtra>
 

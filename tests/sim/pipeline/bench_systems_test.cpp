@@ -82,6 +82,8 @@ TEST(BenchSystems, BadSystemOptionsAreOneLineAndExit2)
            {"--write-systems 0" + here, "--write-systems"},
            {"--write-systems 1 --systems-dir " + (dir.path() / "absent").string(), "--systems-dir"},
            {"--write-systems 1", "--systems-dir"},
+           {"--write-systems 1 --compare" + here, "--compare"},
+           {"--write-systems 1 --factorizations-only" + here, "--factorizations-only"},
        }) {
     const testing::CliRun r = testing::run_sim_cli("bench --sizes 2500 --no-plan-stages " + options);
     EXPECT_EQ(r.exit_code, 2) << options << "\n" << r.output;

@@ -36,9 +36,10 @@ struct BenchRow {
   std::vector<double> pattern_seconds;  ///< compute_pattern() alone, same order
   std::vector<int> pattern_width_px;
   std::vector<int> pattern_passes;
-  std::vector<std::filesystem::path>
-      systems_written;     ///< BenchOptions::write_systems' files, matrix then rhs
-  int systems_solved = 0;  ///< Newton systems the forming solved, when BenchOptions::write_systems is set
+  /// With BenchOptions::write_systems: the files written (each system's matrix, then its
+  /// right-hand side) and how many systems the forming solved.
+  std::vector<std::filesystem::path> systems_written;
+  int systems_solved = 0;
 };
 
 /// What run_bench() measures besides the simulation.
