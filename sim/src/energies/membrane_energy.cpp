@@ -126,6 +126,26 @@ void add_blocks(const Eigen::Matrix3d& geometric, Matrix9d& hessian, const Entry
   }
 }
 
+// The tensile part of a symmetric 2 x 2 stress: its negative principal stresses set to 0.
+Eigen::Matrix2d tensile_part(const Eigen::Matrix2d& stress)
+{
+  const double mean = 0.5 * (stress(0, 0) + stress(1, 1));
+  const double half_difference = 0.5 * (stress(0, 0) - stress(1, 1));
+  const double half_gap = std::sqrt(half_difference * half_difference + stress(0, 1) * stress(0, 1));
+  const double major = mean + half_gap;
+  if (major <= 0.0) {
+    return Eigen::Matrix2d::Zero();
+  }
+  if (mean - half_gap >= 0.0) {
+    return stress;
+  }
+  // Eigenvector of the major stress from whichever row of S - major I is better conditioned.
+  const Eigen::Vector2d a(stress(0, 1), major - stress(0, 0));
+  const Eigen::Vector2d b(major - stress(1, 1), stress(0, 1));
+  const Eigen::Vector2d u = (a.squaredNorm() >= b.squaredNorm() ? a : b).normalized();
+  return major * u * u.transpose();
+}
+
 void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a,
                          const Eigen::Matrix2d& stress, const TensionField& field, double c, double nu,
                          double rest_volume_mm3, Matrix9d& hessian)
@@ -199,60 +219,27 @@ TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
 }
 
 Eigen::Matrix2d membrane_stress(const Matrix32d& fe, double stiffness, double poisson_ratio,
-                                MembraneModel model)
+                                MembraneModel model, double residual_stiffness)
 {
   const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
   const TensionField field =
       model == MembraneModel::relaxed ? tension_field(green, poisson_ratio) : TensionField{};
-  return stress_in_state(green, field, stiffness, poisson_ratio);
+  const Eigen::Matrix2d stress = stress_in_state(green, field, stiffness, poisson_ratio);
+  if (field.state == MembraneState::taut || residual_stiffness <= 0.0) {
+    return stress;
+  }
+  return (1.0 - residual_stiffness) * stress +
+         residual_stiffness * stress_in_state(green, TensionField{}, stiffness, poisson_ratio);
 }
 
-double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
-                         double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
-                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian,
-                         MembraneModel model)
+namespace {
+
+// Eq. 2's Hessian through d^2 psi / dF^2, times `scale`, added to `hessian`; projected to PSD when
+// asked and the stress is not PSD. Column by column: dP = dF S + F dS(dG(dF)), dS linear in dG.
+void add_paper_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a,
+                       const Eigen::Matrix2d& stress, double c, double nu, double rest_volume_mm3,
+                       bool project_psd, double scale, Matrix9d& hessian)
 {
-  Matrix32d edges;
-  edges.col(0) = corners.col(1) - corners.col(0);
-  edges.col(1) = corners.col(2) - corners.col(0);
-  const Matrix32d fe = edges * elastic_map;
-  const double c = stiffness_n_per_mm2;
-  const double nu = poisson_ratio;
-  const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
-  TensionField field;  // taut unless the tension-field model says otherwise
-  if (model == MembraneModel::relaxed) {
-    field = tension_field(green, nu);
-    if (field.state == MembraneState::slack) {
-      return 0.0;  // no stress, no stiffness: the sheet is loose
-    }
-  }
-  const Eigen::Matrix2d stress = stress_in_state(green, field, c, nu);
-  // Wrinkled too: S : G = Y g1 (u1.G.u1) = Y g1^2, the uniaxial energy.
-  const double value = rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
-  if (what == Derivatives::value) {
-    return value;
-  }
-  const Eigen::Matrix<double, 3, 2> a = corner_weights(elastic_map);
-  const Matrix32d piola = fe * stress;
-  for (int m = 0; m < 3; ++m) {
-    gradient.segment<3>(3 * m) += rest_volume_mm3 * (a(m, 0) * piola.col(0) + a(m, 1) * piola.col(1));
-  }
-  if (what == Derivatives::gradient) {
-    return value;
-  }
-  // The material part dG : dS(dG) is PSD (taut: c((1-nu) dG:dG + nu tr(dG)^2);
-  // wrinkled: Y((u1.dG.u1)^2 + 2 g1/(g1-g2) (u1.dG.u2)^2), where wrinkled
-  // dS = Y((u1.dG.u1) u1 u1^T + (u1.dG.u2) g1 / (g1 - g2) (u1 u2^T + u2 u1^T)),
-  // g1 - g2 > (1 + nu) g1 > 0), and the geometric part dF S dF^T is PSD when S
-  // is. The tension field never has a compressive S, so its Hessian is PSD as
-  // it is and never projected.
-  if (model == MembraneModel::relaxed) {
-    add_relaxed_hessian(fe, a, stress, field, c, nu, rest_volume_mm3, hessian);
-    return value;
-  }
-  // Eq. 2 keeps its general assembly through d^2 psi / dF^2: --membrane paper
-  // reproduces the published figures, which depend on this round-off.
-  // Column by column: dP = dF S + F dS(dG(dF)), dS linear in dG.
   Matrix6d dpsi;
   for (int j = 0; j < 2; ++j) {
     for (int r = 0; r < 3; ++r) {
@@ -283,13 +270,102 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   if (project_psd && !stress_psd) {
     project_through_corner_weights(a, dpsi, rest_volume_mm3, local);
   }
-  hessian += local;
+  if (scale == 1.0) {
+    hessian += local;
+  } else {
+    hessian += scale * local;
+  }
+}
+
+}  // namespace
+
+double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map,
+                         double rest_volume_mm3, double stiffness_n_per_mm2, double poisson_ratio,
+                         Derivatives what, bool project_psd, Vector9d& gradient, Matrix9d& hessian,
+                         MembraneModel model, double residual_stiffness)
+{
+  Matrix32d edges;
+  edges.col(0) = corners.col(1) - corners.col(0);
+  edges.col(1) = corners.col(2) - corners.col(0);
+  const Matrix32d fe = edges * elastic_map;
+  const double c = stiffness_n_per_mm2;
+  const double nu = poisson_ratio;
+  const Eigen::Matrix2d green = 0.5 * (fe.transpose() * fe - Eigen::Matrix2d::Identity());
+  TensionField field;  // taut unless the tension-field model says otherwise
+  if (model == MembraneModel::relaxed) {
+    field = tension_field(green, nu);
+  }
+  // Where the tension field relaxes Eq. 2 (wrinkled or slack), the residual stiffness keeps a share
+  // of it: psi = (1 - r) psi_relaxed + r psi_Eq2, the same where taut.
+  const bool relaxed_here = field.state != MembraneState::taut;
+  const double residual = relaxed_here ? std::clamp(residual_stiffness, 0.0, 1.0) : 0.0;
+  if (field.state == MembraneState::slack && residual == 0.0) {
+    return 0.0;  // no stress, no stiffness: the sheet is loose
+  }
+  const Eigen::Matrix2d relaxed_stress = stress_in_state(green, field, c, nu);
+  const Eigen::Matrix2d paper_stress =
+      residual > 0.0 ? stress_in_state(green, TensionField{}, c, nu) : Eigen::Matrix2d::Zero();
+  // S : G / 2 per unit volume; wrinkled: S : G = Y g1 (u1.G.u1) = Y g1^2, the uniaxial energy.
+  const auto energy_of = [&](const Eigen::Matrix2d& stress) {
+    return rest_volume_mm3 * 0.5 * (stress.array() * green.array()).sum();
+  };
+  const Eigen::Matrix2d stress =
+      residual > 0.0 ? ((1.0 - residual) * relaxed_stress + residual * paper_stress).eval() : relaxed_stress;
+  const double value = residual > 0.0
+                           ? (1.0 - residual) * energy_of(relaxed_stress) + residual * energy_of(paper_stress)
+                           : energy_of(relaxed_stress);
+  if (what == Derivatives::value) {
+    return value;
+  }
+  const Eigen::Matrix<double, 3, 2> a = corner_weights(elastic_map);
+  const Matrix32d piola = fe * stress;
+  for (int m = 0; m < 3; ++m) {
+    gradient.segment<3>(3 * m) += rest_volume_mm3 * (a(m, 0) * piola.col(0) + a(m, 1) * piola.col(1));
+  }
+  if (what == Derivatives::gradient) {
+    return value;
+  }
+  if (model == MembraneModel::paper) {
+    // Eq. 2 keeps its general assembly through d^2 psi / dF^2: --membrane paper
+    // reproduces the published figures, which depend on this round-off.
+    add_paper_hessian(fe, a, stress, c, nu, rest_volume_mm3, project_psd, 1.0, hessian);
+    return value;
+  }
+  // The material part dG : dS(dG) is PSD (taut: c((1-nu) dG:dG + nu tr(dG)^2);
+  // wrinkled: Y((u1.dG.u1)^2 + 2 g1/(g1-g2) (u1.dG.u2)^2), where wrinkled
+  // dS = Y((u1.dG.u1) u1 u1^T + (u1.dG.u2) g1 / (g1 - g2) (u1 u2^T + u2 u1^T)),
+  // g1 - g2 > (1 + nu) g1 > 0), and the geometric part dF S dF^T is PSD when S
+  // is. The tension field never has a compressive S, so its Hessian is PSD as
+  // it is and never projected. Its residual share is Eq. 2's, whose stress is
+  // compressive there: made PSD below.
+  if (residual == 0.0) {
+    add_relaxed_hessian(fe, a, relaxed_stress, field, c, nu, rest_volume_mm3, hessian);
+    return value;
+  }
+  if (field.state == MembraneState::wrinkled) {
+    Matrix9d relaxed_part = Matrix9d::Zero();
+    add_relaxed_hessian(fe, a, relaxed_stress, field, c, nu, rest_volume_mm3, relaxed_part);
+    hessian += (1.0 - residual) * relaxed_part;
+  }
+  if (!project_psd) {
+    add_paper_hessian(fe, a, paper_stress, c, nu, rest_volume_mm3, false, residual, hessian);
+    return value;
+  }
+  // Projected: Eq. 2's material part, which is PSD, and its geometric part with the stress's tensile
+  // part only, PSD by construction. The exact projection's 6 x 6 eigen-decomposition in every wrinkled
+  // and slack triangle cost a fifth of the 10k forming.
+  Matrix9d residual_part = Matrix9d::Zero();
+  add_relaxed_hessian(fe, a, tensile_part(paper_stress), TensionField{}, c, nu, rest_volume_mm3,
+                      residual_part);
+  hessian += residual * residual_part;
   return value;
 }
 
-MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material, MembraneModel model)
+MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& material, MembraneModel model,
+                               double residual_stiffness)
     : TriangleEnergy(sheet.triangles),
       model_(model),
+      residual_stiffness_(model == MembraneModel::relaxed ? residual_stiffness : 0.0),
       thickness_mm_(material.thickness_mm),
       stiffness_n_per_mm2_(material.youngs_modulus_pa * 1e-6 /
                            (1.0 - material.poisson_ratio * material.poisson_ratio)),
@@ -333,7 +409,7 @@ void MembraneEnergy::element(int t, const Positions3& x, Derivatives what, bool 
   // deformed intermediate shape.
   value +=
       membrane_triangle(corners, elastic_map_[t], rest_area_mm2_[t] * thickness_mm_, stiffness_n_per_mm2_,
-                        poisson_ratio_, what, project_psd, gradient, hessian, model_);
+                        poisson_ratio_, what, project_psd, gradient, hessian, model_, residual_stiffness_);
 }
 
 }  // namespace thermoform::sim

@@ -38,8 +38,8 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
 {
   PlasticStep step;
   const Matrix32d fe = deformation * plastic.inverse();
-  step.von_mises_pa =
-      von_mises(membrane_stress(fe, parameters.stiffness_pa, parameters.poisson_ratio, parameters.membrane));
+  step.von_mises_pa = von_mises(membrane_stress(fe, parameters.stiffness_pa, parameters.poisson_ratio,
+                                                parameters.membrane, parameters.residual_stiffness));
   step.yield_stress_pa = yield_stress_pa(plastic, parameters);
   if (step.von_mises_pa <= step.yield_stress_pa) {
     return step;
@@ -58,8 +58,8 @@ PlasticStep update_plastic(const Matrix32d& deformation, Eigen::Matrix2d& plasti
     Candidate c;
     c.plastic = v * power.asDiagonal() * v.transpose() * old_plastic;
     const Matrix32d elastic = deformation * c.plastic.inverse();
-    c.von_mises_pa = von_mises(
-        membrane_stress(elastic, parameters.stiffness_pa, parameters.poisson_ratio, parameters.membrane));
+    c.von_mises_pa = von_mises(membrane_stress(elastic, parameters.stiffness_pa, parameters.poisson_ratio,
+                                               parameters.membrane, parameters.residual_stiffness));
     c.yield_pa = yield_stress_pa(c.plastic, parameters);
     c.excess_pa = c.von_mises_pa - c.yield_pa;
     ++step.stress_evaluations;

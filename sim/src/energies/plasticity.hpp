@@ -18,6 +18,7 @@ struct PlasticityParameters {
   /// The stress the von Mises check sees: a wrinkled or slack triangle of the
   /// tension field carries no compressive stress and does not yield in compression.
   MembraneModel membrane = MembraneModel::paper;
+  double residual_stiffness = 0.0;  ///< of the relaxed membrane (membrane_stress)
 };
 
 /// Eq. 4: von Mises stress of a 2x2 membrane stress, sqrt(tr^2 - 3 det) (same unit as `stress`).

@@ -253,5 +253,105 @@ TEST(TensionField, ACompressedTriangleDoesNotYield)
   EXPECT_NEAR(after, yield_stress_pa(fp, relaxed), 1e-6 * yield_stress_pa(fp, relaxed));
 }
 
+// The residual stiffness r keeps r of Eq. 2 where the tension field relaxes it.
+constexpr double kResidual = 0.01;
+
+double residual_energy(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& elastic_map, double residual)
+{
+  Vector9d g;
+  Matrix9d h;
+  return membrane_triangle(corners, elastic_map, kVolume, kStiffness, kNu, Derivatives::value, false, g, h,
+                           MembraneModel::relaxed, residual);
+}
+
+TEST(ResidualStiffness, KeepsItsShareOfEquationTwoWhereWrinkledOrSlackAndChangesNothingWhereTaut)
+{
+  const Eigen::Matrix2d map = (Eigen::Matrix2d() << 1.1, 0.2, -0.1, 0.9).finished();
+  for (const Matrix32d& fe :
+       {stretched(1.2, 0.9, 0.4), stretched(0.9, 0.7, 0.3), stretched(0.95, 0.95, 1.0)}) {
+    ASSERT_NE(tension_field(green_of(fe), kNu).state, MembraneState::taut);
+    const Eigen::Matrix3d c = corners_for(fe, map);
+    const double relaxed = energy(c, map, MembraneModel::relaxed);
+    const double paper = energy(c, map, MembraneModel::paper);
+    EXPECT_GT(paper, relaxed);
+    EXPECT_NEAR(residual_energy(c, map, kResidual), (1.0 - kResidual) * relaxed + kResidual * paper,
+                1e-12 * paper);
+    const Eigen::Matrix2d expected =
+        (1.0 - kResidual) * membrane_stress(fe, kStiffness, kNu, MembraneModel::relaxed) +
+        kResidual * membrane_stress(fe, kStiffness, kNu, MembraneModel::paper);
+    EXPECT_LT((membrane_stress(fe, kStiffness, kNu, MembraneModel::relaxed, kResidual) - expected).norm(),
+              1e-14 * expected.norm());
+  }
+  // Taut: Eq. 2 itself, bit for bit, whatever the residual.
+  const Matrix32d taut = stretched(1.2, 1.05, 0.4);
+  const Eigen::Matrix3d c = corners_for(taut, map);
+  EXPECT_EQ(residual_energy(c, map, kResidual), energy(c, map, MembraneModel::relaxed));
+  EXPECT_EQ(membrane_stress(taut, kStiffness, kNu, MembraneModel::relaxed, kResidual),
+            membrane_stress(taut, kStiffness, kNu, MembraneModel::relaxed));
+  // Eq. 2 itself takes no residual.
+  EXPECT_EQ(membrane_stress(stretched(0.9, 0.7, 0.3), kStiffness, kNu, MembraneModel::paper, kResidual),
+            membrane_stress(stretched(0.9, 0.7, 0.3), kStiffness, kNu, MembraneModel::paper));
+}
+
+TEST(ResidualStiffness, EnergyAndStressAreContinuousWhereTheSheetGoesSlack)
+{
+  // g1 = 0 separates wrinkled from slack: there the relaxed part vanishes on both sides.
+  const Eigen::Matrix2d identity = Eigen::Matrix2d::Identity();
+  const double g2 = -0.1;
+  double energies[2];
+  Eigen::Matrix2d stresses[2];
+  for (int side = 0; side < 2; ++side) {
+    const double g1 = side == 0 ? -1e-8 : 1e-8;
+    const Matrix32d fe = stretched(std::sqrt(1.0 + 2.0 * g1), std::sqrt(1.0 + 2.0 * g2), 0.5);
+    ASSERT_EQ(tension_field(green_of(fe), kNu).state,
+              side == 0 ? MembraneState::slack : MembraneState::wrinkled);
+    energies[side] = residual_energy(corners_for(fe, identity), identity, kResidual);
+    stresses[side] = membrane_stress(fe, kStiffness, kNu, MembraneModel::relaxed, kResidual);
+  }
+  EXPECT_GT(energies[0], 0.0) << "a slack triangle keeps its residual share";
+  EXPECT_NEAR(energies[0], energies[1], 1e-6 * energies[0]);
+  // Apart by what the 2e-8 change of g1 itself makes, not by a jump.
+  EXPECT_LT((stresses[0] - stresses[1]).norm(), 10.0 * kStiffness * 2e-8);
+  EXPECT_GT(stresses[0].norm(), 1e3 * kStiffness * 2e-8);
+}
+
+void check_residual_derivatives(const Matrix32d& fe, const Eigen::Matrix2d& map)
+{
+  const Eigen::Matrix3d corners = corners_for(fe, map);
+  const auto value = [&](const Eigen::VectorXd& x) {
+    return residual_energy(Eigen::Map<const Eigen::Matrix3d>(x.data()), map, kResidual);
+  };
+  const auto gradient = [&](const Eigen::VectorXd& x) {
+    Vector9d g = Vector9d::Zero();
+    Matrix9d h;
+    membrane_triangle(Eigen::Map<const Eigen::Matrix3d>(x.data()), map, kVolume, kStiffness, kNu,
+                      Derivatives::gradient, false, g, h, MembraneModel::relaxed, kResidual);
+    return Eigen::VectorXd(g);
+  };
+  const Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(corners.data(), 9);
+  Vector9d g = Vector9d::Zero();
+  Matrix9d h = Matrix9d::Zero();
+  membrane_triangle(corners, map, kVolume, kStiffness, kNu, Derivatives::hessian, false, g, h,
+                    MembraneModel::relaxed, kResidual);
+  EXPECT_LT(relative_error(g, fd_gradient(value, x, 1e-6)), 1e-6);
+  EXPECT_LT(relative_error(h, fd_jacobian(gradient, x, 1e-6)), 1e-6);
+  // Eq. 2's share is compressive here, so the exact Hessian is indefinite, and the projected one is not.
+  EXPECT_LT(Eigen::SelfAdjointEigenSolver<Matrix9d>(h).eigenvalues().minCoeff(), -1e-10 * h.norm());
+  Matrix9d projected = Matrix9d::Zero();
+  Vector9d unused = Vector9d::Zero();
+  membrane_triangle(corners, map, kVolume, kStiffness, kNu, Derivatives::hessian, true, unused, projected,
+                    MembraneModel::relaxed, kResidual);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix9d>(projected).eigenvalues().minCoeff(),
+            -1e-10 * projected.norm());
+}
+
+TEST(ResidualStiffness, WrinkledAndSlackGradientAndHessianMatchFiniteDifferences)
+{
+  const Eigen::Matrix2d map = (Eigen::Matrix2d() << 1.1, 0.2, -0.1, 0.9).finished();
+  check_residual_derivatives(stretched(1.2, 0.9, 0.4), map);                           // wrinkled
+  check_residual_derivatives(stretched(1.05, 0.6, 2.0), Eigen::Matrix2d::Identity());  // wrinkled
+  check_residual_derivatives(stretched(0.9, 0.7, 0.3), map);                           // slack
+}
+
 }  // namespace
 }  // namespace thermoform::sim
