@@ -69,6 +69,11 @@ void add_bench_command(CLI::App& app, int& exit_code)
          "membrane model: relaxed (no compressive stress) or paper (Eq. 2 in compression too)")
       ->check(CLI::IsMember({"relaxed", "paper"}))
       ->default_str("relaxed");
+  cmd->add_option("--residual-stiffness", options->settings.residual_stiffness,
+                  "share of Eq. 2 the relaxed membrane keeps where it is wrinkled or slack (0: the pure "
+                  "tension field)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   cmd->add_option_function<std::string>(
          "--linear-solve",
          [options](const std::string& name) {

@@ -57,6 +57,7 @@ SimulationSettings simulation_settings(const PlanOptions& options)
   SimulationSettings settings;
   settings.bending_stiffness_n_mm = options.bending_stiffness_n_mm;
   settings.membrane = base::from_name<MembraneModel>(options.membrane).value();  // validated: a choice
+  settings.residual_stiffness = options.residual_stiffness;
   settings.loading_step_mm = options.loading_step_mm;
   settings.pressure_ramp_steps = options.pressure_ramp_steps;
   settings.max_hold_steps = options.max_hold_steps;
@@ -123,6 +124,7 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"max_triangle_area_mm2", report.request.options.max_triangle_area_mm2},
       {"bending_stiffness_n_mm", settings.bending_stiffness_n_mm},
       {"membrane", base::name_of(settings.membrane)},
+      {"residual_stiffness", settings.membrane == MembraneModel::relaxed ? settings.residual_stiffness : 0.0},
       {"factorization", base::name_of(factorization_of(settings))}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};

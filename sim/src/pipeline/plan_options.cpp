@@ -114,6 +114,10 @@ const std::vector<PlanOptionSpec>& table()
                          "membrane model: relaxed (no compressive stress, compressed directions wrinkle "
                          "below the mesh scale) or paper (Eq. 2 in compression too); docs/sim.md",
                          &PlanOptions::membrane, kMembraneModels));
+    r.push_back(number_row("--residual-stiffness", "residual_stiffness",
+                           "share of Eq. 2 the relaxed membrane keeps where it is wrinkled or slack (0: the "
+                           "pure tension field; docs/sim.md)",
+                           &PlanOptions::residual_stiffness, 0.0, 1.0));
     r.push_back(number_row("--loading-step", "loading_step_mm", "clip descent per loading step (mm)",
                            &PlanOptions::loading_step_mm, 0.0, kUnbounded, true));
     r.push_back(integer_row("--pressure-ramp-steps", "pressure_ramp_steps",

@@ -338,11 +338,11 @@ TEST(PaperConeLong, WithHingeBendingFortyAndTenThousandTrianglesAgreeWithinHalfA
   check_convergence(coarse, fine, {0.5, 0.5, 0.1});
 }
 
-// The experimental tension field (off by default): no compressive stress, so
-// no mesh-scale wrinkles to crawl through. Every step converges at every size;
-// the attached sheet is as symmetric and as mesh-converged as the paper's
-// membrane (docs/sim.md), the loose sheet at the foot is not symmetric at 40k.
-TEST(PaperCone, WithTheTensionFieldEveryStepConvergesAtTwoAndAHalfTenAndFortyThousandTriangles)
+// The default membrane: the tension field with its residual stiffness (1e-4 of Eq. 2 where wrinkled
+// or slack). Every step converges at every size, the attached sheet is symmetric, and the folds at the
+// foot take the same shape at 10k and 40k: within 0.5 mm everywhere, the webs too, where the pure
+// tension field differed by 1.2-1.5 mm (docs/notes/residual-stiffness.md).
+TEST(PaperCone, WithTheDefaultMembraneEveryStepConvergesAndTenAndFortyThousandAgreeWithinHalfAMillimetre)
 {
   const ConeRun coarse = run_cone(2592, 0.0, MembraneModel::relaxed);
   const ConeRun middle = run_cone(10368, 0.0, MembraneModel::relaxed);
@@ -367,17 +367,13 @@ TEST(PaperCone, WithTheTensionFieldEveryStepConvergesAtTwoAndAHalfTenAndFortyTho
   }
   {
     SCOPED_TRACE("mesh convergence 2.5k / 10k");
-    // Without compressive stress the webs wrinkle instead of thickening, so fewer
-    // points count as webs (24 of 1221). Measured: worst 0.592 mm outside them, 0.592
-    // mm in them.
-    check_convergence(coarse, middle, {0.65, 1.0, 0.1});
+    // Measured: worst 0.541 mm (8 of 1225 points above 0.5 mm, next to the foot), no webs at 2.5k.
+    check_convergence(coarse, middle, {0.6, 0.6, 0.1});
   }
   {
     SCOPED_TRACE("mesh convergence 10k / 40k");
-    // Measured: worst 0.565 mm outside the webs (23 of 4825 points above 0.5 mm, next
-    // to the foot), 1.23-1.54 mm in them (135 points; round-off in the element
-    // Hessians moved a late-attaching point between two measurements).
-    check_convergence(middle, fine, {0.65, 2.0, 0.1});
+    // Measured: worst 0.375 mm outside the webs, 0.374 mm in them (226 of 5033 points).
+    check_convergence(middle, fine, {0.5, 0.5, 0.1});
   }
 }
 

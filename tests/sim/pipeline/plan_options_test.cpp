@@ -106,6 +106,7 @@ TEST(PlanOptionTable, JsonSetsEveryKeyedOption)
                                {"max_triangle_area_mm2", 3.5},
                                {"bending_stiffness_n_mm", 0.02},
                                {"membrane", "paper"},
+                               {"residual_stiffness", 0.003},
                                {"loading_step_mm", 1.25},
                                {"pressure_ramp_steps", 7},
                                {"max_hold_steps", 11},
@@ -129,6 +130,7 @@ TEST(PlanOptionTable, JsonSetsEveryKeyedOption)
   EXPECT_EQ(o.max_triangle_area_mm2, 3.5);
   EXPECT_EQ(o.bending_stiffness_n_mm, 0.02);
   EXPECT_EQ(o.membrane, "paper");
+  EXPECT_EQ(o.residual_stiffness, 0.003);
   EXPECT_EQ(o.loading_step_mm, 1.25);
   EXPECT_EQ(o.pressure_ramp_steps, 7);
   EXPECT_EQ(o.max_hold_steps, 11);
@@ -161,6 +163,10 @@ TEST(PlanOptionTable, ErrorsNameTheOptionTheWayTheUserWroteIt)
   o = {};
   o.bending_stiffness_n_mm = std::nan("");
   EXPECT_EQ(validate_error(o, PlanOptionNaming::command_line), "--bending-stiffness: must be >= 0, got nan");
+  o = {};
+  o.residual_stiffness = 1.5;
+  EXPECT_EQ(validate_error(o, PlanOptionNaming::job),
+            "job.plan.residual_stiffness: must be in [0, 1], got 1.5");
   o = {};
   o.color = "blue";
   EXPECT_EQ(validate_error(o, PlanOptionNaming::command_line).rfind("--color", 0), 0u);

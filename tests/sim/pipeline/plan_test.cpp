@@ -79,6 +79,7 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   EXPECT_EQ(j["inputs"]["material"]["name"], "pe-1mm");
   EXPECT_EQ(j["inputs"]["material"]["hash"].get<std::string>().size(), 16u);
   EXPECT_EQ(j["inputs"]["membrane"], "relaxed");
+  EXPECT_EQ(j["inputs"]["residual_stiffness"].get<double>(), kDefaultResidualStiffness);
   EXPECT_EQ(j["inputs"]["factorization"], "vertex_blocks");
   EXPECT_EQ(j["sheet"]["triangles"], report.sheet_triangles);
   EXPECT_GE(j["sheet"]["min_angle_deg"].get<double>(), 30.0);
@@ -126,6 +127,7 @@ TEST(Plan, PaperMembraneOptionReachesTheSimulationAndTheSummary)
   std::ifstream in(out / "summary.json");
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_EQ(j["inputs"]["membrane"], "paper");
+  EXPECT_EQ(j["inputs"]["residual_stiffness"].get<double>(), 0.0) << "Eq. 2 has nothing to keep";
   EXPECT_EQ(j["inputs"]["factorization"], "scalar");  // the paper's results, bit for bit
   // A different membrane gives a different vacuum solve than the default's.
   const PlanReport report = run_plan(f.request("relaxed"));

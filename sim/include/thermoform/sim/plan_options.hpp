@@ -9,6 +9,8 @@
 #include <string>
 #include <string_view>
 
+#include "thermoform/sim/simulation_settings.hpp"
+
 namespace thermoform::sim {
 
 /// The user's choices for one plan. Defaults are the command line's.
@@ -24,6 +26,8 @@ struct PlanOptions {
   double max_triangle_area_mm2 = 2.0;
   double bending_stiffness_n_mm = 0.0;  ///< experimental hinge bending, 0: a pure membrane
   std::string membrane = "relaxed";     ///< "relaxed" (no compressive stress) or "paper" (Eq. 2)
+  /// The share of Eq. 2 the relaxed membrane keeps where it is wrinkled or slack.
+  double residual_stiffness = kDefaultResidualStiffness;
   double loading_step_mm = 2.0;
   int pressure_ramp_steps = 16;
   int max_hold_steps = 30;

@@ -12,6 +12,11 @@
 
 namespace thermoform::sim {
 
+/// The relaxed membrane's default residual stiffness (SimulationSettings::residual_stiffness): the
+/// share of Eq. 2 with which the cone's webs converge with the mesh and its 40k fast and tight solves
+/// agree; the gate passes only in a window around it (docs/notes/residual-stiffness.md).
+inline constexpr double kDefaultResidualStiffness = 1e-4;
+
 /// How the membrane answers compression (docs/sim.md, "The membrane model").
 enum class MembraneModel {
   /// The relaxed membrane (tension-field theory, Pipkin's relaxed energy, the
@@ -88,6 +93,10 @@ struct SimulationSettings {
   /// The relaxed membrane (compressed directions wrinkle below the mesh scale
   /// and carry no stress), or the paper's Eq. 2 in compression too.
   MembraneModel membrane = MembraneModel::relaxed;
+  /// The share of Eq. 2 the relaxed membrane keeps where it is wrinkled or slack
+  /// (0: the pure tension field). It gives a fold a shape of its own instead of
+  /// the one the loading path left (docs/sim.md, "Slack regions").
+  double residual_stiffness = kDefaultResidualStiffness;
   /// After the first step at full pressure, a free vertex moving more than this
   /// many sheet thicknesses in one step means a region is blowing up: the hold
   /// stops and keeps the step before (a warning says where).
