@@ -49,5 +49,15 @@ TEST(SolverAccuracy, LaggedFactorPcgMatchesTheTightReferenceOnTheSmallCone)
   expect_within_the_gate(rows.front());
 }
 
+// The default mesh's size. With the residual stiffness the fast and tight solves fold the webs alike:
+// measured on model 0.0095 / 0.0056 mm, thickness p99 0.24 % of h0, every vertex attached in both.
+TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheTenThousandTriangleCone)
+{
+  const auto rows = run_solver_comparison({10000}, default_config_dir(), {}, SimulationSettings{}, false);
+  ASSERT_EQ(rows.size(), 1u);
+  expect_within_the_gate(rows.front());
+  EXPECT_EQ(rows.front().vents.reference_vents, 0) << "a convex cone needs no vent";
+}
+
 }  // namespace
 }  // namespace thermoform::sim
