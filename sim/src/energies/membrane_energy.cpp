@@ -126,24 +126,41 @@ void add_blocks(const Eigen::Matrix3d& geometric, Matrix9d& hessian, const Entry
   }
 }
 
+// The principal values major >= minor of a symmetric 2 x 2 tensor.
+struct PrincipalValues {
+  double major;
+  double minor;
+};
+
+PrincipalValues principal_values(const Eigen::Matrix2d& m)
+{
+  const double mean = 0.5 * (m(0, 0) + m(1, 1));
+  // sqrt, not std::hypot: strains are far from overflow, and hypot's care cost 4 % of a calibration run.
+  const double half_difference = 0.5 * (m(0, 0) - m(1, 1));
+  const double half_gap = std::sqrt(half_difference * half_difference + m(0, 1) * m(0, 1));
+  return {mean + half_gap, mean - half_gap};
+}
+
+// The unit eigenvector of `major`, from whichever row of M - major I is better conditioned.
+Eigen::Vector2d major_direction(const Eigen::Matrix2d& m, double major)
+{
+  const Eigen::Vector2d a(m(0, 1), major - m(0, 0));
+  const Eigen::Vector2d b(major - m(1, 1), m(0, 1));
+  return (a.squaredNorm() >= b.squaredNorm() ? a : b).normalized();
+}
+
 // The tensile part of a symmetric 2 x 2 stress: its negative principal stresses set to 0.
 Eigen::Matrix2d tensile_part(const Eigen::Matrix2d& stress)
 {
-  const double mean = 0.5 * (stress(0, 0) + stress(1, 1));
-  const double half_difference = 0.5 * (stress(0, 0) - stress(1, 1));
-  const double half_gap = std::sqrt(half_difference * half_difference + stress(0, 1) * stress(0, 1));
-  const double major = mean + half_gap;
-  if (major <= 0.0) {
+  const PrincipalValues p = principal_values(stress);
+  if (p.major <= 0.0) {
     return Eigen::Matrix2d::Zero();
   }
-  if (mean - half_gap >= 0.0) {
+  if (p.minor >= 0.0) {
     return stress;
   }
-  // Eigenvector of the major stress from whichever row of S - major I is better conditioned.
-  const Eigen::Vector2d a(stress(0, 1), major - stress(0, 0));
-  const Eigen::Vector2d b(major - stress(1, 1), stress(0, 1));
-  const Eigen::Vector2d u = (a.squaredNorm() >= b.squaredNorm() ? a : b).normalized();
-  return major * u * u.transpose();
+  const Eigen::Vector2d u = major_direction(stress, p.major);
+  return p.major * u * u.transpose();
 }
 
 void add_relaxed_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a,
@@ -188,12 +205,9 @@ TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
 {
   TensionField f;
   // Principal Green strains g1 >= g2 of the symmetric 2x2 G.
-  const double mean = 0.5 * (green(0, 0) + green(1, 1));
-  // sqrt, not std::hypot: strains are far from overflow, and hypot's care cost 4 % of a calibration run.
-  const double half_difference = 0.5 * (green(0, 0) - green(1, 1));
-  const double half_gap = std::sqrt(half_difference * half_difference + green(0, 1) * green(0, 1));
-  f.major_strain = mean + half_gap;
-  f.minor_strain = mean - half_gap;
+  const PrincipalValues g = principal_values(green);
+  f.major_strain = g.major;
+  f.minor_strain = g.minor;
   // The rest state is the relaxed energy's kink. There, and within round-off
   // of it, take the taut side: an unstrained sheet (the flat sheet at first
   // contact) then has Eq. 2's stiffness instead of none, and Newton no
@@ -211,10 +225,7 @@ TensionField tension_field(const Eigen::Matrix2d& green, double poisson_ratio)
     return f;
   }
   f.state = MembraneState::wrinkled;
-  // Eigenvector of g1 from whichever row of G - g1 I is better conditioned.
-  const Eigen::Vector2d a(green(0, 1), f.major_strain - green(0, 0));
-  const Eigen::Vector2d b(f.major_strain - green(1, 1), green(0, 1));
-  f.major_direction = (a.squaredNorm() >= b.squaredNorm() ? a : b).normalized();
+  f.major_direction = major_direction(green, f.major_strain);
   return f;
 }
 
