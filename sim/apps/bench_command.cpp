@@ -1,14 +1,16 @@
 // thermoform-sim bench: the truncated cone at several sheet resolutions.
 #include <fmt/format.h>
 
-#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "thermoform/sim/bench.hpp"
 #include "thermoform/sim/errors.hpp"
+#include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
 #include "commands.hpp"
@@ -28,6 +30,15 @@ struct BenchCommandOptions {
   int repetitions = 20;
   std::vector<std::string> compare_models;
 };
+
+// The plan's own check of a model number, so that bench and plan accept the same values (CLI11's
+// Range lets nan through).
+CLI::Validator as_in_plan(std::string_view cli)
+{
+  return CLI::Validator(
+      [cli](const std::string& text) { return plan_number_problem(cli, std::strtod(text.c_str(), nullptr)); },
+      "as plan");
+}
 
 }  // namespace
 
@@ -54,12 +65,7 @@ void add_bench_command(CLI::App& app, int& exit_code)
       ->capture_default_str();
   cmd->add_option("--bending-stiffness", options->settings.bending_stiffness_n_mm,
                   "experimental hinge bending stiffness, N mm (0: a pure membrane)")
-      ->check(CLI::Validator(
-          [](const std::string& text) {
-            const double value = std::strtod(text.c_str(), nullptr);
-            return std::isfinite(value) && value >= 0.0 ? std::string{} : "must be a finite number >= 0";
-          },
-          "N mm >= 0"))
+      ->check(as_in_plan("--bending-stiffness"))
       ->capture_default_str();
   cmd->add_option_function<std::string>(
          "--membrane",
@@ -72,7 +78,7 @@ void add_bench_command(CLI::App& app, int& exit_code)
   cmd->add_option("--residual-stiffness", options->settings.residual_stiffness,
                   "share of Eq. 2 the relaxed membrane keeps where it is wrinkled or slack (0: the pure "
                   "tension field)")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(as_in_plan("--residual-stiffness"))
       ->capture_default_str();
   cmd->add_option_function<std::string>(
          "--linear-solve",

@@ -23,6 +23,27 @@ Eigen::Matrix<double, 3, 2> corner_weights(const Eigen::Matrix2d& elastic_map)
   return a;
 }
 
+// scale (W x I3) M (W x I3)^T for N x 2 weights W and a 6x6 M in 3x3 blocks:
+// block (m, n) is scale sum_jl W(m, j) W(n, l) M_jl.
+template <int N>
+Eigen::Matrix<double, 3 * N, 3 * N> weighted_blocks(const Eigen::Matrix<double, N, 2>& w, const Matrix6d& m,
+                                                    double scale)
+{
+  Eigen::Matrix<double, 3 * N, 3 * N> out;
+  for (int i = 0; i < N; ++i) {
+    for (int k = 0; k < N; ++k) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (int j = 0; j < 2; ++j) {
+        for (int l = 0; l < 2; ++l) {
+          block += w(i, j) * w(k, l) * m.block<3, 3>(3 * j, 3 * l);
+        }
+      }
+      out.template block<3, 3>(3 * i, 3 * k) = scale * block;
+    }
+  }
+  return out;
+}
+
 // The 9x9 Hessian is V (A x I3) dpsi (A x I3)^T with A = corner_weights (3x2).
 // With the thin QR A = Q R it equals (Q x I3) M (Q x I3)^T, M = V (R x I3)
 // dpsi (R x I3)^T (6x6), and Q x I3 has orthonormal columns: the nonzero
@@ -45,18 +66,7 @@ void project_through_corner_weights(const Eigen::Matrix<double, 3, 2>& a, const 
   q.col(1) = w / r11;
   Eigen::Matrix2d r;
   r << r00, r01, 0.0, r11;
-  Matrix6d m;
-  for (int i = 0; i < 2; ++i) {
-    for (int k = 0; k < 2; ++k) {
-      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
-      for (int j = 0; j < 2; ++j) {
-        for (int l = 0; l < 2; ++l) {
-          block += r(i, j) * r(k, l) * dpsi.block<3, 3>(3 * j, 3 * l);
-        }
-      }
-      m.block<3, 3>(3 * i, 3 * k) = rest_volume_mm3 * block;
-    }
-  }
+  const Matrix6d m = weighted_blocks<2>(r, dpsi, rest_volume_mm3);
   const Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(m);
   Eigen::Matrix<double, 6, 1> values = eigen.eigenvalues();
   if (values.minCoeff() >= 0.0) {
@@ -64,17 +74,7 @@ void project_through_corner_weights(const Eigen::Matrix<double, 3, 2>& a, const 
   }
   values = values.cwiseMax(0.0);
   const Matrix6d projected = eigen.eigenvectors() * values.asDiagonal() * eigen.eigenvectors().transpose();
-  for (int mm = 0; mm < 3; ++mm) {
-    for (int n = 0; n < 3; ++n) {
-      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
-      for (int i = 0; i < 2; ++i) {
-        for (int k = 0; k < 2; ++k) {
-          block += q(mm, i) * q(n, k) * projected.block<3, 3>(3 * i, 3 * k);
-        }
-      }
-      local.block<3, 3>(3 * mm, 3 * n) = block;
-    }
-  }
+  local = weighted_blocks<3>(q, projected, 1.0);
 }
 
 // Eq. 2's stress c((1-nu) G + nu tr(G) I) where taut; with the tension field
@@ -263,18 +263,7 @@ void add_paper_hessian(const Matrix32d& fe, const Eigen::Matrix<double, 3, 2>& a
       dpsi.col(3 * j + r) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(d_piola.data());
     }
   }
-  Matrix9d local;
-  for (int m = 0; m < 3; ++m) {
-    for (int n = 0; n < 3; ++n) {
-      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
-      for (int j = 0; j < 2; ++j) {
-        for (int l = 0; l < 2; ++l) {
-          block += a(m, j) * a(n, l) * dpsi.block<3, 3>(3 * j, 3 * l);
-        }
-      }
-      local.block<3, 3>(3 * m, 3 * n) = rest_volume_mm3 * block;
-    }
-  }
+  Matrix9d local = weighted_blocks<3>(a, dpsi, rest_volume_mm3);
   // A PSD stress makes the exact Hessian its own projection: the
   // eigen-decomposition is skipped.
   const bool stress_psd = stress.trace() >= 0.0 && stress.determinant() >= 0.0;
@@ -308,8 +297,7 @@ double membrane_triangle(const Eigen::Matrix3d& corners, const Eigen::Matrix2d& 
   }
   // Where the tension field relaxes Eq. 2 (wrinkled or slack), the residual stiffness keeps a share
   // of it: psi = (1 - r) psi_relaxed + r psi_Eq2, the same where taut.
-  const bool relaxed_here = field.state != MembraneState::taut;
-  const double residual = relaxed_here ? std::clamp(residual_stiffness, 0.0, 1.0) : 0.0;
+  const double residual = field.state != MembraneState::taut ? residual_stiffness : 0.0;
   if (field.state == MembraneState::slack && residual == 0.0) {
     return 0.0;  // no stress, no stiffness: the sheet is loose
   }
@@ -376,7 +364,7 @@ MembraneEnergy::MembraneEnergy(const SheetMesh& sheet, const MaterialProfile& ma
                                double residual_stiffness)
     : TriangleEnergy(sheet.triangles),
       model_(model),
-      residual_stiffness_(model == MembraneModel::relaxed ? residual_stiffness : 0.0),
+      residual_stiffness_(residual_stiffness),
       thickness_mm_(material.thickness_mm),
       stiffness_n_per_mm2_(material.youngs_modulus_pa * 1e-6 /
                            (1.0 - material.poisson_ratio * material.poisson_ratio)),

@@ -45,7 +45,7 @@ struct TensionField {
 /// Hessian is projected to PSD when `project_psd`. Allocates nothing. With the
 /// tension field the energy is Y/2 g1^2 per unit volume when wrinkled and 0 when
 /// slack; its Hessian is PSD everywhere, so it is never projected. With a
-/// `residual_stiffness` r > 0 a wrinkled or slack triangle keeps r of Eq. 2's
+/// `residual_stiffness` r in (0, 1] a wrinkled or slack triangle keeps r of Eq. 2's
 /// energy: (1 - r) psi_relaxed + r psi_Eq2. With `project_psd` the Eq. 2 share of
 /// the Hessian keeps its material part and the geometric part of its tensile
 /// stress (PSD by construction); without, it is the exact Hessian.

@@ -145,7 +145,7 @@ struct Simulation::State {
         vertex_count(static_cast<int>(sheet.rest_mm.rows())),
         half_thickness_mm(0.5 * material.thickness_mm),
         cache(target, vertex_count, settings.threads),
-        membrane(sheet, material, settings.membrane, settings.residual_stiffness),
+        membrane(sheet, material, settings.membrane, residual_stiffness_of(settings)),
         pressure(sheet.triangles),
         contact(cache, material.repulsion_n_per_m3 * 1e-9, half_thickness_mm, vertex_count),
         friction(material.friction, settings.friction_smoothing_mm, vertex_count),
@@ -298,7 +298,7 @@ Simulation::Simulation(SheetMesh sheet, const CollisionTarget& target, MaterialP
       s.material.youngs_modulus_pa / (1.0 - s.material.poisson_ratio * s.material.poisson_ratio);
   s.plasticity.poisson_ratio = s.material.poisson_ratio;
   s.plasticity.membrane = s.settings.membrane;
-  s.plasticity.residual_stiffness = s.settings.residual_stiffness;
+  s.plasticity.residual_stiffness = residual_stiffness_of(s.settings);
   s.plasticity.yield_stress_pa = s.material.yield_stress_pa;
   s.plasticity.hardening_pa = s.material.hardening_pa;
   double edges = 0.0;

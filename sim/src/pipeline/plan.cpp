@@ -124,7 +124,7 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"max_triangle_area_mm2", report.request.options.max_triangle_area_mm2},
       {"bending_stiffness_n_mm", settings.bending_stiffness_n_mm},
       {"membrane", base::name_of(settings.membrane)},
-      {"residual_stiffness", settings.membrane == MembraneModel::relaxed ? settings.residual_stiffness : 0.0},
+      {"residual_stiffness", residual_stiffness_of(settings)},
       {"factorization", base::name_of(factorization_of(settings))}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -164,18 +165,26 @@ std::string option_name(const PlanOptionSpec& row, PlanOptionNaming naming, std:
   return fmt::format("{}.{}", where, row.json_key);
 }
 
-void check_range(const PlanOptionSpec& row, double value, const std::string& name)
+// Empty when `value` is finite and in the row's range, else the problem.
+std::string range_problem(const PlanOptionSpec& row, double value)
 {
   const bool low_ok = row.min_exclusive ? value > row.min : value >= row.min;
   if (std::isfinite(value) && low_ok && value <= row.max) {
-    return;
+    return {};
   }
   if (row.max < kUnbounded) {
-    throw InputError(fmt::format("{}: must be in {}{:g}, {:g}], got {:g}", name,
-                                 row.min_exclusive ? "(" : "[", row.min, row.max, value));
+    return fmt::format("must be in {}{:g}, {:g}], got {:g}", row.min_exclusive ? "(" : "[", row.min, row.max,
+                       value);
   }
-  throw InputError(
-      fmt::format("{}: must be {} {:g}, got {:g}", name, row.min_exclusive ? ">" : ">=", row.min, value));
+  return fmt::format("must be {} {:g}, got {:g}", row.min_exclusive ? ">" : ">=", row.min, value);
+}
+
+void check_range(const PlanOptionSpec& row, double value, const std::string& name)
+{
+  const std::string problem = range_problem(row, value);
+  if (!problem.empty()) {
+    throw InputError(fmt::format("{}: {}", name, problem));
+  }
 }
 
 void validate(const PlanOptions& options, PlanOptionNaming naming, std::string_view where)
@@ -209,6 +218,16 @@ void validate(const PlanOptions& options, PlanOptionNaming naming, std::string_v
 std::span<const PlanOptionSpec> plan_option_table()
 {
   return table();
+}
+
+std::string plan_number_problem(std::string_view cli, double value)
+{
+  for (const PlanOptionSpec& row : table()) {
+    if (row.cli == cli && row.type == PlanOptionType::number) {
+      return range_problem(row, value);
+    }
+  }
+  throw std::logic_error(fmt::format("{} is not a number of the plan-option table", cli));
 }
 
 void validate_plan_options(const PlanOptions& options, PlanOptionNaming naming)

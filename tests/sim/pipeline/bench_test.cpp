@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -79,13 +81,21 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
       << bench_table_row(r, bench);
 }
 
-TEST(BenchCli, ABendingStiffnessThatIsNotAFiniteNumberAtLeastZeroIsOneLineAndExit2)
+// The model's numbers: a value outside the range, or not a finite number (CLI11's own range checks let
+// nan through), is one line naming the option, before anything runs.
+TEST(BenchCli, ModelNumbersOutsideTheirRangeOrNotFiniteAreOneLineAndExit2)
 {
-  for (const std::string value : {"-1", "nan", "inf", "abc"}) {
-    const testing::CliRun r = testing::run_sim_cli("bench --sizes 2500 --bending-stiffness " + value);
-    EXPECT_EQ(r.exit_code, 2) << value << "\n" << r.output;
-    EXPECT_NE(r.output.find("--bending-stiffness"), std::string::npos) << r.output;
-    EXPECT_EQ(r.output.find("triangles"), std::string::npos) << "it ran: " << r.output;
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases{
+      {"--bending-stiffness", {"-1", "nan", "inf", "abc"}},
+      {"--residual-stiffness", {"-0.1", "1.5", "nan", "inf"}},
+  };
+  for (const auto& [option, values] : cases) {
+    for (const std::string& value : values) {
+      const testing::CliRun r = testing::run_sim_cli("bench --sizes 2500 " + option + " " + value);
+      EXPECT_EQ(r.exit_code, 2) << option << " " << value << "\n" << r.output;
+      EXPECT_NE(r.output.find(option), std::string::npos) << r.output;
+      EXPECT_EQ(r.output.find("triangles"), std::string::npos) << "it ran: " << r.output;
+    }
   }
 }
 

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -170,6 +171,19 @@ TEST(PlanOptionTable, ErrorsNameTheOptionTheWayTheUserWroteIt)
   o = {};
   o.color = "blue";
   EXPECT_EQ(validate_error(o, PlanOptionNaming::command_line).rfind("--color", 0), 0u);
+}
+
+// Other commands (bench) check a model number the plan's way: the same range, the same words.
+TEST(PlanOptionTable, ANumberOptionsProblemIsTheOneValidationGivesWithoutItsName)
+{
+  EXPECT_EQ(plan_number_problem("--residual-stiffness", 0.5), "");
+  EXPECT_EQ(plan_number_problem("--residual-stiffness", std::nan("")), "must be in [0, 1], got nan");
+  EXPECT_EQ(plan_number_problem("--bending-stiffness", -1.0), "must be >= 0, got -1");
+  PlanOptions o;
+  o.residual_stiffness = std::nan("");
+  EXPECT_EQ(validate_error(o, PlanOptionNaming::command_line),
+            "--residual-stiffness: " + plan_number_problem("--residual-stiffness", std::nan("")));
+  EXPECT_THROW((void)plan_number_problem("--membrane", 1.0), std::logic_error) << "not a number option";
 }
 
 TEST(PlanOptionTable, JsonOfTheWrongShapeIsRefusedWithItsField)

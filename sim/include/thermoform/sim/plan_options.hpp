@@ -81,6 +81,11 @@ enum class PlanOptionNaming { command_line, job };
 /// line naming the option as `naming` says: "--dpi: must be in [10, 2400], got 5".
 void validate_plan_options(const PlanOptions& options, PlanOptionNaming naming);
 
+/// The range check validate_plan_options makes of the number option `cli` ("--residual-stiffness"),
+/// for other commands that take the same option: empty when `value` is finite and in range, else
+/// the problem without the option's name ("must be in [0, 1], got nan").
+[[nodiscard]] std::string plan_number_problem(std::string_view cli, double value);
+
 /// Sets the options a job's "plan" object names: keys are the table's json_key, values of the row's
 /// type. Unknown keys, wrong types and out-of-range values throw InputError naming
 /// "<where>.<key>". Then validates everything as validate_plan_options(options, job).

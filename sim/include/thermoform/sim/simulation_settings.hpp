@@ -107,6 +107,12 @@ struct SimulationSettings {
   std::optional<Factorization> factorization;
 };
 
+/// The residual stiffness a simulation with these settings uses: Eq. 2 keeps all of itself anyway.
+constexpr double residual_stiffness_of(const SimulationSettings& settings)
+{
+  return settings.membrane == MembraneModel::relaxed ? settings.residual_stiffness : 0.0;
+}
+
 /// The factorisation a simulation with these settings uses.
 constexpr Factorization factorization_of(const SimulationSettings& settings)
 {
