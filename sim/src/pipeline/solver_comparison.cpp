@@ -19,6 +19,13 @@ namespace thermoform::sim {
 
 namespace {
 
+// The 99th percentile of `values` once sorted (0 when empty).
+double p99_of_sorted(const std::vector<double>& values)
+{
+  return values.empty() ? 0.0
+                        : values[static_cast<std::size_t>(0.99 * static_cast<double>(values.size() - 1))];
+}
+
 DistanceSummary summarise(std::vector<double> distances)
 {
   DistanceSummary s;
@@ -28,7 +35,7 @@ DistanceSummary summarise(std::vector<double> distances)
   }
   std::sort(distances.begin(), distances.end());
   s.max_mm = distances.back();
-  s.p99_mm = distances[static_cast<std::size_t>(0.99 * static_cast<double>(distances.size() - 1))];
+  s.p99_mm = p99_of_sorted(distances);
   return s;
 }
 
@@ -80,15 +87,27 @@ FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet&
       model.push_back(d);
     }
   }
-  std::vector<double> thickness(static_cast<std::size_t>(reference.thickness_mm.size()));
+  // The thickness h0 A / A' is compared where the sheet is stretched. In a fold (A'/A < 1, the same
+  // rule that puts its vertices in the webs) a hundredth of a millimetre changes a crushed triangle's
+  // area, and so its "thickness", by tens of percent; the fold's area is compared instead.
+  std::vector<double> thickness;
+  std::vector<double> folded_area;
   for (Eigen::Index t = 0; t < reference.thickness_mm.size(); ++t) {
-    thickness[static_cast<std::size_t>(t)] = std::abs(tested.thickness_mm[t] - reference.thickness_mm[t]);
+    if (reference.area_ratio[t] < 1.0) {
+      folded_area.push_back(std::abs(tested.area_ratio[t] - reference.area_ratio[t]));
+    } else {
+      thickness.push_back(std::abs(tested.thickness_mm[t] - reference.thickness_mm[t]));
+    }
   }
   FormingDifference out;
   out.on_model = summarise(std::move(model));
   out.on_bed = summarise(std::move(bed));
   out.webs = summarise(std::move(webs));
-  out.thickness_p99_of_h0 = summarise(std::move(thickness)).p99_mm / thickness_mm;
+  std::sort(thickness.begin(), thickness.end());
+  std::sort(folded_area.begin(), folded_area.end());
+  out.thickness_p99_of_h0 = p99_of_sorted(thickness) / thickness_mm;
+  out.folded_triangles = static_cast<int>(folded_area.size());
+  out.folded_area_p99 = p99_of_sorted(folded_area);
   out.attached_fraction = attached_fraction(tested);
   out.reference_attached_fraction = attached_fraction(reference);
   return out;
@@ -200,13 +219,10 @@ std::vector<SolverComparisonRow> run_solver_comparison(
 
 std::string solver_comparison_header()
 {
-  return "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on "
-         "model "
-         "max / "
-         "p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | attached (ref.) | vents "
-         "(ref.) "
-         "| vent moved mm | pocket volume % |\n"
-         "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  return "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | "
+         "on model max / p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | "
+         "folds: triangles, area p99 % | attached (ref.) | vents (ref.) | vent moved mm | pocket volume % |\n"
+         "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 }
 
 std::string solver_comparison_row(const SolverComparisonRow& r)
@@ -216,13 +232,13 @@ std::string solver_comparison_row(const SolverComparisonRow& r)
       "| {} | {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.4f} / {:.4f} | "
       "{:.3f} / "
       "{:.3f} "
-      "| {:.3f} | {:.4f} ({:.4f}) | {} ({}) | {:.2f} | {:.2f} |\n",
+      "| {:.3f} | {}, {:.2f} | {:.4f} ({:.4f}) | {} ({}) | {:.2f} | {:.2f} |\n",
       r.case_name, r.triangles, r.seconds, r.reference_seconds, r.newton_iterations,
       r.reference_newton_iterations, r.factorizations, r.reference_factorizations, r.converged ? "yes" : "no",
       r.reference_converged ? "yes" : "no", d.on_model.max_mm, d.on_model.p99_mm, d.on_bed.max_mm,
-      d.on_bed.p99_mm, d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.attached_fraction,
-      d.reference_attached_fraction, r.vents.vents, r.vents.reference_vents, r.vents.max_moved_mm,
-      100.0 * r.vents.max_volume_relative);
+      d.on_bed.p99_mm, d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.folded_triangles,
+      100.0 * d.folded_area_p99, d.attached_fraction, d.reference_attached_fraction, r.vents.vents,
+      r.vents.reference_vents, r.vents.max_moved_mm, 100.0 * r.vents.max_volume_relative);
 }
 
 }  // namespace thermoform::sim

@@ -50,10 +50,20 @@ TEST(SolverAccuracy, LaggedFactorPcgMatchesTheTightReferenceOnTheSmallCone)
 }
 
 // The default mesh's size. With the residual stiffness the fast and tight solves fold the webs alike:
-// measured on model 0.0095 / 0.0056 mm, thickness p99 0.24 % of h0, every vertex attached in both.
+// measured on model 0.0095 / 0.0056 mm, thickness p99 0.18 % of h0, every vertex attached in both.
 TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheTenThousandTriangleCone)
 {
   const auto rows = run_solver_comparison({10000}, default_config_dir(), {}, SimulationSettings{}, false);
+  ASSERT_EQ(rows.size(), 1u);
+  expect_within_the_gate(rows.front());
+  EXPECT_EQ(rows.front().vents.reference_vents, 0) << "a convex cone needs no vent";
+}
+
+// Four times the default mesh: measured on model 0.022 / 0.011 mm, thickness p99 0.48 % of h0 where the
+// sheet is stretched, 1232 folded triangles whose area moved by 8.8 % of their rest area (p99).
+TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheFortyThousandTriangleCone)
+{
+  const auto rows = run_solver_comparison({40000}, default_config_dir(), {}, SimulationSettings{}, false);
   ASSERT_EQ(rows.size(), 1u);
   expect_within_the_gate(rows.front());
   EXPECT_EQ(rows.front().vents.reference_vents, 0) << "a convex cone needs no vent";

@@ -72,6 +72,29 @@ TEST(SolverComparison, CompressedSheetCountsAsWebEvenWhereAttached)
   EXPECT_EQ(d.on_model.max_mm, 0.0);
 }
 
+TEST(SolverComparison, AFoldsThicknessIsLeftOutAndItsAreaComparedInstead)
+{
+  // Triangles 0 and 1 are crushed to a hundredth of their area in the reference and to two
+  // hundredths in the tested forming: h0 A / A' halves, 30 mm, though each fold's area moved by 1 %
+  // of its rest area. Over the whole sheet the p99 would be those 30 mm.
+  FormedSheet reference = flat_forming();
+  FormedSheet tested = reference;
+  for (Eigen::Index t = 0; t < 2; ++t) {
+    reference.area_ratio[t] = 0.01;
+    reference.thickness_mm[t] = 0.6 / 0.01;
+    tested.area_ratio[t] = 0.02;
+    tested.thickness_mm[t] = 0.6 / 0.02;
+  }
+  // Every stretched triangle 0.5 % of h0 thicker.
+  for (Eigen::Index t = 2; t < tested.thickness_mm.size(); ++t) {
+    tested.thickness_mm[t] += 0.003;
+  }
+  const FormingDifference d = compare_formings(tested, reference, 0.6, 0.6);
+  EXPECT_NEAR(d.thickness_p99_of_h0, 0.005, 1e-9);
+  EXPECT_EQ(d.folded_triangles, 2);
+  EXPECT_NEAR(d.folded_area_p99, 0.01, 1e-12);
+}
+
 TEST(SolverComparison, DifferentMeshesAreRefused)
 {
   const FormedSheet a = flat_forming();

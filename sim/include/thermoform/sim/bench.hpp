@@ -105,11 +105,15 @@ struct DistanceSummary {
 
 /// One forming against a reference forming of the same sheet.
 struct FormingDifference {
-  DistanceSummary on_model;          ///< attached above the bed: where the pattern's colour lands
-  DistanceSummary on_bed;            ///< attached on the bed
-  DistanceSummary webs;              ///< compressed or free sheet
-  double thickness_p99_of_h0 = 0.0;  ///< p99 of |thickness difference| per triangle, as a fraction of h0
-  double attached_fraction = 0.0;    ///< of the forming under test
+  DistanceSummary on_model;  ///< attached above the bed: where the pattern's colour lands
+  DistanceSummary on_bed;    ///< attached on the bed
+  DistanceSummary webs;      ///< compressed or free sheet
+  /// p99 of |thickness difference| over the triangles stretched in the reference (A'/A >= 1), as a
+  /// fraction of h0. A compressed triangle is a fold, where h0 A / A' is not a thickness.
+  double thickness_p99_of_h0 = 0.0;
+  int folded_triangles = 0;        ///< triangles compressed in the reference (A'/A < 1)
+  double folded_area_p99 = 0.0;    ///< p99 of |A'/A - A'_ref/A_ref| over them
+  double attached_fraction = 0.0;  ///< of the forming under test
   double reference_attached_fraction = 0.0;
 };
 
