@@ -11,6 +11,7 @@
 #include "thermoform/sim/plan_options.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
+#include "distance/closest_on_triangle.hpp"
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
 #include "pipeline/plan_pipeline.hpp"
@@ -52,6 +53,44 @@ double attached_fraction(const FormedSheet& f)
   return free > 0 ? static_cast<double>(attached) / free : 0.0;
 }
 
+// Where in the flat sheet (rest coordinates, mm) `forming` has the point that formed nearest to
+// `point_mm`, searched over the triangles of `near` (one vertex's two-ring).
+Eigen::Vector2d rest_point_formed_nearest(const FormedSheet& forming, const std::vector<int>& near,
+                                          const Eigen::Vector3d& point_mm)
+{
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector2d rest = Eigen::Vector2d::Zero();
+  for (int t : near) {
+    const auto tri = forming.sheet.triangles.row(t);
+    const Eigen::Vector3d a = forming.positions_mm.row(tri(0)).transpose();
+    const Eigen::Vector3d b = forming.positions_mm.row(tri(1)).transpose();
+    const Eigen::Vector3d c = forming.positions_mm.row(tri(2)).transpose();
+    const Eigen::Vector3d q = detail::closest_on_triangle(point_mm, a, b, c).point;
+    const double d = (q - point_mm).squaredNorm();
+    if (!(d < best)) {
+      continue;
+    }
+    // Barycentric weights of q, which lies on the triangle (Ericson 3.4).
+    const Eigen::Vector3d e0 = b - a;
+    const Eigen::Vector3d e1 = c - a;
+    const Eigen::Vector3d e2 = q - a;
+    const double d00 = e0.dot(e0);
+    const double d01 = e0.dot(e1);
+    const double d11 = e1.dot(e1);
+    const double det = d00 * d11 - d01 * d01;
+    if (!(det > 0.0)) {
+      continue;  // a triangle crushed to a segment has no interior to interpolate in
+    }
+    const double wb = (d11 * e2.dot(e0) - d01 * e2.dot(e1)) / det;
+    const double wc = (d00 * e2.dot(e1) - d01 * e2.dot(e0)) / det;
+    best = d;
+    rest = (1.0 - wb - wc) * forming.sheet.rest_mm.row(tri(0)).transpose() +
+           wb * forming.sheet.rest_mm.row(tri(1)).transpose() +
+           wc * forming.sheet.rest_mm.row(tri(2)).transpose();
+  }
+  return rest;
+}
+
 }  // namespace
 
 FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet& reference,
@@ -73,6 +112,7 @@ FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet&
   std::vector<double> model;
   std::vector<double> bed;
   std::vector<double> webs;
+  std::vector<int> model_vertices;
   for (Eigen::Index v = 0; v < vertices; ++v) {
     const auto k = static_cast<std::size_t>(v);
     if (reference.sheet.clamped[k] != 0) {
@@ -85,7 +125,35 @@ FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet&
       bed.push_back(d);
     } else {
       model.push_back(d);
+      model_vertices.push_back(static_cast<int>(v));
     }
+  }
+  // The pattern: a point of the model gets the colour printed where the sheet point that forms onto
+  // it rests. For each reference vertex on the model, that rest point in the tested forming against
+  // the vertex's own. Two solves that differ by a sliver along a stretched wall differ less in the
+  // print, by about the distance over the linear stretch.
+  std::vector<std::vector<int>> vertex_triangles(static_cast<std::size_t>(vertices));
+  for (Eigen::Index t = 0; t < reference.sheet.triangles.rows(); ++t) {
+    for (int c = 0; c < 3; ++c) {
+      vertex_triangles[static_cast<std::size_t>(reference.sheet.triangles(t, c))].push_back(
+          static_cast<int>(t));
+    }
+  }
+  std::vector<double> pattern;
+  std::vector<int> near;
+  for (int v : model_vertices) {
+    near.clear();
+    for (int t : vertex_triangles[static_cast<std::size_t>(v)]) {
+      for (int c = 0; c < 3; ++c) {
+        const auto& ring = vertex_triangles[static_cast<std::size_t>(reference.sheet.triangles(t, c))];
+        near.insert(near.end(), ring.begin(), ring.end());
+      }
+    }
+    std::sort(near.begin(), near.end());
+    near.erase(std::unique(near.begin(), near.end()), near.end());
+    const Eigen::Vector2d rest =
+        rest_point_formed_nearest(tested, near, reference.positions_mm.row(v).transpose());
+    pattern.push_back((rest - reference.sheet.rest_mm.row(v).transpose()).norm());
   }
   // The thickness h0 A / A' is compared where the sheet is stretched. In a fold (A'/A < 1, the same
   // rule that puts its vertices in the webs) a hundredth of a millimetre changes a crushed triangle's
@@ -103,6 +171,7 @@ FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet&
   out.on_model = summarise(std::move(model));
   out.on_bed = summarise(std::move(bed));
   out.webs = summarise(std::move(webs));
+  out.pattern = summarise(std::move(pattern));
   std::sort(thickness.begin(), thickness.end());
   std::sort(folded_area.begin(), folded_area.end());
   out.thickness_p99_of_h0 = p99_of_sorted(thickness) / thickness_mm;
@@ -219,24 +288,30 @@ std::vector<SolverComparisonRow> run_solver_comparison(
 
 std::string solver_comparison_header()
 {
-  return "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | "
-         "on model max / p99 mm | on bed max / p99 mm | webs max / p99 mm | thickness p99 % h0 | "
-         "folds: triangles, area p99 % | attached (ref.) | vents (ref.) | vent moved mm | pocket volume % |\n"
-         "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  return fmt::format(
+      "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on "
+      "model "
+      "max / p99 mm | pattern max / p99 px ({:.0f} dpi) | on bed max / p99 mm | webs max / p99 mm | "
+      "thickness p99 "
+      "% h0 | folds: triangles, area p99 % | attached (ref.) | vents (ref.) | vent moved mm | pocket volume "
+      "% |\n"
+      "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+      PlanOptions{}.dpi);
 }
 
 std::string solver_comparison_row(const SolverComparisonRow& r)
 {
   const FormingDifference& d = r.difference;
+  const double px_per_mm = PlanOptions{}.dpi / 25.4;
   return fmt::format(
-      "| {} | {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.4f} / {:.4f} | "
-      "{:.3f} / "
-      "{:.3f} "
-      "| {:.3f} | {}, {:.2f} | {:.4f} ({:.4f}) | {} ({}) | {:.2f} | {:.2f} |\n",
+      "| {} | {} | {:.2f} ({:.2f}) | {} ({}) | {} ({}) | {} ({}) | {:.4f} / {:.4f} | {:.3f} / {:.3f} | "
+      "{:.4f} / {:.4f} | {:.3f} / {:.3f} | {:.3f} | {}, {:.2f} | {:.4f} ({:.4f}) | {} ({}) | {:.2f} | {:.2f} "
+      "|\n",
       r.case_name, r.triangles, r.seconds, r.reference_seconds, r.newton_iterations,
       r.reference_newton_iterations, r.factorizations, r.reference_factorizations, r.converged ? "yes" : "no",
-      r.reference_converged ? "yes" : "no", d.on_model.max_mm, d.on_model.p99_mm, d.on_bed.max_mm,
-      d.on_bed.p99_mm, d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.folded_triangles,
+      r.reference_converged ? "yes" : "no", d.on_model.max_mm, d.on_model.p99_mm,
+      px_per_mm * d.pattern.max_mm, px_per_mm * d.pattern.p99_mm, d.on_bed.max_mm, d.on_bed.p99_mm,
+      d.webs.max_mm, d.webs.p99_mm, 100.0 * d.thickness_p99_of_h0, d.folded_triangles,
       100.0 * d.folded_area_p99, d.attached_fraction, d.reference_attached_fraction, r.vents.vents,
       r.vents.reference_vents, r.vents.max_moved_mm, 100.0 * r.vents.max_volume_relative);
 }

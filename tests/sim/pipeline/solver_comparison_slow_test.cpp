@@ -21,6 +21,9 @@ void expect_within_the_gate(const SolverComparisonRow& row)
   // A 300 dpi pixel is 0.085 mm.
   EXPECT_LE(d.on_model.p99_mm, 0.02);
   EXPECT_LE(d.on_model.max_mm, 0.1);
+  // The print: the same bounds on how far each model point's colour moves in the pattern.
+  EXPECT_LE(d.pattern.p99_mm, 0.02);
+  EXPECT_LE(d.pattern.max_mm, 0.1);
   EXPECT_LE(d.thickness_p99_of_h0, 0.005);
   EXPECT_NEAR(d.attached_fraction, d.reference_attached_fraction, 0.001);
   // The same vents within 1 mm, their pockets' volumes within 1 %.

@@ -95,6 +95,30 @@ TEST(SolverComparison, AFoldsThicknessIsLeftOutAndItsAreaComparedInstead)
   EXPECT_NEAR(d.folded_area_p99, 0.01, 1e-12);
 }
 
+TEST(SolverComparison, ThePatternMovesByTheSlideOverTheStretchAndNotWithALift)
+{
+  // The sheet stands on the model stretched 2x in both directions; the tested forming slides 0.1 mm
+  // along x, so each model point's colour comes from a sheet point 0.05 mm away in the print.
+  FormedSheet reference = flat_forming();
+  reference.positions_mm.leftCols<2>() = 2.0 * reference.sheet.rest_mm;
+  reference.positions_mm.col(2).setConstant(5.0);
+  reference.area_ratio.setConstant(4.0);
+  FormedSheet slid = reference;
+  slid.positions_mm.col(0).array() += 0.1;
+  const FormingDifference d = compare_formings(slid, reference, 0.6, 0.6);
+  ASSERT_GT(d.pattern.points, 0);
+  EXPECT_EQ(d.pattern.points, d.on_model.points);
+  EXPECT_NEAR(d.pattern.max_mm, 0.05, 1e-9);
+  EXPECT_NEAR(d.pattern.p99_mm, 0.05, 1e-9);
+  EXPECT_NEAR(d.on_model.max_mm, 0.1, 1e-12);
+  // Lifted off the model by 0.01 mm, the sheet prints every colour where it did.
+  FormedSheet lifted = reference;
+  lifted.positions_mm.col(2).array() += 0.01;
+  const FormingDifference l = compare_formings(lifted, reference, 0.6, 0.6);
+  EXPECT_LT(l.pattern.max_mm, 1e-9);
+  EXPECT_NEAR(l.on_model.max_mm, 0.01, 1e-12);
+}
+
 TEST(SolverComparison, DifferentMeshesAreRefused)
 {
   const FormedSheet a = flat_forming();

@@ -108,6 +108,9 @@ struct FormingDifference {
   DistanceSummary on_model;  ///< attached above the bed: where the pattern's colour lands
   DistanceSummary on_bed;    ///< attached on the bed
   DistanceSummary webs;      ///< compressed or free sheet
+  /// Per reference vertex on the model: how far from the vertex's own rest point the tested forming
+  /// prints that model point's colour (flat sheet, mm). The pattern's displacement.
+  DistanceSummary pattern;
   /// p99 of |thickness difference| over the triangles stretched in the reference (A'/A >= 1), as a
   /// fraction of h0. A compressed triangle is a fold, where h0 A / A' is not a thickness.
   double thickness_p99_of_h0 = 0.0;
