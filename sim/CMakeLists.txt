@@ -16,6 +16,16 @@ target_link_libraries(thermoform_sim
           PkgConfig::LCMS2 TinyGLTF::TinyGLTF PkgConfig::OSMESA ${METIS_LIBRARY})
 set_source_files_properties(src/kit/kit_files.cpp src/mesh/threemf_model_file.cpp
   PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
+# The numeric kernels at -O3 where the build optimises: GCC 12 unrolls and vectorises the element and
+# factorisation loops further, and a forming takes 8-18 % less time (docs/notes/solver-speed.md). Without
+# -ffast-math the arithmetic is the same IEEE operations in the same order, so the results are those
+# of -O2 bit for bit. Not the whole library: -O3 also raises GCC 12's false maybe-uninitialized
+# warnings on std::string members elsewhere.
+file(GLOB THERMOFORM_SIM_KERNEL_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/energies/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/solver/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/forming/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/distance/*.cpp)
+set_property(SOURCE ${THERMOFORM_SIM_KERNEL_SOURCES} APPEND PROPERTY COMPILE_OPTIONS
+  $<$<CONFIG:RelWithDebInfo,Release>:-O3>)
 
 # sim's own tests reach past the API into the concern folders; nothing else may.
 add_library(thermoform_sim_internals INTERFACE)
