@@ -1,6 +1,7 @@
 // The accuracy gate on the small cases: the default solver against the tight reference
 // (direct solve every iteration, tolerance 100 times tighter, an uncapped Newton).
 #include <cstdio>
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
@@ -70,6 +71,25 @@ TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheFortyThousandTria
   ASSERT_EQ(rows.size(), 1u);
   expect_within_the_gate(rows.front());
   EXPECT_EQ(rows.front().vents.reference_vents, 0) << "a convex cone needs no vent";
+}
+
+// The cone.stl, and box.stl beside it, at the plan's default mesh (6050 triangles each).
+TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSharedConeAndBox)
+{
+  namespace fs = std::filesystem;
+  const fs::path meshes = fs::path(THERMOFORM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
+  const std::vector<fs::path> models{meshes / "cone.stl", meshes / "box.stl"};
+  for (const fs::path& model : models) {
+    if (!fs::exists(model)) {
+      GTEST_SKIP() << model << " is absent (the shared test data is not installed on this machine)";
+    }
+  }
+  const auto rows = run_solver_comparison({}, default_config_dir(), {}, SimulationSettings{}, false, models);
+  ASSERT_EQ(rows.size(), 2u);
+  for (const SolverComparisonRow& row : rows) {
+    expect_within_the_gate(row);
+  }
+  EXPECT_EQ(rows[0].vents.reference_vents, 0) << "cone.stl is convex";
 }
 
 }  // namespace
