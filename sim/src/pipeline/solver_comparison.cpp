@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "thermoform/sim/plan_options.hpp"
@@ -54,12 +55,14 @@ double attached_fraction(const FormedSheet& f)
 }
 
 // Where in the flat sheet (rest coordinates, mm) `forming` has the point that formed nearest to
-// `point_mm`, searched over the triangles of `near` (one vertex's two-ring).
-Eigen::Vector2d rest_point_formed_nearest(const FormedSheet& forming, const std::vector<int>& near,
-                                          const Eigen::Vector3d& point_mm)
+// `point_mm`, searched over the triangles of `near` (one vertex's two-ring); none when every one of
+// them is crushed to a segment.
+std::optional<Eigen::Vector2d> rest_point_formed_nearest(const FormedSheet& forming,
+                                                         const std::vector<int>& near,
+                                                         const Eigen::Vector3d& point_mm)
 {
   double best = std::numeric_limits<double>::infinity();
-  Eigen::Vector2d rest = Eigen::Vector2d::Zero();
+  std::optional<Eigen::Vector2d> rest;
   for (int t : near) {
     const auto tri = forming.sheet.triangles.row(t);
     const Eigen::Vector3d a = forming.positions_mm.row(tri(0)).transpose();
@@ -151,9 +154,11 @@ FormingDifference compare_formings(const FormedSheet& tested, const FormedSheet&
     }
     std::sort(near.begin(), near.end());
     near.erase(std::unique(near.begin(), near.end()), near.end());
-    const Eigen::Vector2d rest =
+    const std::optional<Eigen::Vector2d> rest =
         rest_point_formed_nearest(tested, near, reference.positions_mm.row(v).transpose());
-    pattern.push_back((rest - reference.sheet.rest_mm.row(v).transpose()).norm());
+    if (rest) {
+      pattern.push_back((*rest - reference.sheet.rest_mm.row(v).transpose()).norm());
+    }
   }
   // The thickness h0 A / A' is compared where the sheet is stretched. In a fold (A'/A < 1, the same
   // rule that puts its vertices in the webs) a hundredth of a millimetre changes a crushed triangle's
@@ -288,15 +293,32 @@ std::vector<SolverComparisonRow> run_solver_comparison(
 
 std::string solver_comparison_header()
 {
-  return fmt::format(
-      "| case | triangles | s (ref.) | Newton it. (ref.) | factorisations (ref.) | converged (ref.) | on "
-      "model "
-      "max / p99 mm | pattern max / p99 px ({:.0f} dpi) | on bed max / p99 mm | webs max / p99 mm | "
-      "thickness p99 "
-      "% h0 | folds: triangles, area p99 % | attached (ref.) | vents (ref.) | vent moved mm | pocket volume "
-      "% |\n"
-      "|---|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-      PlanOptions{}.dpi);
+  const std::string columns[] = {
+      "case",
+      "triangles",
+      "s (ref.)",
+      "Newton it. (ref.)",
+      "factorisations (ref.)",
+      "converged (ref.)",
+      "on model max / p99 mm",
+      fmt::format("pattern max / p99 px ({:.0f} dpi)", PlanOptions{}.dpi),
+      "on bed max / p99 mm",
+      "webs max / p99 mm",
+      "thickness p99 % h0",
+      "folds: triangles, area p99 %",
+      "attached (ref.)",
+      "vents (ref.)",
+      "vent moved mm",
+      "pocket volume %",
+  };
+  std::string names = "|";
+  std::string rule = "|";
+  for (const std::string& column : columns) {
+    names += " " + column + " |";
+    // The case name left, its convergence centred, the numbers right.
+    rule += column == "case" ? "---|" : column == "converged (ref.)" ? ":---:|" : "---:|";
+  }
+  return names + "\n" + rule + "\n";
 }
 
 std::string solver_comparison_row(const SolverComparisonRow& r)

@@ -1,8 +1,10 @@
 // The accuracy gate's arithmetic: regions from the reference, distances per region, thickness, attachment.
 #include "pipeline/solver_comparison.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -117,6 +119,21 @@ TEST(SolverComparison, ThePatternMovesByTheSlideOverTheStretchAndNotWithALift)
   const FormingDifference l = compare_formings(lifted, reference, 0.6, 0.6);
   EXPECT_LT(l.pattern.max_mm, 1e-9);
   EXPECT_NEAR(l.on_model.max_mm, 0.01, 1e-12);
+}
+
+TEST(SolverComparison, TheTableHasAColumnForEveryHeader)
+{
+  const auto bars = [](const std::string& line) { return std::count(line.begin(), line.end(), '|'); };
+  const std::string header = solver_comparison_header();
+  const std::string names = header.substr(0, header.find('\n'));
+  const std::string rule =
+      header.substr(names.size() + 1, header.find('\n', names.size() + 1) - names.size() - 1);
+  SolverComparisonRow row;
+  row.case_name = "cone";
+  const std::string line = solver_comparison_row(row);
+  EXPECT_EQ(bars(names), 17);
+  EXPECT_EQ(bars(rule), bars(names));
+  EXPECT_EQ(bars(line), bars(names)) << line;
 }
 
 TEST(SolverComparison, DifferentMeshesAreRefused)
