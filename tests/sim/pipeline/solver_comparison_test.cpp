@@ -119,6 +119,12 @@ TEST(SolverComparison, ThePatternMovesByTheSlideOverTheStretchAndNotWithALift)
   const FormingDifference l = compare_formings(lifted, reference, 0.6, 0.6);
   EXPECT_LT(l.pattern.max_mm, 1e-9);
   EXPECT_NEAR(l.on_model.max_mm, 0.01, 1e-12);
+  // Crushed onto a line, the tested sheet has no triangle to find a rest point in: no pattern sample.
+  FormedSheet crushed = reference;
+  crushed.positions_mm.col(1).setZero();
+  const FormingDifference c = compare_formings(crushed, reference, 0.6, 0.6);
+  EXPECT_GT(c.on_model.points, 0);
+  EXPECT_EQ(c.pattern.points, 0);
 }
 
 TEST(SolverComparison, TheTableHasAColumnForEveryHeader)
