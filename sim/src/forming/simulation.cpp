@@ -402,6 +402,8 @@ void Simulation::State::record(StageStats& stats, const NewtonStats& newton)
   stats.factorizations += newton.factorizations;
   stats.krylov_iterations += newton.krylov_iterations;
   stats.back_solves += newton.back_solves;
+  stats.assemblies += newton.assemblies;
+  stats.energy_evaluations += newton.energy_evaluations;
   stats.factorization_seconds += newton.factorization_seconds;
   stats.max_residual_n = std::max(stats.max_residual_n, newton.residual_n);
   stats.converged = stats.converged && newton.converged;

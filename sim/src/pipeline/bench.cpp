@@ -169,6 +169,8 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     row.factorization_seconds = result.loading.factorization_seconds + result.vacuum.factorization_seconds;
     row.krylov_iterations = result.loading.krylov_iterations + result.vacuum.krylov_iterations;
     row.back_solves = result.loading.back_solves + result.vacuum.back_solves;
+    row.assemblies = result.loading.assemblies + result.vacuum.assemblies;
+    row.energy_evaluations = result.loading.energy_evaluations + result.vacuum.energy_evaluations;
     row.plastic_stress_evaluations = result.plastic_stress_evaluations;
     row.attached_fraction = result.attached_fraction;
     row.converged = result.converged;
@@ -223,8 +225,10 @@ std::string bench_table_header(const BenchOptions& bench)
   std::string names =
       "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
       "factorising s (ms each) | "
-      "Krylov it. | back-solves | plastic stress evaluations | attached | converged | peak RSS MB |";
-  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
+      "Krylov it. | back-solves | assemblies (+ energy only) | plastic stress evaluations | attached | "
+      "converged | "
+      "peak RSS MB |";
+  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
   if (bench.plan_stages) {
     names +=
         " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |"
@@ -241,13 +245,13 @@ std::string bench_table_header(const BenchOptions& bench)
 std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
 {
   std::string line = fmt::format(
-      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.2f} ({:.1f}) | {} | {} | {} | {:.4f} | {} "
-      "| {} |",
+      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.2f} ({:.1f}) | {} | {} | {} (+{}) | {} | "
+      "{:.4f} | {} | {} |",
       r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds, r.total_seconds,
       r.loading_iterations, r.vacuum_iterations, r.factorizations, r.factorization_seconds,
       r.factorizations > 0 ? 1e3 * r.factorization_seconds / r.factorizations : 0.0, r.krylov_iterations,
-      r.back_solves, r.plastic_stress_evaluations, r.attached_fraction, r.converged ? "yes" : "no",
-      r.peak_rss_mb);
+      r.back_solves, r.assemblies, r.energy_evaluations, r.plastic_stress_evaluations, r.attached_fraction,
+      r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {
     line += fmt::format(
         " {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |",

@@ -610,6 +610,7 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
   double forcing = settings_.max_forcing;
   for (;;) {
     const double energy = evaluate(x, fixed, Derivatives::hessian);
+    ++stats.assemblies;
     stats.energy = energy;
     stats.residual_n = max_residual(fixed);
     if (stats.residual_n <= settings_.residual_tolerance_n) {
@@ -682,6 +683,7 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     for (int ls = 0; ls < settings_.max_line_search; ++ls) {
       trial = x + alpha * direction;
       const double trial_energy = evaluate(trial, fixed, Derivatives::value);
+      ++stats.energy_evaluations;
       // The small absolute slack absorbs round-off in the energy sum near convergence.
       const double slack = 1e-14 * (std::abs(energy) + 1.0);
       if (trial_energy <= energy + settings_.armijo * alpha * slope + slack) {

@@ -31,13 +31,15 @@ struct NewtonSettings {
 
 struct NewtonStats {
   bool converged = false;
-  int iterations = 0;         ///< Newton updates taken
-  int factorizations = 0;     ///< numeric LDL^T factorisations, including regularised retries
-  double residual_n = 0.0;    ///< max net force on a free vertex at exit (N)
-  double energy = 0.0;        ///< energy of the elements with a free corner at exit (N mm)
-  int analyses = 0;           ///< symbolic analyses in this solve (0 or 1: when the free set changed)
-  int krylov_iterations = 0;  ///< CG iterations (each one Hessian product and one back-solve)
-  int back_solves = 0;        ///< solves with an existing factor (direct steps and CG preconditioning)
+  int iterations = 0;          ///< Newton updates taken
+  int factorizations = 0;      ///< numeric LDL^T factorisations, including regularised retries
+  double residual_n = 0.0;     ///< max net force on a free vertex at exit (N)
+  double energy = 0.0;         ///< energy of the elements with a free corner at exit (N mm)
+  int analyses = 0;            ///< symbolic analyses in this solve (0 or 1: when the free set changed)
+  int krylov_iterations = 0;   ///< CG iterations (each one Hessian product and one back-solve)
+  int back_solves = 0;         ///< solves with an existing factor (direct steps and CG preconditioning)
+  int assemblies = 0;          ///< gradient and Hessian assembled over every element (one per iterate)
+  int energy_evaluations = 0;  ///< energy alone over every element (the line search's trial points)
   double factorization_seconds = 0.0;  ///< wall time in numeric factorisations
 };
 

@@ -49,9 +49,9 @@ TEST(BenchTable, PlanStageColumnsMatchTheirCells)
   const BenchOptions bench;
   const std::string header = bench_table_header(bench);
   const std::string row = bench_table_row(sample_row(), bench);
-  EXPECT_EQ(cells(line(header, 0)), 26);
-  EXPECT_EQ(cells(line(header, 1)), 26);
-  EXPECT_EQ(cells(row), 26);
+  EXPECT_EQ(cells(line(header, 0)), 27);
+  EXPECT_EQ(cells(line(header, 1)), 27);
+  EXPECT_EQ(cells(row), 27);
   EXPECT_NE(header.find("preview render s"), std::string::npos);
   EXPECT_NE(row.find("| 0.412 |"), std::string::npos) << "the preview's rendering time: " << row;
   EXPECT_NE(header.find("pattern 600 dpi s (px, passes)"), std::string::npos);
@@ -64,15 +64,20 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
   BenchOptions bench;
   bench.plan_stages = false;
   const std::string header = bench_table_header(bench);
-  EXPECT_EQ(cells(line(header, 0)), 14);
-  EXPECT_EQ(cells(line(header, 1)), 14);
-  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 14);
+  EXPECT_EQ(cells(line(header, 0)), 15);
+  EXPECT_EQ(cells(line(header, 1)), 15);
+  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 15);
   EXPECT_EQ(header.find("pattern"), std::string::npos);
   // The machine-independent work beside the times: the plastic updates' stress evaluations too.
   BenchRow r = sample_row();
   r.plastic_stress_evaluations = 123457;
   EXPECT_NE(header.find("| plastic stress evaluations |"), std::string::npos);
   EXPECT_NE(bench_table_row(r, bench).find("| 123457 |"), std::string::npos);
+  // The assemblies, and beside them the line search's energy-only evaluations.
+  r.assemblies = 280;
+  r.energy_evaluations = 252;
+  EXPECT_NE(header.find("| assemblies (+ energy only) |"), std::string::npos);
+  EXPECT_NE(bench_table_row(r, bench).find("| 280 (+252) |"), std::string::npos);
   // The time spent factorising and what one factorisation cost on average.
   r.factorizations = 376;
   r.factorization_seconds = 1.504;

@@ -122,6 +122,12 @@ TEST(NewtonSolver, LaggedFactorPcgReachesTheDirectSolutionWithFewerFactorisation
   EXPECT_LT(pcg.stats.factorizations, pcg.stats.iterations);
   EXPECT_EQ(direct.stats.krylov_iterations, 0);
   EXPECT_GE(direct.stats.back_solves, direct.stats.iterations);
+  // One assembly per iterate, the converged one included; the line search's trials evaluate the
+  // energy alone, at least once per step taken.
+  ASSERT_TRUE(direct.stats.converged);
+  EXPECT_EQ(direct.stats.assemblies, direct.stats.iterations + 1);
+  EXPECT_GE(direct.stats.energy_evaluations, direct.stats.iterations);
+  EXPECT_EQ(pcg.stats.assemblies, pcg.stats.iterations + 1);
 }
 
 }  // namespace

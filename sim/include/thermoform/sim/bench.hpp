@@ -24,6 +24,8 @@ struct BenchRow {
   double factorization_seconds = 0.0;  ///< wall time in them: with `factorizations`, the cost of one
   int krylov_iterations = 0;           ///< CG iterations of the lagged-factor solve (0 with the direct solve)
   int back_solves = 0;                 ///< solves with an existing factor
+  int assemblies = 0;                  ///< gradient and Hessian assemblies (one per Newton iterate)
+  int energy_evaluations = 0;          ///< energy-only evaluations (the line search's trials)
   long long plastic_stress_evaluations = 0;  ///< the plastic updates' work (FormingStats)
   double attached_fraction = 0.0;
   bool converged = false;

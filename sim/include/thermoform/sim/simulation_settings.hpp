@@ -127,6 +127,8 @@ struct StageStats {
   int factorizations = 0;
   int krylov_iterations = 0;
   int back_solves = 0;
+  int assemblies = 0;          ///< gradient and Hessian over every element
+  int energy_evaluations = 0;  ///< energy alone (line-search trials)
   double seconds = 0.0;
   double factorization_seconds = 0.0;  ///< of `seconds`, the numeric factorisations
   double max_residual_n = 0.0;         ///< largest final residual of any step
