@@ -11,26 +11,17 @@
 #include "kit/kit.hpp"
 #include "mesh/mold_loader.hpp"
 #include "pockets/vented_model.hpp"
+#include "support/mold_test_meshes.hpp"
 
 namespace thermoform::sim {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path meshes_dir()
-{
-  if (const char* dir = std::getenv("THERMOFORM_SHARED_DATA_DIR"); dir != nullptr && *dir != '\0') {
-    return fs::path(dir) / "meshes";
-  }
-  return fs::path(THERMOFORM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
-}
-
 void check_kit(const char* file, MoldLoadOptions options, bool self_intersecting_input = false)
 {
-  const fs::path path = meshes_dir() / file;
-  if (!fs::exists(path)) {
-    GTEST_SKIP() << path << " is absent (the shared test data is not installed on this machine)";
-  }
+  const fs::path path = test_meshes::shared_meshes_dir() / file;
+  SKIP_WITHOUT_SHARED_FILE(path);
   const MachineProfile machine;
   const Mold mold = load_mold(path, options, machine);
   const MeshCheck input = check_mesh(mold.vertices_mm, mold.faces);

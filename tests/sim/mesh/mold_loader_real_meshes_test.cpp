@@ -13,27 +13,16 @@
 
 #include "distance/mold_distance.hpp"
 #include "mesh/mold_loader.hpp"
+#include "support/mold_test_meshes.hpp"
 
 namespace fs = std::filesystem;
 using namespace thermoform::sim;
 
 namespace {
 
-/// ../shared/data next to the repository; $THERMOFORM_SHARED_DATA_DIR overrides it (a git worktree
-/// elsewhere).
-fs::path meshes_dir()
-{
-  if (const char* dir = std::getenv("THERMOFORM_SHARED_DATA_DIR"); dir != nullptr && *dir != '\0') {
-    return fs::path(dir) / "meshes";
-  }
-  return fs::path(THERMOFORM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
-}
-
-#define REQUIRE_MESH(name)                                                                        \
-  const fs::path path = meshes_dir() / (name);                                                    \
-  if (!fs::exists(path)) {                                                                        \
-    GTEST_SKIP() << path << " is absent (the shared test data is not installed on this machine)"; \
-  }
+#define REQUIRE_MESH(name)                                         \
+  const fs::path path = test_meshes::shared_meshes_dir() / (name); \
+  SKIP_WITHOUT_SHARED_FILE(path)
 
 std::string load_error(const fs::path& path, const MoldLoadOptions& options)
 {

@@ -11,6 +11,7 @@
 #include "mesh/mold_loader.hpp"
 #include "pattern/pattern.hpp"
 #include "pattern/pattern_output.hpp"
+#include "support/mold_test_meshes.hpp"
 #include "support/pattern_support.hpp"
 
 namespace thermoform::sim {
@@ -25,14 +26,7 @@ fs::path scratch(const std::string& name)
   return dir / name;
 }
 
-// THERMOFORM_SHARED_DATA overrides the location for worktrees that are not beside ../shared.
-fs::path shared_data()
-{
-  const char* over = std::getenv("THERMOFORM_SHARED_DATA");
-  return over != nullptr ? fs::path(over) : fs::path(THERMOFORM_SOURCE_DIR) / "../shared/data";
-}
-
-const fs::path kSpider = shared_data() / "meshes/spider";
+const fs::path kSpider = test_meshes::shared_meshes_dir() / "spider";
 
 void expect_input_error(const std::string& path, const std::string& fragment)
 {
@@ -86,9 +80,7 @@ TEST(TextureInput, BilinearSamplingAndWrapping)
 
 TEST(TextureInput, JpegDecodes)
 {
-  if (!fs::exists(kSpider / "SpiderTex.jpg")) {
-    GTEST_SKIP() << "../shared/data/meshes/spider is absent";
-  }
+  SKIP_WITHOUT_SHARED_FILE(kSpider / "SpiderTex.jpg");
   const Texture t = load_texture((kSpider / "SpiderTex.jpg").string());
   EXPECT_GT(t.width(), 0);
   EXPECT_GT(t.height(), 0);
@@ -98,9 +90,7 @@ TEST(TextureInput, JpegDecodes)
 
 TEST(TextureInput, SpiderWithWindowsPathMtlLoadsItsTexture)
 {
-  if (!fs::exists(kSpider / "spider.obj")) {
-    GTEST_SKIP() << "../shared/data/meshes/spider is absent";
-  }
+  SKIP_WITHOUT_SHARED_FILE(kSpider / "spider.obj");
   // The MTL says map_Kd .\SpiderTex.jpg; the loader resolves it beside the .mtl.
   const std::vector<std::string> textures = model_texture_paths(kSpider / "spider.obj");
   bool spider_texture = false;

@@ -15,15 +15,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// ../shared/data next to the repository; $THERMOFORM_SHARED_DATA_DIR overrides it (a worktree elsewhere).
-fs::path meshes_dir()
-{
-  if (const char* dir = std::getenv("THERMOFORM_SHARED_DATA_DIR"); dir != nullptr && *dir != '\0') {
-    return fs::path(dir) / "meshes";
-  }
-  return fs::path(THERMOFORM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
-}
-
 struct Case {
   const char* file;
   PlanOptions options;  ///< units, fit_mm and up
@@ -33,7 +24,7 @@ struct Case {
 PlanRequest request_for(const Case& c, const fs::path& out)
 {
   PlanRequest r;
-  r.model_path = meshes_dir() / c.file;
+  r.model_path = test_meshes::shared_meshes_dir() / c.file;
   r.options = c.options;
   r.config_dir = fs::path(THERMOFORM_SOURCE_DIR) / "config";
   r.options.max_triangle_area_mm2 = 8.0;  // coarse: the point is that the pipeline copes, not accuracy
@@ -43,10 +34,8 @@ PlanRequest request_for(const Case& c, const fs::path& out)
 
 void check(const Case& c)
 {
-  const fs::path path = meshes_dir() / c.file;
-  if (!fs::exists(path)) {
-    GTEST_SKIP() << path << " is absent (the shared test data is not installed on this machine)";
-  }
+  const fs::path path = test_meshes::shared_meshes_dir() / c.file;
+  SKIP_WITHOUT_SHARED_FILE(path);
   const test_meshes::TempDir dir;
   const fs::path out = dir.path() / "out";
   if (c.min_attached < 0.0) {

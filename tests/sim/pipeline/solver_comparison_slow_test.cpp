@@ -8,6 +8,8 @@
 #include "thermoform/sim/bench.hpp"
 #include "thermoform/sim/profile_loader.hpp"
 
+#include "support/mold_test_meshes.hpp"
+
 namespace thermoform::sim {
 namespace {
 
@@ -77,12 +79,10 @@ TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheFortyThousandTria
 TEST(SolverAccuracy, DefaultSolverMatchesTheTightReferenceOnTheSharedConeAndBox)
 {
   namespace fs = std::filesystem;
-  const fs::path meshes = fs::path(THERMOFORM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
+  const fs::path meshes = test_meshes::shared_meshes_dir();
   const std::vector<fs::path> models{meshes / "cone.stl", meshes / "box.stl"};
   for (const fs::path& model : models) {
-    if (!fs::exists(model)) {
-      GTEST_SKIP() << model << " is absent (the shared test data is not installed on this machine)";
-    }
+    SKIP_WITHOUT_SHARED_FILE(model);
   }
   const auto rows = run_solver_comparison({}, default_config_dir(), {}, SimulationSettings{}, false, models);
   ASSERT_EQ(rows.size(), 2u);

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -169,6 +170,14 @@ std::filesystem::path TempDir::write(const std::string& name, const std::string&
   std::filesystem::create_directories(file.parent_path());
   std::ofstream(file, std::ios::binary) << text;
   return file;
+}
+
+std::filesystem::path shared_meshes_dir()
+{
+  if (const char* dir = std::getenv("THERMOFORM_SHARED_DATA_DIR"); dir != nullptr && *dir != '\0') {
+    return std::filesystem::path(dir) / "meshes";
+  }
+  return std::filesystem::path(THERMOFORM_SOURCE_DIR) / ".." / "shared" / "data" / "meshes";
 }
 
 }  // namespace thermoform::sim::test_meshes

@@ -41,4 +41,16 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+/// The shared test meshes: ../shared/data/meshes next to the repository, or
+/// $THERMOFORM_SHARED_DATA_DIR/meshes (a worktree elsewhere). A user's fresh clone has none of them.
+std::filesystem::path shared_meshes_dir();
+
 }  // namespace thermoform::sim::test_meshes
+
+/// In a test body: skips the test, saying why, when the shared file `path` is absent.
+#define SKIP_WITHOUT_SHARED_FILE(path)                                                                \
+  do {                                                                                                \
+    if (!std::filesystem::exists(path)) {                                                             \
+      GTEST_SKIP() << (path) << " is absent (the shared test data is not installed on this machine)"; \
+    }                                                                                                 \
+  } while (false)
