@@ -17,7 +17,8 @@ target_link_libraries(thermoform_sim
 set_source_files_properties(src/kit/kit_files.cpp src/mesh/threemf_model_file.cpp
   PROPERTIES COMPILE_OPTIONS "-isystem;${LIB3MF_INCLUDE_DIR}")
 # The numeric kernels at -O3 where the build optimises: GCC 12 unrolls and vectorises the element and
-# factorisation loops further, and a forming takes 8-18 % less time (docs/notes/solver-speed.md). Without
+# factorisation loops further, and a forming takes about 8 % less time at 2.5k and 10k triangles and
+# 3-9 % less at 40k (docs/sim.md, "The numeric kernels at -O3"). Without
 # -ffast-math the arithmetic is the same IEEE operations in the same order, so the results are those
 # of -O2 bit for bit. Not the whole library: -O3 also raises GCC 12's false maybe-uninitialized
 # warnings on std::string members elsewhere.

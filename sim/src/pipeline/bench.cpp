@@ -20,6 +20,7 @@
 #include "mesh/sheet_mesher.hpp"
 #include "output/output_file.hpp"
 #include "pattern/pattern.hpp"
+#include "pipeline/markdown_table.hpp"
 #include "pipeline/plan_pipeline.hpp"
 #include "solver/factorization_timing.hpp"
 
@@ -207,9 +208,13 @@ std::vector<FactorizationRow> run_factorization_bench(
 
 std::string factorization_table_header()
 {
-  return "| triangles | dofs | L entries (scalar / blocks) | scalar ms, 1 / 2 threads | "
-         "vertex blocks ms, 1 / 2 threads | back-solve ms (scalar / blocks) | solutions differ by |\n"
-         "|---:|---:|---:|---:|---:|---:|---:|\n";
+  return markdown_table_header({{"triangles"},
+                                {"dofs"},
+                                {"L entries (scalar / blocks)"},
+                                {"scalar ms, 1 / 2 threads"},
+                                {"vertex blocks ms, 1 / 2 threads"},
+                                {"back-solve ms (scalar / blocks)"},
+                                {"solutions differ by"}});
 }
 
 std::string factorization_table_row(const FactorizationRow& r)
@@ -222,24 +227,31 @@ std::string factorization_table_row(const FactorizationRow& r)
 
 std::string bench_table_header(const BenchOptions& bench)
 {
-  std::string names =
-      "| triangles | setup s | loading s | vacuum s | total s | Newton it. (load/vac) | factorisations | "
-      "factorising s (ms each) | "
-      "Krylov it. | back-solves | assemblies (+ energy only) | plastic stress evaluations | attached | "
-      "converged | "
-      "peak RSS MB |";
-  std::string rule = "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|---:|";
+  std::vector<TableColumn> columns{{"triangles"},
+                                   {"setup s"},
+                                   {"loading s"},
+                                   {"vacuum s"},
+                                   {"total s"},
+                                   {"Newton it. (load/vac)"},
+                                   {"factorisations"},
+                                   {"factorising s (ms each)"},
+                                   {"Krylov it."},
+                                   {"back-solves"},
+                                   {"assemblies (+ energy only)"},
+                                   {"plastic stress evaluations"},
+                                   {"attached"},
+                                   {"converged", ColumnAlign::centre},
+                                   {"peak RSS MB"}};
   if (bench.plan_stages) {
-    names +=
-        " pockets s (share) | pockets raw/kept | vents | vents s | vented model s | outputs s | max A'/A |"
-        " colour error s | preview render s | formed.glb s |";
-    rule += "---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+    for (const char* name : {"pockets s (share)", "pockets raw/kept", "vents", "vents s", "vented model s",
+                             "outputs s", "max A'/A", "colour error s", "preview render s", "formed.glb s"}) {
+      columns.push_back({name});
+    }
     for (double dpi : bench.pattern_dpi) {
-      names += fmt::format(" pattern {:g} dpi s (px, passes) |", dpi);
-      rule += "---:|";
+      columns.push_back({fmt::format("pattern {:g} dpi s (px, passes)", dpi)});
     }
   }
-  return names + "\n" + rule + "\n";
+  return markdown_table_header(columns);
 }
 
 std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)

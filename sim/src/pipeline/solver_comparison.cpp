@@ -15,6 +15,7 @@
 #include "distance/closest_on_triangle.hpp"
 #include "mesh/mold_loader.hpp"
 #include "mesh/mold_shapes.hpp"
+#include "pipeline/markdown_table.hpp"
 #include "pipeline/plan_pipeline.hpp"
 
 namespace thermoform::sim {
@@ -293,32 +294,22 @@ std::vector<SolverComparisonRow> run_solver_comparison(
 
 std::string solver_comparison_header()
 {
-  const std::string columns[] = {
-      "case",
-      "triangles",
-      "s (ref.)",
-      "Newton it. (ref.)",
-      "factorisations (ref.)",
-      "converged (ref.)",
-      "on model max / p99 mm",
-      fmt::format("pattern max / p99 px ({:.0f} dpi)", PlanOptions{}.dpi),
-      "on bed max / p99 mm",
-      "webs max / p99 mm",
-      "thickness p99 % h0",
-      "folds: triangles, area p99 %",
-      "attached (ref.)",
-      "vents (ref.)",
-      "vent moved mm",
-      "pocket volume %",
-  };
-  std::string names = "|";
-  std::string rule = "|";
-  for (const std::string& column : columns) {
-    names += " " + column + " |";
-    // The case name left, its convergence centred, the numbers right.
-    rule += column == "case" ? "---|" : column == "converged (ref.)" ? ":---:|" : "---:|";
-  }
-  return names + "\n" + rule + "\n";
+  return markdown_table_header({{"case", ColumnAlign::left},
+                                {"triangles"},
+                                {"s (ref.)"},
+                                {"Newton it. (ref.)"},
+                                {"factorisations (ref.)"},
+                                {"converged (ref.)", ColumnAlign::centre},
+                                {"on model max / p99 mm"},
+                                {fmt::format("pattern max / p99 px ({:.0f} dpi)", PlanOptions{}.dpi)},
+                                {"on bed max / p99 mm"},
+                                {"webs max / p99 mm"},
+                                {"thickness p99 % h0"},
+                                {"folds: triangles, area p99 %"},
+                                {"attached (ref.)"},
+                                {"vents (ref.)"},
+                                {"vent moved mm"},
+                                {"pocket volume %"}});
 }
 
 std::string solver_comparison_row(const SolverComparisonRow& r)
