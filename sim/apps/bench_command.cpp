@@ -97,6 +97,14 @@ void add_bench_command(CLI::App& app, int& exit_code)
          "the Newton systems' factorisation: vertex_blocks (3 x 3 blocks) or scalar (row by row); default "
          "vertex_blocks on the relaxed membrane, scalar on the paper's")
       ->check(CLI::IsMember({"vertex_blocks", "scalar"}));
+  cmd->add_option_function<std::string>(
+         "--block-kernel",
+         [options](const std::string& name) {
+           options->settings.block_kernel = base::from_name<BlockKernel>(name).value();
+         },
+         "the vertex blocks' column updates: portable (Eigen, any processor) or avx2_fma; default the "
+         "fastest this processor runs")
+      ->check(CLI::IsMember({"portable", "avx2_fma"}));
   CLI::Option* compare =
       cmd->add_flag("--compare", options->compare,
                     "form each size also with the tight reference (direct solve, tolerance / 100, no binding "

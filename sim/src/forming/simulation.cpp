@@ -153,7 +153,8 @@ struct Simulation::State {
                NewtonSettings{.max_iterations = settings.max_newton_iterations,
                               .threads = settings.threads,
                               .linear_solve = settings.linear_solve,
-                              .factorization = factorization_of(settings)})
+                              .factorization = factorization_of(settings),
+                              .block_kernel = block_kernel_of(settings)})
   {
   }
 };

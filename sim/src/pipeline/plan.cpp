@@ -125,7 +125,8 @@ std::string summary_json(const PlanReport& report, bool with_timings)
       {"bending_stiffness_n_mm", settings.bending_stiffness_n_mm},
       {"membrane", base::name_of(settings.membrane)},
       {"residual_stiffness", residual_stiffness_of(settings)},
-      {"factorization", base::name_of(factorization_of(settings))}};
+      {"factorization", base::name_of(factorization_of(settings))},
+      {"block_kernel", base::name_of(block_kernel_of(settings))}};
   nlohmann::json stages = {{"loading", stage_json(report.result.loading, with_timings)},
                            {"vacuum", stage_json(report.result.vacuum, with_timings)}};
   if (with_timings) {

@@ -9,6 +9,10 @@
 #include <stdexcept>
 #include <thread>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "parallel/parallel_for.hpp"
 #include "solver/sparse_slot.hpp"
 
@@ -142,7 +146,64 @@ EliminationTree elimination_tree(const Eigen::SparseMatrix<double>& graph, const
   return tree;
 }
 
+#if defined(__x86_64__)
+// Y_r -= W L_p^T for the entries p of one column (r = rows[p]), the 3 x 3 blocks column-major, with
+// AVX2 and FMA: entry a + 3b of Y_r gets W(a, c) L(b, c) for c = 0, 1, 2, entries 0..3 and 4..7 each
+// in one register (W's part fixed over the column, L's permuted from a load), entry 8 alone. The
+// build's baseline x86-64 has only SSE2, on which Eigen's 3 x 3 products take about three times
+// the instructions (docs/notes/block-factorisation.md).
+[[gnu::target("avx2,fma")]] void subtract_column_products_fused(double* __restrict y, const int* __restrict rows,
+                                                               const double* __restrict lx, int begin, int end,
+                                                               const double* __restrict w)
+{
+  // Entries 0..3 and 4..7 of Y_r, each with W's part fixed over the column and L's permuted.
+  const __m256d w0a = _mm256_setr_pd(w[0], w[1], w[2], w[0]);
+  const __m256d w0b = _mm256_setr_pd(w[1], w[2], w[0], w[1]);
+  const __m256d w1a = _mm256_setr_pd(w[3], w[4], w[5], w[3]);
+  const __m256d w1b = _mm256_setr_pd(w[4], w[5], w[3], w[4]);
+  const __m256d w2a = _mm256_setr_pd(w[6], w[7], w[8], w[6]);
+  const __m256d w2b = _mm256_setr_pd(w[7], w[8], w[6], w[7]);
+  for (int p = begin; p < end; ++p) {
+    const double* l = lx + 9 * static_cast<std::ptrdiff_t>(p);
+    double* yr = y + 9 * static_cast<std::ptrdiff_t>(rows[p]);
+    const __m256d c0 = _mm256_loadu_pd(l);      // L(0..2, 0), L(0, 1)
+    const __m256d c1 = _mm256_loadu_pd(l + 3);  // L(0..2, 1), L(0, 2)
+    const __m256d c2 = _mm256_loadu_pd(l + 5);  // L(2, 1), L(0..2, 2): inside the block
+    __m256d a = _mm256_loadu_pd(yr);
+    __m256d b = _mm256_loadu_pd(yr + 4);
+    a = _mm256_fnmadd_pd(w0a, _mm256_permute4x64_pd(c0, 0x40), a);  // 0, 0, 0, 1
+    b = _mm256_fnmadd_pd(w0b, _mm256_permute4x64_pd(c0, 0xA5), b);  // 1, 1, 2, 2
+    a = _mm256_fnmadd_pd(w1a, _mm256_permute4x64_pd(c1, 0x40), a);
+    b = _mm256_fnmadd_pd(w1b, _mm256_permute4x64_pd(c1, 0xA5), b);
+    a = _mm256_fnmadd_pd(w2a, _mm256_permute4x64_pd(c2, 0x95), a);  // 1, 1, 1, 2
+    b = _mm256_fnmadd_pd(w2b, _mm256_permute4x64_pd(c2, 0xFA), b);  // 2, 2, 3, 3
+    _mm256_storeu_pd(yr, a);
+    _mm256_storeu_pd(yr + 4, b);
+    yr[8] = std::fma(-w[8], l[8], std::fma(-w[5], l[5], std::fma(-w[2], l[2], yr[8])));
+  }
+}
+#endif
+
 }  // namespace
+
+BlockKernel fastest_block_kernel()
+{
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+    return BlockKernel::avx2_fma;
+  }
+#endif
+  return BlockKernel::portable;
+}
+
+void BlockLdlt::set_kernel(BlockKernel kernel)
+{
+  if (kernel == BlockKernel::avx2_fma && fastest_block_kernel() != BlockKernel::avx2_fma) {
+    throw std::invalid_argument("BlockLdlt: this processor has no AVX2 and FMA");
+  }
+  kernel_ = kernel;
+}
 
 void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
 {
@@ -333,9 +394,16 @@ int BlockLdlt::scatter_row(int k, const double* values, Workspace& ws, char owne
   const double* __restrict lx = lx_.data();
   const int p_begin = column_start_[static_cast<std::size_t>(i)];
   const int p_end = p_begin + column_count_[static_cast<std::size_t>(i)];
-  for (int p = p_begin; p < p_end; ++p) {
-    BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
-        w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+#if defined(__x86_64__)
+  if (kernel_ == BlockKernel::avx2_fma) {
+    subtract_column_products_fused(y, li, lx, p_begin, p_end, w.data());
+  } else
+#endif
+  {
+    for (int p = p_begin; p < p_end; ++p) {
+      BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
+          w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+    }
   }
   d.noalias() -= l_ki * w.transpose();
   row_index_[static_cast<std::size_t>(p_end)] = k;

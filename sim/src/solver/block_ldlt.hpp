@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "solver/tree_split.hpp"
+#include "thermoform/sim/simulation_settings.hpp"
 
 namespace thermoform::sim {
 
@@ -26,6 +27,11 @@ class BlockLdlt {
   using Matrix = Eigen::SparseMatrix<double>;
   /// The fill-reducing orders analyze() chooses between.
   enum class Ordering { minimum_degree, nested_dissection };
+  /// How a column's updates of the rows below it are computed (BlockKernel; the fastest this
+  /// processor runs by default). The kernels' round-off differs; the thread count changes neither's.
+  /// Throws std::invalid_argument for a kernel this processor cannot run.
+  void set_kernel(BlockKernel kernel);
+  [[nodiscard]] BlockKernel kernel() const { return kernel_; }
 
   /// Symbolic analysis of `a` (n x n, n a multiple of 3, rows 3v..3v+2 one
   /// vertex's; its lower triangle is read): a fill-reducing order of the
@@ -134,6 +140,7 @@ class BlockLdlt {
   std::vector<int> group_entries_;
   Workspace workspace_[2];
   int pivots_computed_ = 0;
+  BlockKernel kernel_ = fastest_block_kernel();
 };
 
 }  // namespace thermoform::sim

@@ -57,24 +57,33 @@ FactorizationRow time_factorizations(const Eigen::SparseMatrix<double>& a, int r
     scalar.analyze(a, threads);
     BlockLdlt blocks;
     blocks.analyze(a, threads);
+    BlockLdlt portable;
+    portable.set_kernel(BlockKernel::portable);
+    portable.analyze(a, threads);
     bool positive = true;
-    // Alternately, so that a change of the machine's load hits both alike.
+    // Alternately, so that a change of the machine's load hits all alike.
     double scalar_ms = 0.0;
     double block_ms = 0.0;
+    double portable_ms = 0.0;
     for (int r = 0; r < repetitions; ++r) {
       const auto t0 = Clock::now();
       positive = scalar.factorize_positive(a) && positive;
       const auto t1 = Clock::now();
       positive = blocks.factorize_positive(a) && positive;
       const auto t2 = Clock::now();
+      positive = portable.factorize_positive(a) && positive;
+      const auto t3 = Clock::now();
       scalar_ms += ms_each(t0, t1);
       block_ms += ms_each(t1, t2);
+      portable_ms += ms_each(t2, t3);
     }
     if (!positive) {
       throw std::logic_error("time_factorizations: the system is not positive definite");
     }
     row.scalar_ms[threads - 1] = scalar_ms;
     row.block_ms[threads - 1] = block_ms;
+    row.portable_block_ms[threads - 1] = portable_ms;
+    row.block_kernel = blocks.kernel();
     row.scalar_entries = static_cast<long long>(scalar.matrixL().nestedExpression().nonZeros());
     row.block_entries = 9 * static_cast<long long>(blocks.factor_blocks());
     Eigen::VectorXd x_scalar;

@@ -18,8 +18,9 @@ namespace thermoform::sim {
                                                               double diagonal, unsigned seed,
                                                               bool lower_only = false);
 
-/// Times PositiveLdlt and BlockLdlt alternately on `a`, `repetitions` times
-/// each, on one and two threads, and one back-solve each.
+/// Times PositiveLdlt and BlockLdlt (its fastest kernel, and the portable one)
+/// alternately on `a`, `repetitions` times each, on one and two threads, and
+/// one back-solve each.
 [[nodiscard]] FactorizationRow time_factorizations(const Eigen::SparseMatrix<double>& a, int repetitions);
 
 }  // namespace thermoform::sim

@@ -227,6 +227,7 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
 void NewtonSolver::analyze_factor()
 {
   if (settings_.factorization == Factorization::vertex_blocks) {
+    block_ldlt_.set_kernel(settings_.block_kernel);
     block_ldlt_.analyze(hessian_, settings_.threads);
   } else {
     ldlt_.analyze(hessian_, settings_.threads);

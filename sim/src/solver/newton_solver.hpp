@@ -27,6 +27,7 @@ struct NewtonSettings {
   int max_krylov_iterations = 4;  ///< CG iterations before a lagged factor counts as stale
   double max_forcing = 0.1;       ///< Eisenstat-Walker forcing term's upper bound
   Factorization factorization = Factorization::vertex_blocks;
+  BlockKernel block_kernel = fastest_block_kernel();
 };
 
 struct NewtonStats {

@@ -66,6 +66,24 @@ constexpr std::array<base::EnumName<Factorization>, 2> enum_names(Factorization)
   return {{{Factorization::vertex_blocks, "vertex_blocks"}, {Factorization::scalar, "scalar"}}};
 }
 
+/// How the vertex-block factorisation computes a column's updates of the rows
+/// below it (docs/notes/block-factorisation.md, "Fused multiply-adds in AVX2").
+enum class BlockKernel {
+  /// Eigen's 3 x 3 products at the build's baseline (SSE2 on x86-64): any processor.
+  portable,
+  /// Fused multiply-adds in AVX2 registers, chosen at run time where the
+  /// processor has AVX2 and FMA: about 1.5x faster, with its own round-off.
+  avx2_fma,
+};
+
+constexpr std::array<base::EnumName<BlockKernel>, 2> enum_names(BlockKernel)
+{
+  return {{{BlockKernel::portable, "portable"}, {BlockKernel::avx2_fma, "avx2_fma"}}};
+}
+
+/// The fastest block kernel this processor runs (the default).
+BlockKernel fastest_block_kernel();
+
 /// Thrown by Simulation::run() when the cancel flag was raised.
 class Cancelled : public std::runtime_error {
  public:
@@ -105,7 +123,15 @@ struct SimulationSettings {
   /// Unset: vertex blocks on the relaxed membrane, scalar on the paper's
   /// (--membrane paper reproduces its published results; see factorization_of).
   std::optional<Factorization> factorization;
+  /// Unset: the fastest this processor runs (fastest_block_kernel()).
+  std::optional<BlockKernel> block_kernel;
 };
+
+/// The block kernel a simulation with these settings uses.
+inline BlockKernel block_kernel_of(const SimulationSettings& settings)
+{
+  return settings.block_kernel.value_or(fastest_block_kernel());
+}
 
 /// The residual stiffness a simulation with these settings uses: Eq. 2 keeps all of itself anyway.
 constexpr double residual_stiffness_of(const SimulationSettings& settings)
