@@ -277,6 +277,56 @@ TEST(BlockLdlt, TwoThreadsGiveTheSerialSolutionBitForBitOnALargeFactor)
   EXPECT_LT((a * x_parallel - b).norm(), 1e-10 * b.norm());
 }
 
+TEST(BlockLdlt, TheFusedKernelSolvesAsThePortableOneDoesOnEveryPartOfTheSplit)
+{
+  if (fastest_block_kernel() != BlockKernel::avx2_fma) {
+    GTEST_SKIP() << "this processor has no AVX2 and FMA: only the portable kernel runs here";
+  }
+  // Split (groups, their shares of the top rows and the top rows all use the kernel) and large
+  // enough for the two-thread solve; each kernel on two threads gives its own one-thread bits.
+  const Matrix a = sheet_matrix(200, 1e-3, 41);
+  const Eigen::VectorXd b = random_vector(a.rows(), 9);
+  Eigen::VectorXd x[2];
+  const BlockKernel kernels[2] = {BlockKernel::portable, BlockKernel::avx2_fma};
+  for (int k = 0; k < 2; ++k) {
+    BlockLdlt serial;
+    BlockLdlt parallel;
+    serial.set_kernel(kernels[k]);
+    parallel.set_kernel(kernels[k]);
+    ASSERT_NO_FATAL_FAILURE(factorise_on_one_and_two_threads(a, serial, parallel));
+    EXPECT_EQ(parallel.kernel(), kernels[k]);
+    Eigen::VectorXd x_serial;
+    serial.solve(b, x_serial);
+    parallel.solve(b, x[k]);
+    EXPECT_EQ(x_serial, x[k]) << base::name_of(kernels[k]);
+    EXPECT_LT((a * x[k] - b).norm(), 1e-10 * b.norm()) << base::name_of(kernels[k]);
+  }
+  EXPECT_LT((x[1] - x[0]).norm(), 1e-12 * x[0].norm());
+  EXPECT_GT((x[1] - x[0]).norm(), 0.0) << "the same bits: the fused kernel did not run";
+  // Each kernel still stops at a block that is not positive definite.
+  Matrix indefinite = a;
+  indefinite.coeffRef(3, 3) = -1.0;
+  for (const BlockKernel kernel : kernels) {
+    BlockLdlt blocks;
+    blocks.set_kernel(kernel);
+    blocks.analyze(indefinite, 2);
+    EXPECT_FALSE(blocks.factorize_positive(indefinite)) << base::name_of(kernel);
+  }
+}
+
+TEST(BlockLdlt, ThePortableKernelRunsAnywhereAndIsTheOneWithoutAvx2)
+{
+  BlockLdlt blocks;
+  EXPECT_EQ(blocks.kernel(), fastest_block_kernel());
+  EXPECT_NO_THROW(blocks.set_kernel(BlockKernel::portable));
+  EXPECT_EQ(blocks.kernel(), BlockKernel::portable);
+  if (fastest_block_kernel() == BlockKernel::portable) {
+    EXPECT_THROW(blocks.set_kernel(BlockKernel::avx2_fma), std::invalid_argument);
+  } else {
+    EXPECT_NO_THROW(blocks.set_kernel(BlockKernel::avx2_fma));
+  }
+}
+
 TEST(BlockLdlt, TheBenchTimesBothFactorisationsOnTheSameSystem)
 {
   const FactorizationRow row = time_factorizations(sheet_matrix(20, 1e-3, 29), 2);
@@ -286,7 +336,9 @@ TEST(BlockLdlt, TheBenchTimesBothFactorisationsOnTheSameSystem)
   for (int t = 0; t < 2; ++t) {
     EXPECT_GT(row.scalar_ms[t], 0.0);
     EXPECT_GT(row.block_ms[t], 0.0);
+    EXPECT_GT(row.portable_block_ms[t], 0.0);
   }
+  EXPECT_EQ(row.block_kernel, fastest_block_kernel());
   EXPECT_GT(row.solution_difference, 0.0);
   EXPECT_LT(row.solution_difference, 1e-8);
   Matrix indefinite = sheet_matrix(6, 1e-3, 31);
