@@ -152,9 +152,10 @@ EliminationTree elimination_tree(const Eigen::SparseMatrix<double>& graph, const
 // in one register (W's part fixed over the column, L's permuted from a load), entry 8 alone. The
 // build's baseline x86-64 has only SSE2, on which Eigen's 3 x 3 products take about three times
 // the instructions (docs/notes/block-factorisation.md).
-[[gnu::target("avx2,fma")]] void subtract_column_products_fused(double* __restrict y, const int* __restrict rows,
-                                                               const double* __restrict lx, int begin, int end,
-                                                               const double* __restrict w)
+[[gnu::target("avx2,fma")]] void subtract_column_products_fused(double* __restrict y,
+                                                                const int* __restrict rows,
+                                                                const double* __restrict lx, int begin,
+                                                                int end, const double* __restrict w)
 {
   // Entries 0..3 and 4..7 of Y_r, each with W's part fixed over the column and L's permuted.
   const __m256d w0a = _mm256_setr_pd(w[0], w[1], w[2], w[0]);

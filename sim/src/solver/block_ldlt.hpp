@@ -17,8 +17,9 @@
 #include <limits>
 #include <vector>
 
-#include "solver/tree_split.hpp"
 #include "thermoform/sim/simulation_settings.hpp"
+
+#include "solver/tree_split.hpp"
 
 namespace thermoform::sim {
 

@@ -81,7 +81,8 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   EXPECT_EQ(j["inputs"]["membrane"], "relaxed");
   EXPECT_EQ(j["inputs"]["residual_stiffness"].get<double>(), kDefaultResidualStiffness);
   EXPECT_EQ(j["inputs"]["factorization"], "vertex_blocks");
-  EXPECT_EQ(j["inputs"]["block_kernel"], base::name_of(fastest_block_kernel()));  // its round-off is the result's
+  EXPECT_EQ(j["inputs"]["block_kernel"],
+            base::name_of(fastest_block_kernel()));  // its round-off is the result's
   EXPECT_EQ(j["sheet"]["triangles"], report.sheet_triangles);
   EXPECT_GE(j["sheet"]["min_angle_deg"].get<double>(), 30.0);
   EXPECT_GT(j["stages"]["loading"]["steps"].get<int>(), 0);

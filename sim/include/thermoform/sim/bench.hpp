@@ -81,14 +81,14 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
 struct FactorizationRow {
   int triangles = 0;
   int dofs = 0;
-  long long scalar_entries = 0;      ///< nonzeros of the scalar L
-  long long block_entries = 0;       ///< 9 x the 3 x 3 blocks of the block L
-  double scalar_ms[2] = {0.0, 0.0};  ///< one factorisation on one and two threads
-  double block_ms[2] = {0.0, 0.0};     ///< with the fastest block kernel this processor runs
+  long long scalar_entries = 0;              ///< nonzeros of the scalar L
+  long long block_entries = 0;               ///< 9 x the 3 x 3 blocks of the block L
+  double scalar_ms[2] = {0.0, 0.0};          ///< one factorisation on one and two threads
+  double block_ms[2] = {0.0, 0.0};           ///< with the fastest block kernel this processor runs
   double portable_block_ms[2] = {0.0, 0.0};  ///< with the portable block kernel
-  double scalar_solve_ms = 0.0;  ///< one back-solve
+  double scalar_solve_ms = 0.0;              ///< one back-solve
   double block_solve_ms = 0.0;
-  double solution_difference = 0.0;  ///< |x_scalar - x_blocks| / |x_scalar|: round-off only
+  double solution_difference = 0.0;                  ///< |x_scalar - x_blocks| / |x_scalar|: round-off only
   BlockKernel block_kernel = BlockKernel::portable;  ///< the fastest one, block_ms's
 };
 
