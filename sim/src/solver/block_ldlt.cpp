@@ -147,41 +147,83 @@ EliminationTree elimination_tree(const Eigen::SparseMatrix<double>& graph, const
 }
 
 #if defined(__x86_64__)
-// Y_r -= W L_p^T for the entries p of one column (r = rows[p]), the 3 x 3 blocks column-major, with
-// AVX2 and FMA: entry a + 3b of Y_r gets W(a, c) L(b, c) for c = 0, 1, 2, entries 0..3 and 4..7 each
-// in one register (W's part fixed over the column, L's permuted from a load), entry 8 alone. The
-// build's baseline x86-64 has only SSE2, on which Eigen's 3 x 3 products take about three times
-// the instructions (docs/notes/block-factorisation.md).
-[[gnu::target("avx2,fma")]] void subtract_column_products_fused(double* __restrict y,
-                                                                const int* __restrict rows,
-                                                                const double* __restrict lx, int begin,
-                                                                int end, const double* __restrict w)
+// The fused kernel: a 3 x 3 block update Y -= W L^T (column-major blocks) with AVX2 and FMA. Entry
+// a + 3b of Y gets W(a, c) L(b, c) for c = 0, 1, 2; entries 0..3 and 4..7 are one register each (W's
+// part fixed over a column, L's permuted from a load), entry 8 is alone. The build's baseline x86-64
+// has only SSE2, on which Eigen's 3 x 3 products take about three times the instructions
+// (docs/notes/block-factorisation.md).
+//
+// The patterns of W(a, c) over the entries a + 3b, for c = 0, 1, 2: entries 0..3 and 4..7.
+struct FusedFactor {
+  __m256d low[3];
+  __m256d high[3];
+  const double* last;  // W(2, c) at last[3c]
+};
+
+[[gnu::target("avx2,fma")]] inline FusedFactor fused_factor(const double* w)
 {
-  // Entries 0..3 and 4..7 of Y_r, each with W's part fixed over the column and L's permuted.
-  const __m256d w0a = _mm256_setr_pd(w[0], w[1], w[2], w[0]);
-  const __m256d w0b = _mm256_setr_pd(w[1], w[2], w[0], w[1]);
-  const __m256d w1a = _mm256_setr_pd(w[3], w[4], w[5], w[3]);
-  const __m256d w1b = _mm256_setr_pd(w[4], w[5], w[3], w[4]);
-  const __m256d w2a = _mm256_setr_pd(w[6], w[7], w[8], w[6]);
-  const __m256d w2b = _mm256_setr_pd(w[7], w[8], w[6], w[7]);
-  for (int p = begin; p < end; ++p) {
-    const double* l = lx + 9 * static_cast<std::ptrdiff_t>(p);
-    double* yr = y + 9 * static_cast<std::ptrdiff_t>(rows[p]);
-    const __m256d c0 = _mm256_loadu_pd(l);      // L(0..2, 0), L(0, 1)
-    const __m256d c1 = _mm256_loadu_pd(l + 3);  // L(0..2, 1), L(0, 2)
-    const __m256d c2 = _mm256_loadu_pd(l + 5);  // L(2, 1), L(0..2, 2): inside the block
-    __m256d a = _mm256_loadu_pd(yr);
-    __m256d b = _mm256_loadu_pd(yr + 4);
-    a = _mm256_fnmadd_pd(w0a, _mm256_permute4x64_pd(c0, 0x40), a);  // 0, 0, 0, 1
-    b = _mm256_fnmadd_pd(w0b, _mm256_permute4x64_pd(c0, 0xA5), b);  // 1, 1, 2, 2
-    a = _mm256_fnmadd_pd(w1a, _mm256_permute4x64_pd(c1, 0x40), a);
-    b = _mm256_fnmadd_pd(w1b, _mm256_permute4x64_pd(c1, 0xA5), b);
-    a = _mm256_fnmadd_pd(w2a, _mm256_permute4x64_pd(c2, 0x95), a);  // 1, 1, 1, 2
-    b = _mm256_fnmadd_pd(w2b, _mm256_permute4x64_pd(c2, 0xFA), b);  // 2, 2, 3, 3
-    _mm256_storeu_pd(yr, a);
-    _mm256_storeu_pd(yr + 4, b);
-    yr[8] = std::fma(-w[8], l[8], std::fma(-w[5], l[5], std::fma(-w[2], l[2], yr[8])));
+  FusedFactor f{};
+  for (int c = 0; c < 3; ++c) {
+    const double* col = w + 3 * c;
+    f.low[c] = _mm256_setr_pd(col[0], col[1], col[2], col[0]);
+    f.high[c] = _mm256_setr_pd(col[1], col[2], col[0], col[1]);
   }
+  f.last = w + 2;
+  return f;
+}
+
+// Y -= W L^T (or Y = W L^T when `assign`), Y(a, b) = sum_c W(a, c) L(b, c) in the order c = 0, 1, 2.
+template <bool assign>
+[[gnu::target("avx2,fma"), gnu::always_inline]] inline void fused_update(const FusedFactor& w,
+                                                                         const double* l, double* y)
+{
+  const __m256d c0 = _mm256_loadu_pd(l);      // L(0..2, 0), L(0, 1)
+  const __m256d c1 = _mm256_loadu_pd(l + 3);  // L(0..2, 1), L(0, 2)
+  const __m256d c2 = _mm256_loadu_pd(l + 5);  // L(2, 1), L(0..2, 2): inside the block
+  __m256d a;
+  __m256d b;
+  if constexpr (assign) {
+    a = _mm256_mul_pd(w.low[0], _mm256_permute4x64_pd(c0, 0x40));   // 0, 0, 0, 1
+    b = _mm256_mul_pd(w.high[0], _mm256_permute4x64_pd(c0, 0xA5));  // 1, 1, 2, 2
+    a = _mm256_fmadd_pd(w.low[1], _mm256_permute4x64_pd(c1, 0x40), a);
+    b = _mm256_fmadd_pd(w.high[1], _mm256_permute4x64_pd(c1, 0xA5), b);
+    a = _mm256_fmadd_pd(w.low[2], _mm256_permute4x64_pd(c2, 0x95), a);   // 1, 1, 1, 2
+    b = _mm256_fmadd_pd(w.high[2], _mm256_permute4x64_pd(c2, 0xFA), b);  // 2, 2, 3, 3
+    y[8] = std::fma(w.last[6], l[8], std::fma(w.last[3], l[5], w.last[0] * l[2]));
+  } else {
+    a = _mm256_loadu_pd(y);
+    b = _mm256_loadu_pd(y + 4);
+    a = _mm256_fnmadd_pd(w.low[0], _mm256_permute4x64_pd(c0, 0x40), a);
+    b = _mm256_fnmadd_pd(w.high[0], _mm256_permute4x64_pd(c0, 0xA5), b);
+    a = _mm256_fnmadd_pd(w.low[1], _mm256_permute4x64_pd(c1, 0x40), a);
+    b = _mm256_fnmadd_pd(w.high[1], _mm256_permute4x64_pd(c1, 0xA5), b);
+    a = _mm256_fnmadd_pd(w.low[2], _mm256_permute4x64_pd(c2, 0x95), a);
+    b = _mm256_fnmadd_pd(w.high[2], _mm256_permute4x64_pd(c2, 0xFA), b);
+    y[8] = std::fma(-w.last[6], l[8], std::fma(-w.last[3], l[5], std::fma(-w.last[0], l[2], y[8])));
+  }
+  _mm256_storeu_pd(y, a);
+  _mm256_storeu_pd(y + 4, b);
+}
+
+// eliminate_column's arithmetic with the fused kernel: w = Y_i (then cleared), L_ki = w D_i^-1
+// into lx[end] (D_i^-1 is symmetric, so it is W L^T with L = D_i^-1), Y_r -= w L_p^T over the
+// column's entries [begin, end), d -= L_ki w^T.
+[[gnu::target("avx2,fma")]] void eliminate_column_fused(double* __restrict y, double* __restrict yi,
+                                                        const double* __restrict d_inverse,
+                                                        const int* __restrict rows, double* __restrict lx,
+                                                        int begin, int end, double* __restrict d)
+{
+  double w[9];
+  std::copy(yi, yi + 9, w);
+  std::fill(yi, yi + 9, 0.0);
+  const FusedFactor wf = fused_factor(w);
+  double* l_ki = lx + 9 * static_cast<std::ptrdiff_t>(end);
+  fused_update<true>(wf, d_inverse, l_ki);
+  for (int p = begin; p < end; ++p) {
+    fused_update<false>(wf, lx + 9 * static_cast<std::ptrdiff_t>(p),
+                        y + 9 * static_cast<std::ptrdiff_t>(rows[p]));
+  }
+  fused_update<false>(fused_factor(l_ki), w, d);
 }
 #endif
 
@@ -387,24 +429,27 @@ int BlockLdlt::scatter_row(int k, const double* values, Workspace& ws, char owne
 // Inlined into the row loops, so that d stays in registers across a row.
 [[gnu::always_inline]] inline void BlockLdlt::eliminate_column(int k, int i, double* __restrict y, Block& d)
 {
+  const int p_begin = column_start_[static_cast<std::size_t>(i)];
+  const int p_end = p_begin + column_count_[static_cast<std::size_t>(i)];
+#if defined(__x86_64__)
+  if (kernel_ == BlockKernel::avx2_fma) {
+    eliminate_column_fused(y, y + 9 * static_cast<std::ptrdiff_t>(i),
+                           d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i), row_index_.data(),
+                           lx_.data(), p_begin, p_end, d.data());
+    row_index_[static_cast<std::size_t>(p_end)] = k;
+    ++column_count_[static_cast<std::size_t>(i)];
+    return;
+  }
+#endif
   BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
   const Block w = yi;  // L_ki D_i
   yi.setZero();
   const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
   const int* __restrict li = row_index_.data();
   const double* __restrict lx = lx_.data();
-  const int p_begin = column_start_[static_cast<std::size_t>(i)];
-  const int p_end = p_begin + column_count_[static_cast<std::size_t>(i)];
-#if defined(__x86_64__)
-  if (kernel_ == BlockKernel::avx2_fma) {
-    subtract_column_products_fused(y, li, lx, p_begin, p_end, w.data());
-  } else
-#endif
-  {
-    for (int p = p_begin; p < p_end; ++p) {
-      BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
-          w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
-    }
+  for (int p = p_begin; p < p_end; ++p) {
+    BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
+        w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
   }
   d.noalias() -= l_ki * w.transpose();
   row_index_[static_cast<std::size_t>(p_end)] = k;
