@@ -67,44 +67,28 @@ void add_bench_command(CLI::App& app, int& exit_code)
                   "experimental hinge bending stiffness, N mm (0: a pure membrane)")
       ->check(as_in_plan("--bending-stiffness"))
       ->capture_default_str();
-  cmd->add_option_function<std::string>(
-         "--membrane",
-         [options](const std::string& name) {
-           options->settings.membrane = base::from_name<MembraneModel>(name).value();
-         },
-         "membrane model: relaxed (no compressive stress) or paper (Eq. 2 in compression too)")
-      ->check(CLI::IsMember({"relaxed", "paper"}))
+  add_enum_option<MembraneModel>(
+      cmd, "--membrane", &options->settings.membrane,
+      "membrane model: relaxed (no compressive stress) or paper (Eq. 2 in compression too)")
       ->default_str("relaxed");
   cmd->add_option("--residual-stiffness", options->settings.residual_stiffness,
                   "share of Eq. 2 the relaxed membrane keeps where it is wrinkled or slack (0: the pure "
                   "tension field)")
       ->check(as_in_plan("--residual-stiffness"))
       ->capture_default_str();
-  cmd->add_option_function<std::string>(
-         "--linear-solve",
-         [options](const std::string& name) {
-           options->settings.linear_solve = base::from_name<LinearSolve>(name).value();
-         },
-         "Newton's linear solve: direct (a factorisation per iteration) or lagged_pcg (CG preconditioned "
-         "by the last factorisation)")
-      ->check(CLI::IsMember({"direct", "lagged_pcg"}))
+  add_enum_option<LinearSolve>(
+      cmd, "--linear-solve", &options->settings.linear_solve,
+      "Newton's linear solve: direct (a factorisation per iteration) or lagged_pcg (CG "
+      "preconditioned by the last factorisation)")
       ->default_str("direct");
-  cmd->add_option_function<std::string>(
-         "--factorization",
-         [options](const std::string& name) {
-           options->settings.factorization = base::from_name<Factorization>(name).value();
-         },
-         "the Newton systems' factorisation: vertex_blocks (3 x 3 blocks) or scalar (row by row); default "
-         "vertex_blocks on the relaxed membrane, scalar on the paper's")
-      ->check(CLI::IsMember({"vertex_blocks", "scalar"}));
-  cmd->add_option_function<std::string>(
-         "--block-kernel",
-         [options](const std::string& name) {
-           options->settings.block_kernel = base::from_name<BlockKernel>(name).value();
-         },
-         "the vertex blocks' column updates: portable (Eigen, any processor) or avx2_fma; default the "
-         "fastest this processor runs")
-      ->check(CLI::IsMember({"portable", "avx2_fma"}));
+  add_enum_option<Factorization>(
+      cmd, "--factorization", &options->settings.factorization,
+      "the Newton systems' factorisation: vertex_blocks (3 x 3 blocks) or scalar (row "
+      "by row); default vertex_blocks on the relaxed membrane, scalar on the paper's");
+  add_enum_option<BlockKernel>(
+      cmd, "--block-kernel", &options->settings.block_kernel,
+      "the vertex blocks' column updates: portable (Eigen, any processor) or avx2_fma; "
+      "default the fastest this processor runs");
   CLI::Option* compare =
       cmd->add_flag("--compare", options->compare,
                     "form each size also with the tight reference (direct solve, tolerance / 100, no binding "

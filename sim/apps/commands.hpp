@@ -5,8 +5,27 @@
 // check and plan, an error finding).
 
 #include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
+
+#include "thermoform/base/enum_names.hpp"
 
 namespace thermoform::sim::cli {
+
+/// An option whose value is one of Enum's names (base::enum_names), stored into `*target` (an Enum or
+/// a std::optional<Enum>); the accepted names and the parse come from the enum's one table.
+template <class Enum, class Target>
+CLI::Option* add_enum_option(CLI::App* cmd, const std::string& name, Target* target, const std::string& help)
+{
+  std::vector<std::string> names;
+  for (const auto& entry : enum_names(Enum{})) {
+    names.emplace_back(entry.name);
+  }
+  return cmd
+      ->add_option_function<std::string>(
+          name, [target](const std::string& value) { *target = base::from_name<Enum>(value).value(); }, help)
+      ->check(CLI::IsMember(names));
+}
 
 void add_plan_command(CLI::App& app, int& exit_code);
 void add_bench_command(CLI::App& app, int& exit_code);

@@ -104,5 +104,28 @@ TEST(BenchCli, ModelNumbersOutsideTheirRangeOrNotFiniteAreOneLineAndExit2)
   }
 }
 
+// The named choices take exactly their enum's names (one table, base::enum_names): a name that is not
+// one is one line naming the option and the names it takes, before anything runs.
+TEST(BenchCli, NamedChoicesTakeTheirEnumsNamesAndRejectOthersInOneLine)
+{
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"--membrane", "{relaxed,paper}"},
+      {"--linear-solve", "{direct,lagged_pcg}"},
+      {"--factorization", "{vertex_blocks,scalar}"},
+      {"--block-kernel", "{portable,avx2_fma}"},
+  };
+  for (const auto& [option, names] : cases) {
+    const testing::CliRun r = testing::run_sim_cli("bench --sizes 2500 " + option + " Scalar");
+    EXPECT_EQ(r.exit_code, 2) << option << "\n" << r.output;
+    EXPECT_NE(r.output.find(option + ": Scalar not in " + names), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("triangles"), std::string::npos) << "it ran: " << r.output;
+  }
+  // A name it takes runs (the portable kernel runs on any processor).
+  const testing::CliRun r = testing::run_sim_cli(
+      "bench --sizes 200 --no-plan-stages --factorization vertex_blocks --block-kernel portable");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("| triangles |"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace thermoform::sim
