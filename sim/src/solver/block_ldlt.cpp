@@ -637,69 +637,140 @@ bool BlockLdlt::factorize_positive(const Matrix& a)
       });
 }
 
+namespace {
+
+// The triangular solves' column operations on z, a block of `stride` doubles per vertex: column k's
+// updates of the rows below it, z_r -= L_rk z_k (at index_of[r] when index_of is given: the top
+// rows' sums), and its gather from them, z_k -= sum_r L_rk^T z_r.
+struct PortableSolveColumns {
+  static constexpr int stride = 3;
+  static void subtract(double* z, const int* index_of, const int* rows, const double* lx, int begin, int end,
+                       const double* zk_in)
+  {
+    const Eigen::Vector3d zk = Eigen::Map<const Eigen::Vector3d>(zk_in);
+    for (int p = begin; p < end; ++p) {
+      const int r = index_of != nullptr ? index_of[rows[p]] : rows[p];
+      Eigen::Map<Eigen::Vector3d>(z + 3 * static_cast<std::ptrdiff_t>(r)).noalias() -=
+          ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
+    }
+  }
+  static void gather(const double* z, const int* rows, const double* lx, int begin, int end, double* zk_out)
+  {
+    Eigen::Vector3d zk = Eigen::Map<const Eigen::Vector3d>(zk_out);
+    for (int p = begin; p < end; ++p) {
+      zk.noalias() -= ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose() *
+                      Eigen::Map<const Eigen::Vector3d>(z + 3 * static_cast<std::ptrdiff_t>(rows[p]));
+    }
+    Eigen::Map<Eigen::Vector3d>{zk_out} = zk;
+  }
+};
+
+#if defined(__x86_64__)
+// The same with AVX2 and FMA on blocks of four doubles (the fourth a pad, never read as a value: it
+// takes the products of L's neighbouring entries, and the gathers leave it out), so that a block's
+// three values load and store as one register.
+struct FusedSolveColumns {
+  static constexpr int stride = 4;
+  [[gnu::target("avx2,fma")]] static void subtract(double* z, const int* index_of, const int* rows,
+                                                   const double* lx, int begin, int end, const double* zk)
+  {
+    const __m256d z0 = _mm256_set1_pd(zk[0]);
+    const __m256d z1 = _mm256_set1_pd(zk[1]);
+    const __m256d z2 = _mm256_set1_pd(zk[2]);
+    for (int p = begin; p < end; ++p) {
+      const double* l = lx + 9 * static_cast<std::ptrdiff_t>(p);
+      const int r = index_of != nullptr ? index_of[rows[p]] : rows[p];
+      double* zr = z + 4 * static_cast<std::ptrdiff_t>(r);
+      __m256d acc = _mm256_loadu_pd(zr);
+      acc = _mm256_fnmadd_pd(_mm256_loadu_pd(l), z0, acc);                                   // L(0..2, 0)
+      acc = _mm256_fnmadd_pd(_mm256_loadu_pd(l + 3), z1, acc);                               // L(0..2, 1)
+      acc = _mm256_fnmadd_pd(_mm256_permute4x64_pd(_mm256_loadu_pd(l + 5), 0xF9), z2, acc);  // 1, 2, 3, 3
+      _mm256_storeu_pd(zr, acc);
+    }
+  }
+  [[gnu::target("avx2,fma")]] static void gather(const double* z, const int* rows, const double* lx,
+                                                 int begin, int end, double* zk)
+  {
+    __m256d s0 = _mm256_setzero_pd();
+    __m256d s1 = _mm256_setzero_pd();
+    __m256d s2 = _mm256_setzero_pd();
+    for (int p = begin; p < end; ++p) {
+      const double* l = lx + 9 * static_cast<std::ptrdiff_t>(p);
+      const __m256d zr = _mm256_loadu_pd(z + 4 * static_cast<std::ptrdiff_t>(rows[p]));
+      s0 = _mm256_fmadd_pd(_mm256_loadu_pd(l), zr, s0);
+      s1 = _mm256_fmadd_pd(_mm256_loadu_pd(l + 3), zr, s1);
+      s2 = _mm256_fmadd_pd(_mm256_permute4x64_pd(_mm256_loadu_pd(l + 5), 0xF9), zr, s2);
+    }
+    alignas(32) double t[3][4];
+    _mm256_store_pd(t[0], s0);
+    _mm256_store_pd(t[1], s1);
+    _mm256_store_pd(t[2], s2);
+    for (int c = 0; c < 3; ++c) {
+      zk[c] -= (t[c][0] + t[c][1]) + t[c][2];
+    }
+  }
+};
+#endif
+
+}  // namespace
+
 void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
 {
-  const int nb = blocks_;
-  Eigen::VectorXd z(3 * static_cast<Eigen::Index>(nb));
-  for (int k = 0; k < nb; ++k) {
-    z.segment<3>(3 * k) = b.segment<3>(3 * order_[static_cast<std::size_t>(k)]);
+#if defined(__x86_64__)
+  if (kernel_ == BlockKernel::avx2_fma) {
+    solve_by_columns<FusedSolveColumns>(b, x);
+    return;
   }
+#endif
+  solve_by_columns<PortableSolveColumns>(b, x);
+}
+
+template <class Columns>
+void BlockLdlt::solve_by_columns(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
+{
+  constexpr int stride = Columns::stride;
+  const int nb = blocks_;
+  std::vector<double> z(stride * static_cast<std::size_t>(nb), 0.0);
+  for (int k = 0; k < nb; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      z[stride * static_cast<std::size_t>(k) + c] = b[3 * order_[static_cast<std::size_t>(k)] + c];
+    }
+  }
+  const int* rows = row_index_.data();
+  const double* lx = lx_.data();
+  const auto at = [&](int k) { return z.data() + stride * static_cast<std::ptrdiff_t>(k); };
   // L z = b by columns: column k's updates of the rows below it. A group's
   // columns update only its own rows and the top rows (after them in the
   // column); the latter go to the group's own sums, which the top rows add
   // before their columns run.
   const auto forward_column = [&](int k) {
-    const Eigen::Vector3d zk = z.segment<3>(3 * k);
-    for (int p = column_start_[static_cast<std::size_t>(k)];
-         p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
-      z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
-          ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
-    }
+    Columns::subtract(z.data(), nullptr, rows, lx, column_start_[static_cast<std::size_t>(k)],
+                      column_start_[static_cast<std::size_t>(k) + 1], at(k));
   };
   const auto forward_group_column = [&](int k, double* top_sums) {
-    const Eigen::Vector3d zk = z.segment<3>(3 * k);
     const int begin = column_start_[static_cast<std::size_t>(k)];
-    const int end = column_start_[static_cast<std::size_t>(k) + 1];
     const int group_end = begin + group_entries_[static_cast<std::size_t>(k)];
-    for (int p = begin; p < group_end; ++p) {
-      z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
-          ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
-    }
-    for (int p = group_end; p < end; ++p) {
-      const std::ptrdiff_t t = top_index_[static_cast<std::size_t>(row_index_[static_cast<std::size_t>(p)])];
-      Eigen::Map<Eigen::Vector3d>(top_sums + 3 * t).noalias() -=
-          ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
-    }
+    Columns::subtract(z.data(), nullptr, rows, lx, begin, group_end, at(k));
+    Columns::subtract(top_sums, top_index_.data(), rows, lx, group_end,
+                      column_start_[static_cast<std::size_t>(k) + 1], at(k));
   };
   const auto diagonal = [&](int k) {  // D z = z
-    const Eigen::Vector3d zk = z.segment<3>(3 * k);
-    z.segment<3>(3 * k).noalias() =
-        ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k)) * zk;
+    Eigen::Map<Eigen::Vector3d> zk(at(k));
+    const Eigen::Vector3d value = zk;
+    zk.noalias() = ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(k)) * value;
   };
   // L^T z = z by columns in reverse: column k gathers from the rows below it,
   // which are its own group's or top rows, so the top rows go first and then
   // the two groups apart, each sum in the same order as on one thread.
   const auto backward_column = [&](int k) {
-    Eigen::Vector3d zk = z.segment<3>(3 * k);
-    for (int p = column_start_[static_cast<std::size_t>(k)];
-         p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
-      zk.noalias() -= ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)).transpose() *
-                      z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]);
-    }
-    z.segment<3>(3 * k) = zk;
+    Columns::gather(z.data(), rows, lx, column_start_[static_cast<std::size_t>(k)],
+                    column_start_[static_cast<std::size_t>(k) + 1], at(k));
   };
   // Small factors solve faster in one sweep (the split costs them a quarter
-  // more on one thread); the choice does not depend on the thread count. The
-  // sweep's forward loop is written out: through forward_column the 10k
-  // system's solve took a fifth longer (the other two lambdas cost nothing).
+  // more on one thread); the choice does not depend on the thread count.
   if (!split_.parallel() || row_index_.size() < kParallelSolveMinBlocks) {
-    for (int k = 0; k < nb; ++k) {  // L z = b
-      const Eigen::Vector3d zk = z.segment<3>(3 * k);
-      for (int p = column_start_[static_cast<std::size_t>(k)];
-           p < column_start_[static_cast<std::size_t>(k) + 1]; ++p) {
-        z.segment<3>(3 * row_index_[static_cast<std::size_t>(p)]).noalias() -=
-            ConstBlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p)) * zk;
-      }
+    for (int k = 0; k < nb; ++k) {
+      forward_column(k);
     }
     for (int k = 0; k < nb; ++k) {
       diagonal(k);
@@ -713,7 +784,7 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
     const std::vector<int>& top = split_.top_rows;
     std::vector<double> top_sums[2];
     const auto forward_group = [&](int g) {
-      top_sums[g].assign(3 * top.size(), 0.0);
+      top_sums[g].assign(stride * top.size(), 0.0);
       for (const int k : split_.group_rows[g]) {
         forward_group_column(k, top_sums[g].data());
       }
@@ -722,8 +793,8 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
       }
     };
     const auto backward_group = [&](int g) {
-      const std::vector<int>& rows = split_.group_rows[g];
-      for (auto k = rows.rbegin(); k != rows.rend(); ++k) {
+      const std::vector<int>& group = split_.group_rows[g];
+      for (auto k = group.rbegin(); k != group.rend(); ++k) {
         backward_column(*k);
       }
     };
@@ -731,8 +802,8 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
     run_two_parts(two_threads, forward_group);
     for (std::size_t t = 0; t < top.size(); ++t) {
       for (int c = 0; c < 3; ++c) {
-        z[3 * top[t] + c] += top_sums[0][3 * t + c];
-        z[3 * top[t] + c] += top_sums[1][3 * t + c];
+        at(top[t])[c] += top_sums[0][stride * t + c];
+        at(top[t])[c] += top_sums[1][stride * t + c];
       }
     }
     for (const int k : top) {
@@ -746,9 +817,11 @@ void BlockLdlt::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const
     }
     run_two_parts(two_threads, backward_group);
   }
-  x.resize(z.size());
+  x.resize(3 * static_cast<Eigen::Index>(nb));
   for (int k = 0; k < nb; ++k) {
-    x.segment<3>(3 * order_[static_cast<std::size_t>(k)]) = z.segment<3>(3 * k);
+    for (int c = 0; c < 3; ++c) {
+      x[3 * order_[static_cast<std::size_t>(k)] + c] = at(k)[c];
+    }
   }
 }
 

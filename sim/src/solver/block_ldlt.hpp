@@ -68,6 +68,9 @@ class BlockLdlt {
   [[nodiscard]] int pivots_computed() const { return pivots_computed_; }
 
  private:
+  // solve() with the kernel's column operations (block_ldlt.cpp).
+  template <class Columns>
+  void solve_by_columns(const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
   struct Workspace {
     std::vector<double> y;  // 9 per block row: the row of L being computed, times D
     std::vector<int> pattern;
