@@ -214,18 +214,19 @@ std::string factorization_table_header()
                                 {"scalar ms, 1 / 2 threads"},
                                 {"vertex blocks ms, 1 / 2 threads (kernel)"},
                                 {"portable kernel ms, 1 / 2 threads"},
-                                {"back-solve ms (scalar / blocks)"},
+                                {"back-solve ms (scalar / blocks / portable kernel)"},
                                 {"solutions differ by"}});
 }
 
 std::string factorization_table_row(const FactorizationRow& r)
 {
   return fmt::format(
-      "| {} | {} | {} / {} | {:.2f} / {:.2f} | {:.2f} / {:.2f} ({}) | {:.2f} / {:.2f} | {:.2f} / {:.2f} | "
+      "| {} | {} | {} / {} | {:.2f} / {:.2f} | {:.2f} / {:.2f} ({}) | {:.2f} / {:.2f} | {:.2f} / {:.2f} / "
+      "{:.2f} | "
       "{:.1e} |\n",
       r.triangles, r.dofs, r.scalar_entries, r.block_entries, r.scalar_ms[0], r.scalar_ms[1], r.block_ms[0],
       r.block_ms[1], base::name_of(r.block_kernel), r.portable_block_ms[0], r.portable_block_ms[1],
-      r.scalar_solve_ms, r.block_solve_ms, r.solution_difference);
+      r.scalar_solve_ms, r.block_solve_ms, r.portable_block_solve_ms, r.solution_difference);
 }
 
 std::string bench_table_header(const BenchOptions& bench)

@@ -231,13 +231,17 @@ template <bool assign>
 
 BlockKernel fastest_block_kernel()
 {
+  // The processor does not change while the program runs: ask it once.
+  static const BlockKernel fastest = [] {
 #if defined(__x86_64__)
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-    return BlockKernel::avx2_fma;
-  }
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+      return BlockKernel::avx2_fma;
+    }
 #endif
-  return BlockKernel::portable;
+    return BlockKernel::portable;
+  }();
+  return fastest;
 }
 
 void BlockLdlt::set_kernel(BlockKernel kernel)
@@ -436,24 +440,24 @@ int BlockLdlt::scatter_row(int k, const double* values, Workspace& ws, char owne
     eliminate_column_fused(y, y + 9 * static_cast<std::ptrdiff_t>(i),
                            d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i), row_index_.data(),
                            lx_.data(), p_begin, p_end, d.data());
-    row_index_[static_cast<std::size_t>(p_end)] = k;
-    ++column_count_[static_cast<std::size_t>(i)];
-    return;
-  }
+  } else
 #endif
-  BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
-  const Block w = yi;  // L_ki D_i
-  yi.setZero();
-  const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
-  const int* __restrict li = row_index_.data();
-  const double* __restrict lx = lx_.data();
-  for (int p = p_begin; p < p_end; ++p) {
-    BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
-        w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+  {
+    BlockMap yi(y + 9 * static_cast<std::ptrdiff_t>(i));
+    const Block w = yi;  // L_ki D_i
+    yi.setZero();
+    const Block l_ki = w * ConstBlockMap(d_inverse_.data() + 9 * static_cast<std::ptrdiff_t>(i));
+    const int* __restrict li = row_index_.data();
+    const double* __restrict lx = lx_.data();
+    for (int p = p_begin; p < p_end; ++p) {
+      BlockMap(y + 9 * static_cast<std::ptrdiff_t>(li[p])).noalias() -=
+          w * ConstBlockMap(lx + 9 * static_cast<std::ptrdiff_t>(p)).transpose();
+    }
+    d.noalias() -= l_ki * w.transpose();
+    BlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
   }
-  d.noalias() -= l_ki * w.transpose();
+  // L_ki appended to column i.
   row_index_[static_cast<std::size_t>(p_end)] = k;
-  BlockMap(lx_.data() + 9 * static_cast<std::ptrdiff_t>(p_end)) = l_ki;
   ++column_count_[static_cast<std::size_t>(i)];
 }
 

@@ -97,8 +97,14 @@ FactorizationRow time_factorizations(const Eigen::SparseMatrix<double>& a, int r
       blocks.solve(b, x_blocks);
     }
     const auto t2 = Clock::now();
+    Eigen::VectorXd x_portable;
+    for (int r = 0; r < repetitions; ++r) {
+      portable.solve(b, x_portable);
+    }
+    const auto t3 = Clock::now();
     row.scalar_solve_ms = ms_each(t0, t1);
     row.block_solve_ms = ms_each(t1, t2);
+    row.portable_block_solve_ms = ms_each(t2, t3);
     row.solution_difference = (x_scalar - x_blocks).norm() / x_scalar.norm();
   }
   return row;

@@ -338,6 +338,7 @@ TEST(BlockLdlt, TheBenchTimesBothFactorisationsOnTheSameSystem)
     EXPECT_GT(row.block_ms[t], 0.0);
     EXPECT_GT(row.portable_block_ms[t], 0.0);
   }
+  EXPECT_GT(row.portable_block_solve_ms, 0.0);
   EXPECT_EQ(row.block_kernel, fastest_block_kernel());
   EXPECT_GT(row.solution_difference, 0.0);
   EXPECT_LT(row.solution_difference, 1e-8);

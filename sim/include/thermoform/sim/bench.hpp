@@ -88,6 +88,7 @@ struct FactorizationRow {
   double portable_block_ms[2] = {0.0, 0.0};  ///< with the portable block kernel
   double scalar_solve_ms = 0.0;              ///< one back-solve
   double block_solve_ms = 0.0;
+  double portable_block_solve_ms = 0.0;
   double solution_difference = 0.0;                  ///< |x_scalar - x_blocks| / |x_scalar|: round-off only
   BlockKernel block_kernel = BlockKernel::portable;  ///< the fastest one, block_ms's
 };
