@@ -406,6 +406,7 @@ void Simulation::State::record(StageStats& stats, const NewtonStats& newton)
   stats.assemblies += newton.assemblies;
   stats.energy_evaluations += newton.energy_evaluations;
   stats.factorization_seconds += newton.factorization_seconds;
+  stats.factorization_flops += newton.factorization_flops;
   stats.max_residual_n = std::max(stats.max_residual_n, newton.residual_n);
   stats.converged = stats.converged && newton.converged;
   last_residual_n = newton.residual_n;

@@ -168,6 +168,7 @@ std::vector<BenchRow> run_bench(const std::vector<int>& triangle_targets,
     row.vacuum_iterations = result.vacuum.newton_iterations;
     row.factorizations = result.loading.factorizations + result.vacuum.factorizations;
     row.factorization_seconds = result.loading.factorization_seconds + result.vacuum.factorization_seconds;
+    row.factorization_flops = result.loading.factorization_flops + result.vacuum.factorization_flops;
     row.krylov_iterations = result.loading.krylov_iterations + result.vacuum.krylov_iterations;
     row.back_solves = result.loading.back_solves + result.vacuum.back_solves;
     row.assemblies = result.loading.assemblies + result.vacuum.assemblies;
@@ -211,6 +212,7 @@ std::string factorization_table_header()
   return markdown_table_header({{"triangles"},
                                 {"dofs"},
                                 {"L entries (scalar / blocks)"},
+                                {"Mflop (scalar / blocks)"},
                                 {"scalar ms, 1 / 2 threads"},
                                 {"vertex blocks ms, 1 / 2 threads (kernel)"},
                                 {"portable kernel ms, 1 / 2 threads"},
@@ -221,10 +223,10 @@ std::string factorization_table_header()
 std::string factorization_table_row(const FactorizationRow& r)
 {
   return fmt::format(
-      "| {} | {} | {} / {} | {:.2f} / {:.2f} | {:.2f} / {:.2f} ({}) | {:.2f} / {:.2f} | {:.2f} / {:.2f} / "
-      "{:.2f} | "
-      "{:.1e} |\n",
-      r.triangles, r.dofs, r.scalar_entries, r.block_entries, r.scalar_ms[0], r.scalar_ms[1], r.block_ms[0],
+      "| {} | {} | {} / {} | {:.1f} / {:.1f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} ({}) | {:.2f} / {:.2f} | "
+      "{:.2f} / {:.2f} / {:.2f} | {:.1e} |\n",
+      r.triangles, r.dofs, r.scalar_entries, r.block_entries, 1e-6 * r.scalar_flops, 1e-6 * r.block_flops,
+      r.scalar_ms[0], r.scalar_ms[1], r.block_ms[0],
       r.block_ms[1], base::name_of(r.block_kernel), r.portable_block_ms[0], r.portable_block_ms[1],
       r.scalar_solve_ms, r.block_solve_ms, r.portable_block_solve_ms, r.solution_difference);
 }
@@ -239,6 +241,7 @@ std::string bench_table_header(const BenchOptions& bench)
                                    {"Newton it. (load/vac)"},
                                    {"factorisations"},
                                    {"factorising s (ms each)"},
+                                   {"factorised Gflop (Gflop/s)"},
                                    {"Krylov it."},
                                    {"back-solves"},
                                    {"assemblies (+ energy only)"},
@@ -261,11 +264,14 @@ std::string bench_table_header(const BenchOptions& bench)
 std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
 {
   std::string line = fmt::format(
-      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.2f} ({:.1f}) | {} | {} | {} (+{}) | {} | "
-      "{:.4f} | {} | {} |",
+      "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {}/{} | {} | {:.2f} ({:.1f}) | {:.1f} ({:.1f}) | {} | {} | "
+      "{} (+{}) | {} | {:.4f} | {} | {} |",
       r.triangles, r.setup_seconds, r.loading_seconds, r.vacuum_seconds, r.total_seconds,
       r.loading_iterations, r.vacuum_iterations, r.factorizations, r.factorization_seconds,
-      r.factorizations > 0 ? 1e3 * r.factorization_seconds / r.factorizations : 0.0, r.krylov_iterations,
+      r.factorizations > 0 ? 1e3 * r.factorization_seconds / r.factorizations : 0.0,
+      1e-9 * r.factorization_flops,
+      r.factorization_seconds > 0.0 ? 1e-9 * r.factorization_flops / r.factorization_seconds : 0.0,
+      r.krylov_iterations,
       r.back_solves, r.assemblies, r.energy_evaluations, r.plastic_stress_evaluations, r.attached_fraction,
       r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {

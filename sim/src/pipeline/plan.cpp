@@ -43,6 +43,7 @@ nlohmann::json stage_json(const StageStats& s, bool with_timings)
   nlohmann::json j = {{"steps", s.steps},
                       {"newton_iterations", s.newton_iterations},
                       {"factorizations", s.factorizations},
+                      {"factorization_gflop", 1e-9 * s.factorization_flops},
                       {"max_residual_n", s.max_residual_n},
                       {"converged", s.converged},
                       {"distance_queries", s.distance_queries}};

@@ -326,6 +326,10 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
     column_start_[static_cast<std::size_t>(k) + 1] =
         column_start_[static_cast<std::size_t>(k)] + counts[static_cast<std::size_t>(k)];
   }
+  flops_ = 0.0;
+  for (const int c : counts) {
+    flops_ += 27.0 * c * (c + 3.0);  // 54 flops per block product, c (c + 3) / 2 products
+  }
   column_count_.assign(static_cast<std::size_t>(nb), 0);
   row_index_.assign(static_cast<std::size_t>(column_start_.back()), 0);
   lx_.assign(9 * row_index_.size(), 0.0);

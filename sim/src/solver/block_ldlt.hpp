@@ -64,6 +64,11 @@ class BlockLdlt {
   [[nodiscard]] const std::vector<int>& elimination_order() const { return order_; }
   /// The order analyze() chose.
   [[nodiscard]] Ordering ordering() const { return ordering_; }
+  /// Floating-point operations of one complete factorisation: 54 per 3 x 3
+  /// block product (27 multiply-adds). A column's m-th entry takes m + 2 of
+  /// them (its updates of the m rows below, L_ki, D's update), so a column of c
+  /// blocks takes c (c + 3) / 2. D's inversions are not counted.
+  [[nodiscard]] double factorization_flops() const { return flops_; }
   /// Diagonal blocks computed by the last factorize_positive (all on success).
   [[nodiscard]] int pivots_computed() const { return pivots_computed_; }
 
@@ -144,6 +149,7 @@ class BlockLdlt {
   std::vector<int> group_entries_;
   Workspace workspace_[2];
   int pivots_computed_ = 0;
+  double flops_ = 0.0;
   BlockKernel kernel_ = fastest_block_kernel();
 };
 

@@ -86,6 +86,8 @@ FactorizationRow time_factorizations(const Eigen::SparseMatrix<double>& a, int r
     row.block_kernel = blocks.kernel();
     row.scalar_entries = static_cast<long long>(scalar.matrixL().nestedExpression().nonZeros());
     row.block_entries = 9 * static_cast<long long>(blocks.factor_blocks());
+    row.scalar_flops = scalar.factorization_flops();
+    row.block_flops = blocks.factorization_flops();
     Eigen::VectorXd x_scalar;
     Eigen::VectorXd x_blocks;
     const auto t0 = Clock::now();

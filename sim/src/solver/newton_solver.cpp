@@ -242,6 +242,11 @@ bool NewtonSolver::factorize(NewtonStats& stats)
                             : ldlt_.factorize_positive(hessian_);
   stats.factorization_seconds +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (positive) {
+    stats.factorization_flops += settings_.factorization == Factorization::vertex_blocks
+                                     ? block_ldlt_.factorization_flops()
+                                     : ldlt_.factorization_flops();
+  }
   return positive;
 }
 

@@ -42,6 +42,9 @@ struct NewtonStats {
   int assemblies = 0;          ///< gradient and Hessian assembled over every element (one per iterate)
   int energy_evaluations = 0;  ///< energy alone over every element (the line search's trial points)
   double factorization_seconds = 0.0;  ///< wall time in numeric factorisations
+  /// Floating-point operations of the factorisations that succeeded (failed shift trials stop
+  /// early and are not counted): the machine-independent work behind factorization_seconds.
+  double factorization_flops = 0.0;
 };
 
 /// Bounds the step length along a search direction (e.g. so that no vertex can

@@ -9,6 +9,11 @@ void PositiveLdlt::analyze(const Matrix& a, int threads, double parallel_min_wor
 {
   analyzePattern(a);
   const Eigen::Index n = a.rows();
+  flops_ = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double count = m_nonZerosPerCol[i];
+    flops_ += count * (count + 2.0);
+  }
   for (Workspace& ws : workspace_) {
     ws.y.assign(static_cast<std::size_t>(n), 0.0);
     ws.pattern.resize(static_cast<std::size_t>(n));

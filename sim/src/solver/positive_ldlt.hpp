@@ -36,6 +36,10 @@ class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
   /// (zero, negative or NaN), and then the factors must not be used.
   bool factorize_positive(const Matrix& a);
 
+  /// Floating-point operations of one complete factorisation: a column of c
+  /// entries takes 2m + 3 for its m-th entry (m multiply-adds, the division, D's
+  /// update), c (c + 2) in all.
+  [[nodiscard]] double factorization_flops() const { return flops_; }
   /// Pivots computed by the last factorize_positive (all of them on success).
   [[nodiscard]] Eigen::Index pivots_computed() const { return pivots_computed_; }
   /// Whether factorize_positive runs on two threads for this pattern.
@@ -53,6 +57,7 @@ class PositiveLdlt : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
                       const std::atomic<bool>* stop, Eigen::Index& computed);
 
   Eigen::Index pivots_computed_ = 0;
+  double flops_ = 0.0;
   CholMatrixType permuted_;  // a's upper triangle in the fill-reducing order
   TreeSplit split_;
   std::array<Workspace, 2> workspace_;

@@ -49,9 +49,9 @@ TEST(BenchTable, PlanStageColumnsMatchTheirCells)
   const BenchOptions bench;
   const std::string header = bench_table_header(bench);
   const std::string row = bench_table_row(sample_row(), bench);
-  EXPECT_EQ(cells(line(header, 0)), 27);
-  EXPECT_EQ(cells(line(header, 1)), 27);
-  EXPECT_EQ(cells(row), 27);
+  EXPECT_EQ(cells(line(header, 0)), 28);
+  EXPECT_EQ(cells(line(header, 1)), 28);
+  EXPECT_EQ(cells(row), 28);
   EXPECT_NE(header.find("preview render s"), std::string::npos);
   EXPECT_NE(row.find("| 0.412 |"), std::string::npos) << "the preview's rendering time: " << row;
   EXPECT_NE(header.find("pattern 600 dpi s (px, passes)"), std::string::npos);
@@ -64,9 +64,9 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
   BenchOptions bench;
   bench.plan_stages = false;
   const std::string header = bench_table_header(bench);
-  EXPECT_EQ(cells(line(header, 0)), 15);
-  EXPECT_EQ(cells(line(header, 1)), 15);
-  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 15);
+  EXPECT_EQ(cells(line(header, 0)), 16);
+  EXPECT_EQ(cells(line(header, 1)), 16);
+  EXPECT_EQ(cells(bench_table_row(sample_row(), bench)), 16);
   EXPECT_EQ(header.find("pattern"), std::string::npos);
   // The machine-independent work beside the times: the plastic updates' stress evaluations too.
   BenchRow r = sample_row();
@@ -83,6 +83,11 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
   r.factorization_seconds = 1.504;
   EXPECT_NE(header.find("| factorising s (ms each) |"), std::string::npos);
   EXPECT_NE(bench_table_row(r, bench).find("| 376 | 1.50 (4.0) |"), std::string::npos)
+      << bench_table_row(r, bench);
+  // Their flops beside them, and the rate: the work a reader can compare across machines.
+  r.factorization_flops = 21.06e9;
+  EXPECT_NE(header.find("| factorised Gflop (Gflop/s) |"), std::string::npos);
+  EXPECT_NE(bench_table_row(r, bench).find("| 1.50 (4.0) | 21.1 (14.0) |"), std::string::npos)
       << bench_table_row(r, bench);
 }
 

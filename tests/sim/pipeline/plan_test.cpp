@@ -88,6 +88,7 @@ TEST(Plan, WritesSummaryAndFormedSheet)
   EXPECT_GT(j["stages"]["loading"]["steps"].get<int>(), 0);
   EXPECT_GT(j["stages"]["vacuum"]["newton_iterations"].get<int>(), 0);
   EXPECT_GT(j["stages"]["vacuum"]["factorizations"].get<int>(), 0);
+  EXPECT_GT(j["stages"]["vacuum"]["factorization_gflop"].get<double>(), 0.0);
   EXPECT_TRUE(j["stages"]["vacuum"].contains("seconds"));
   EXPECT_GT(j["attached_fraction"].get<double>(), 0.9);
   EXPECT_GT(j["max_area_ratio"].get<double>(), 1.0);

@@ -327,12 +327,59 @@ TEST(BlockLdlt, ThePortableKernelRunsAnywhereAndIsTheOneWithoutAvx2)
   }
 }
 
+// A dense matrix of 3 vertex blocks: row 1 takes L_10 and D_1's update (2 block products), row 2
+// the update of y_1 by column 0, L_20 and D_2's update (3), then L_21 and D_2's update (2): 7 products
+// of 27 multiply-adds. A chain of blocks eliminated from its ends has one block per column: 2 each.
+// The scalar factorisation of the dense 9 x 9: its m-th entry of a column takes 2m + 3 flops.
+TEST(BlockLdlt, CountsTheFlopsOfAFactorisationAsTheRowsDoThem)
+{
+  std::mt19937 random(41);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  Eigen::MatrixXd g(9, 9);
+  for (Eigen::Index k = 0; k < g.size(); ++k) {
+    g.data()[k] = uniform(random);
+  }
+  const Eigen::MatrixXd dense = g * g.transpose() + 9.0 * Eigen::MatrixXd::Identity(9, 9);
+  const Matrix a = dense.sparseView();
+  BlockLdlt blocks;
+  blocks.analyze(a, 1);
+  ASSERT_EQ(blocks.factor_blocks(), 3U);
+  EXPECT_EQ(blocks.factorization_flops(), 7 * 54.0);
+  PositiveLdlt scalar;
+  scalar.analyze(a, 1);
+  double scalar_flops = 0.0;
+  for (int c = 0; c < 9; ++c) {
+    for (int m = 0; m < c; ++m) {
+      scalar_flops += 2 * m + 3;
+    }
+  }
+  EXPECT_EQ(scalar.factorization_flops(), scalar_flops);
+
+  const int chain = 12;
+  Eigen::MatrixXd banded = Eigen::MatrixXd::Zero(3 * chain, 3 * chain);
+  for (int v = 0; v < chain; ++v) {
+    banded.block<3, 3>(3 * v, 3 * v) = 4.0 * Eigen::Matrix3d::Identity();
+    if (v + 1 < chain) {
+      banded.block<3, 3>(3 * v + 3, 3 * v).setConstant(-0.1);
+      banded.block<3, 3>(3 * v, 3 * v + 3).setConstant(-0.1);
+    }
+  }
+  BlockLdlt path;
+  path.analyze(banded.sparseView(), 1);
+  ASSERT_EQ(path.factor_blocks(), static_cast<std::size_t>(chain - 1)) << "the order must leave no fill";
+  EXPECT_EQ(path.factorization_flops(), (chain - 1) * 2 * 54.0);
+  EXPECT_TRUE(path.factorize_positive(banded.sparseView()));
+}
+
 TEST(BlockLdlt, TheBenchTimesBothFactorisationsOnTheSameSystem)
 {
   const FactorizationRow row = time_factorizations(sheet_matrix(20, 1e-3, 29), 2);
   EXPECT_EQ(row.dofs, 1200);
   EXPECT_GT(row.scalar_entries, 0);
   EXPECT_GT(row.block_entries, 0);
+  // The same fill takes about the same flops in blocks (1-2 % fewer entries, below).
+  EXPECT_GT(row.block_flops, 0.5 * row.scalar_flops);
+  EXPECT_LT(row.block_flops, 1.5 * row.scalar_flops);
   for (int t = 0; t < 2; ++t) {
     EXPECT_GT(row.scalar_ms[t], 0.0);
     EXPECT_GT(row.block_ms[t], 0.0);

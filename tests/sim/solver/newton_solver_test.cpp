@@ -83,6 +83,8 @@ TEST(NewtonSolver, ThreadCountDoesNotChangeTheResult)
   EXPECT_EQ(one.centre_deflection_mm, two.centre_deflection_mm);
   EXPECT_EQ(one.stats.iterations, two.stats.iterations);
   EXPECT_EQ(one.stats.residual_n, two.stats.residual_n);
+  EXPECT_GT(one.stats.factorization_flops, 0.0);
+  EXPECT_EQ(one.stats.factorization_flops, two.stats.factorization_flops);
 }
 
 TEST(NewtonSolver, ThreadCountDoesNotChangeTheResultOnALargeSheet)

@@ -22,6 +22,7 @@ struct BenchRow {
   int vacuum_iterations = 0;
   int factorizations = 0;
   double factorization_seconds = 0.0;  ///< wall time in them: with `factorizations`, the cost of one
+  double factorization_flops = 0.0;    ///< of the factorisations that succeeded (failed shift trials not)
   int krylov_iterations = 0;           ///< CG iterations of the lagged-factor solve (0 with the direct solve)
   int back_solves = 0;                 ///< solves with an existing factor
   int assemblies = 0;                  ///< gradient and Hessian assemblies (one per Newton iterate)
@@ -83,6 +84,8 @@ struct FactorizationRow {
   int dofs = 0;
   long long scalar_entries = 0;              ///< nonzeros of the scalar L
   long long block_entries = 0;               ///< 9 x the 3 x 3 blocks of the block L
+  double scalar_flops = 0.0;                 ///< of one factorisation (PositiveLdlt::factorization_flops)
+  double block_flops = 0.0;                  ///< of one factorisation (BlockLdlt::factorization_flops)
   double scalar_ms[2] = {0.0, 0.0};          ///< one factorisation on one and two threads
   double block_ms[2] = {0.0, 0.0};           ///< with the fastest block kernel this processor runs
   double portable_block_ms[2] = {0.0, 0.0};  ///< with the portable block kernel

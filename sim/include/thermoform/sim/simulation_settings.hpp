@@ -157,6 +157,7 @@ struct StageStats {
   int energy_evaluations = 0;  ///< energy alone (line-search trials)
   double seconds = 0.0;
   double factorization_seconds = 0.0;  ///< of `seconds`, the numeric factorisations
+  double factorization_flops = 0.0;    ///< of the factorisations that succeeded (NewtonStats)
   double max_residual_n = 0.0;         ///< largest final residual of any step
   bool converged = true;               ///< every step's Newton solve converged
   long long distance_queries = 0;
