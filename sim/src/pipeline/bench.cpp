@@ -226,9 +226,9 @@ std::string factorization_table_row(const FactorizationRow& r)
       "| {} | {} | {} / {} | {:.1f} / {:.1f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} ({}) | {:.2f} / {:.2f} | "
       "{:.2f} / {:.2f} / {:.2f} | {:.1e} |\n",
       r.triangles, r.dofs, r.scalar_entries, r.block_entries, 1e-6 * r.scalar_flops, 1e-6 * r.block_flops,
-      r.scalar_ms[0], r.scalar_ms[1], r.block_ms[0],
-      r.block_ms[1], base::name_of(r.block_kernel), r.portable_block_ms[0], r.portable_block_ms[1],
-      r.scalar_solve_ms, r.block_solve_ms, r.portable_block_solve_ms, r.solution_difference);
+      r.scalar_ms[0], r.scalar_ms[1], r.block_ms[0], r.block_ms[1], base::name_of(r.block_kernel),
+      r.portable_block_ms[0], r.portable_block_ms[1], r.scalar_solve_ms, r.block_solve_ms,
+      r.portable_block_solve_ms, r.solution_difference);
 }
 
 std::string bench_table_header(const BenchOptions& bench)
@@ -271,9 +271,8 @@ std::string bench_table_row(const BenchRow& r, const BenchOptions& bench)
       r.factorizations > 0 ? 1e3 * r.factorization_seconds / r.factorizations : 0.0,
       1e-9 * r.factorization_flops,
       r.factorization_seconds > 0.0 ? 1e-9 * r.factorization_flops / r.factorization_seconds : 0.0,
-      r.krylov_iterations,
-      r.back_solves, r.assemblies, r.energy_evaluations, r.plastic_stress_evaluations, r.attached_fraction,
-      r.converged ? "yes" : "no", r.peak_rss_mb);
+      r.krylov_iterations, r.back_solves, r.assemblies, r.energy_evaluations, r.plastic_stress_evaluations,
+      r.attached_fraction, r.converged ? "yes" : "no", r.peak_rss_mb);
   if (bench.plan_stages) {
     line += fmt::format(
         " {:.3f} ({:.2f} %) | {}/{} | {} | {:.3f} | {:.3f} | {:.3f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |",
