@@ -156,7 +156,7 @@ void add_bench_command(CLI::App& app, int& exit_code)
       }
       fmt::print("{}", bench_table_header(bench));
       std::fflush(stdout);
-      run_bench(
+      const std::vector<BenchRow> rows = run_bench(
           options->sizes, config,
           [&bench](const BenchRow& row) {
             fmt::print("{}", bench_table_row(row, bench));
@@ -170,6 +170,7 @@ void add_bench_command(CLI::App& app, int& exit_code)
             std::fflush(stdout);
           },
           options->settings, bench);
+      fmt::print("{}", bench_growth_lines(options->sizes, rows));
       exit_code = 0;
     } catch (const InputError& e) {
       fmt::print(stderr, "{}\n", e.what());

@@ -231,6 +231,32 @@ std::string factorization_table_row(const FactorizationRow& r)
       r.portable_block_solve_ms, r.solution_difference);
 }
 
+std::string bench_growth_lines(const std::vector<int>& sizes, const std::vector<BenchRow>& rows)
+{
+  std::string lines;
+  const std::size_t count = std::min(sizes.size(), rows.size());
+  for (std::size_t k = 1; k < count; ++k) {
+    if (sizes[k] == sizes[k - 1] || sizes[k] <= 0 || sizes[k - 1] <= 0) {
+      continue;
+    }
+    const double log_size = std::log(static_cast<double>(sizes[k]) / sizes[k - 1]);
+    const auto slope = [log_size](double from, double to) {
+      return from > 0.0 && to > 0.0 ? fmt::format("{:.2f}", std::log(to / from) / log_size)
+                                    : std::string("-");
+    };
+    const BenchRow& a = rows[k - 1];
+    const BenchRow& b = rows[k];
+    lines += fmt::format(
+        "growth from {} to {} (log-log slope): total time {}, factorising time {}, factorised flops {}, "
+        "assemblies {}\n",
+        sizes[k - 1], sizes[k], slope(a.total_seconds, b.total_seconds),
+        slope(a.factorization_seconds, b.factorization_seconds),
+        slope(a.factorization_flops, b.factorization_flops),
+        slope(static_cast<double>(a.assemblies), static_cast<double>(b.assemblies)));
+  }
+  return lines.empty() ? lines : "\n" + lines;  // a blank line after the table
+}
+
 std::string bench_table_header(const BenchOptions& bench)
 {
   std::vector<TableColumn> columns{{"triangles"},

@@ -91,6 +91,31 @@ TEST(BenchTable, WithoutPlanStagesOnlyTheSimulationColumns)
       << bench_table_row(r, bench);
 }
 
+// The growth goal's slopes after the table: over the requested sizes, one line per pair of sizes.
+TEST(BenchTable, PrintsTheGrowthBetweenSuccessiveSizes)
+{
+  std::vector<BenchRow> rows(3);
+  rows[0].total_seconds = 1.0;
+  rows[0].factorization_seconds = 0.5;
+  rows[0].factorization_flops = 1e9;
+  rows[0].assemblies = 100;
+  rows[1].total_seconds = 8.0;  // 4x the size: slope 1.5
+  rows[1].factorization_seconds = 4.0;
+  rows[1].factorization_flops = 16e9;  // slope 2
+  rows[1].assemblies = 200;            // slope 0.5
+  rows[2] = rows[1];
+  rows[2].total_seconds = 0.0;  // not measured: no slope
+  const std::string lines = bench_growth_lines({10000, 40000, 80000}, rows);
+  EXPECT_NE(lines.find("growth from 10000 to 40000 (log-log slope): total time 1.50, factorising time 1.50, "
+                       "factorised flops 2.00, assemblies 0.50\n"),
+            std::string::npos)
+      << lines;
+  EXPECT_NE(lines.find("growth from 40000 to 80000 (log-log slope): total time -, factorising time 0.00"),
+            std::string::npos)
+      << lines;
+  EXPECT_EQ(bench_growth_lines({10000}, {rows[0]}), "");
+}
+
 // The model's numbers: a value outside the range, or not a finite number (CLI11's own range checks let
 // nan through), is one line naming the option, before anything runs.
 TEST(BenchCli, ModelNumbersOutsideTheirRangeOrNotFiniteAreOneLineAndExit2)

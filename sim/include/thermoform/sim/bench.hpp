@@ -186,5 +186,11 @@ std::vector<SolverComparisonRow> run_solver_comparison(
 /// README; `bench` says which plan-stage columns follow the simulation's.
 [[nodiscard]] std::string bench_table_header(const BenchOptions& bench = {});
 [[nodiscard]] std::string bench_table_row(const BenchRow& row, const BenchOptions& bench = {});
+/// After the table: for each pair of successive sizes, the log-log slopes over the requested sizes
+/// (`sizes[k]`, the row's target) of the total time, the factorising time, the factorised flops and the
+/// assemblies (#15's growth goal; the flops and assemblies do not move with the machine's load).
+/// Empty for fewer than two rows.
+[[nodiscard]] std::string bench_growth_lines(const std::vector<int>& sizes,
+                                             const std::vector<BenchRow>& rows);
 
 }  // namespace thermoform::sim
