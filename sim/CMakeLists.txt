@@ -52,6 +52,14 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/machines ${PROJECT_SOURCE_DIR}/co
 # A measurement of a design choice against a library the project does not use
 # (docs/notes/algebraic-multigrid.md). Off by default: it needs libhypre-dev, which tools/install-deps
 # leaves out.
+# A multifrontal factorisation measured against BlockLdlt (docs/notes/solver-speed.md, "The slope in
+# flops"). Off by default: a measurement, not a part of the system.
+option(THERMOFORM_MULTIFRONTAL_EXPERIMENT "Build multifrontal-against-block-ldlt" OFF)
+if(THERMOFORM_MULTIFRONTAL_EXPERIMENT)
+  add_executable(multifrontal-against-block-ldlt experiments/multifrontal_against_block_ldlt.cpp)
+  target_link_libraries(multifrontal-against-block-ldlt PRIVATE thermoform::sim_internals thermoform::warnings)
+endif()
+
 option(THERMOFORM_AMG_EXPERIMENT "Build amg-against-block-ldlt (needs libhypre-dev and MPI)" OFF)
 if(THERMOFORM_AMG_EXPERIMENT)
   find_package(MPI REQUIRED COMPONENTS C)
