@@ -2,7 +2,7 @@
 // BlockLdlt on one thread (docs/notes/solver-speed.md, "The slope in flops"). Fronts are the
 // fundamental supernodes, dense: F11, a padded L21 panel and the update matrix; the panel's
 // triangular solve and the update C -= L21 L21^T run through an AVX2 8 x 4 kernel.
-//   multifrontal-against-block-ldlt
+//   multifrontal-against-block-ldlt [RELAX]   (RELAX: the amalgamation's share of explicit zeros; 0: none)
 // Built only with -DTHERMOFORM_MULTIFRONTAL_EXPERIMENT=ON; needs a processor with AVX2 and FMA.
 #include <immintrin.h>
 
@@ -73,7 +73,9 @@ struct Multifrontal {
   std::vector<int> ldp;
   double flops = 0;
 
-  void analyze(const Matrix& a, const std::vector<int>& ord)
+  // relax: merge a supernode into its parent when it is the parent's last child and the merged
+  // front's explicit zeros in its columns stay below `relax` of their entries (0: fundamental only).
+  void analyze(const Matrix& a, const std::vector<int>& ord, double relax = 0.0, bool postordered = false)
   {
     nb = static_cast<int>(a.rows() / 3);
     order = ord;
@@ -107,6 +109,34 @@ struct Multifrontal {
         }
       }
     }
+    if (relax > 0.0 && !postordered) {
+      // A postorder of the tree, so that a node's last child ends right before it.
+      std::vector<std::vector<int>> kids(nb);
+      std::vector<int> roots;
+      for (int j = 0; j < nb; ++j)
+        (parent[j] >= 0 ? kids[parent[j]] : roots).push_back(j);
+      std::vector<int> post;
+      post.reserve(nb);
+      std::vector<std::pair<int, std::size_t>> stack;
+      for (int root : roots) {
+        stack.push_back({root, 0});
+        while (!stack.empty()) {
+          auto& [node, next] = stack.back();
+          if (next < kids[node].size()) {
+            const int child = kids[node][next++];
+            stack.push_back({child, 0});
+          } else {
+            post.push_back(node);
+            stack.pop_back();
+          }
+        }
+      }
+      std::vector<int> reordered(nb);
+      for (int k = 0; k < nb; ++k)
+        reordered[k] = order[post[k]];
+      analyze(a, reordered, relax, true);
+      return;
+    }
     std::vector<int> children(nb, 0);
     for (int j = 0; j < nb; ++j)
       if (parent[j] >= 0)
@@ -118,8 +148,41 @@ struct Multifrontal {
       if (!fundamental)
         sn_start.push_back(j);
     }
-    const int ns = static_cast<int>(sn_start.size());
     sn_start.push_back(nb);
+    if (relax > 0.0) {
+      // Bottom-up over the fundamental supernodes: merge s into the one after it when that one holds
+      // s's parent column and the zeros stay below `relax`. counts[j] + 1 entries are real in column j.
+      // A stack of merged groups (their first columns); a parent takes in the groups just before it
+      // while each is its child, so that a node's leaves fold in one after the other.
+      std::vector<int> merged;
+      for (std::size_t q = 0; q + 1 < sn_start.size(); ++q) {
+        int p_first = sn_start[q];
+        const int p_last = sn_start[q + 1] - 1;
+        const int below = counts[p_last];  // the parent's structure below it
+        while (!merged.empty()) {
+          const int child_first = merged.back(), child_last = p_first - 1;
+          if (parent[child_last] < p_first || parent[child_last] > p_last) {
+            break;
+          }
+          double zeros = 0.0;
+          double entries = 0.0;
+          for (int j = child_first; j <= p_last; ++j) {
+            const double in_front = (p_last - j) + below + 1.0;
+            zeros += in_front - (counts[j] + 1.0);
+            entries += in_front;
+          }
+          if (zeros > relax * entries) {
+            break;
+          }
+          p_first = child_first;
+          merged.pop_back();
+        }
+        merged.push_back(p_first);
+      }
+      merged.push_back(nb);
+      sn_start = merged;
+    }
+    const int ns = static_cast<int>(sn_start.size()) - 1;
     std::vector<int> sn_of(nb);
     for (int s = 0; s < ns; ++s)
       for (int j = sn_start[s]; j < sn_start[s + 1]; ++j)
@@ -380,8 +443,9 @@ struct Multifrontal {
   }
 };
 
-int main()
+int main(int argc, char** argv)
 {
+  const double relax = argc > 1 ? std::atof(argv[1]) : 0.0;
   for (int side : {36, 72, 142}) {
     const double cells = side - 1;
     const SheetMesh sheet = make_sheet_mesh(cells, cells, 0.5 * (1.0 + 1e-9));
@@ -390,7 +454,7 @@ int main()
     blocks.analyze(a, 1);
     Multifrontal mf;
     auto t0 = Clock::now();
-    mf.analyze(a, blocks.elimination_order());
+    mf.analyze(a, blocks.elimination_order(), relax);
     const double analyze_ms = 1e3 * std::chrono::duration<double>(Clock::now() - t0).count();
     double block_ms = 0, mf_ms = 0;
     const int reps = side < 50 ? 200 : side < 100 ? 40 : 10;
