@@ -107,6 +107,7 @@ struct EliminationTree {
   std::vector<int> parent;                                 // over eliminated positions, -1 at a root
   std::vector<int> counts;                                 // blocks below the diagonal per column of L
   double flops = std::numeric_limits<double>::infinity();  // sum of squared column counts, about
+  double factorization_flops = 0.0;                        // exactly, as BlockLdlt::factorization_flops
 };
 
 // Liu's up-looking walk for the elimination tree and L's column counts of the
@@ -142,6 +143,7 @@ EliminationTree elimination_tree(const Eigen::SparseMatrix<double>& graph, const
   tree.flops = 0.0;
   for (const int c : tree.counts) {
     tree.flops += static_cast<double>(c) * c;
+    tree.factorization_flops += 27.0 * c * (c + 3.0);  // 54 flops per block product, c (c + 3) / 2 products
   }
   return tree;
 }
@@ -326,10 +328,7 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
     column_start_[static_cast<std::size_t>(k) + 1] =
         column_start_[static_cast<std::size_t>(k)] + counts[static_cast<std::size_t>(k)];
   }
-  flops_ = 0.0;
-  for (const int c : counts) {
-    flops_ += 27.0 * c * (c + 3.0);  // 54 flops per block product, c (c + 3) / 2 products
-  }
+  flops_ = tree.factorization_flops;
   column_count_.assign(static_cast<std::size_t>(nb), 0);
   row_index_.assign(static_cast<std::size_t>(column_start_.back()), 0);
   lx_.assign(9 * row_index_.size(), 0.0);
