@@ -63,6 +63,63 @@ bool invert_positive(const Block& d, double* inverse)
   return out.allFinite();
 }
 
+// The vertex graph of a's lower triangle, both triangles, rows sorted: vertex a couples to vertex b
+// where a block (a, b) holds an entry, and to itself where its diagonal does. Built in two passes
+// over per-vertex lists: triplets would carry each of a block's nine entries twice and sort them
+// all (a third of an analysis at 40k triangles).
+Eigen::SparseMatrix<double> vertex_graph(const Eigen::SparseMatrix<double>& a, int nb)
+{
+  // below[b]: the vertices a >= b coupled to b, from b's three columns.
+  std::vector<int> below_start(static_cast<std::size_t>(nb) + 1, 0);
+  std::vector<int> below;
+  below.reserve(static_cast<std::size_t>(a.nonZeros() / 6 + nb));
+  std::vector<int> seen(static_cast<std::size_t>(nb), -1);
+  for (int cb = 0; cb < nb; ++cb) {
+    const auto begin = static_cast<std::ptrdiff_t>(below.size());
+    for (int col = 3 * cb; col < 3 * cb + 3 && col < a.outerSize(); ++col) {
+      for (Eigen::SparseMatrix<double>::InnerIterator it(a, col); it; ++it) {
+        const int rb = static_cast<int>(it.row()) / 3;
+        if (it.row() >= col && (rb != cb || it.row() == col) && seen[static_cast<std::size_t>(rb)] != cb) {
+          seen[static_cast<std::size_t>(rb)] = cb;
+          below.push_back(rb);
+        }
+      }
+    }
+    std::sort(below.begin() + begin, below.end());
+    below_start[static_cast<std::size_t>(cb) + 1] = static_cast<int>(below.size());
+  }
+  // Column c holds the vertices b < c that list it (in increasing b), then its own list.
+  std::vector<int> outer(static_cast<std::size_t>(nb) + 1, 0);
+  for (int cb = 0; cb < nb; ++cb) {
+    for (int k = below_start[static_cast<std::size_t>(cb)]; k < below_start[static_cast<std::size_t>(cb) + 1];
+         ++k) {
+      const int rb = below[static_cast<std::size_t>(k)];
+      ++outer[static_cast<std::size_t>(cb) + 1];
+      if (rb != cb) {
+        ++outer[static_cast<std::size_t>(rb) + 1];
+      }
+    }
+  }
+  for (int c = 0; c < nb; ++c) {
+    outer[static_cast<std::size_t>(c) + 1] += outer[static_cast<std::size_t>(c)];
+  }
+  std::vector<int> inner(static_cast<std::size_t>(outer.back()));
+  std::vector<int> next(outer.begin(), outer.end() - 1);
+  for (int cb = 0; cb < nb; ++cb) {
+    for (int k = below_start[static_cast<std::size_t>(cb)]; k < below_start[static_cast<std::size_t>(cb) + 1];
+         ++k) {
+      const int rb = below[static_cast<std::size_t>(k)];
+      inner[static_cast<std::size_t>(next[static_cast<std::size_t>(cb)]++)] = rb;
+      if (rb != cb) {
+        inner[static_cast<std::size_t>(next[static_cast<std::size_t>(rb)]++)] = cb;
+      }
+    }
+  }
+  const std::vector<double> ones(inner.size(), 1.0);
+  return Eigen::Map<const Eigen::SparseMatrix<double>>(nb, nb, static_cast<Eigen::Index>(inner.size()),
+                                                       outer.data(), inner.data(), ones.data());
+}
+
 // AMD on the vertex graph (both triangles): order[k] is the vertex eliminated k-th.
 std::vector<int> minimum_degree_order(const Eigen::SparseMatrix<double>& graph)
 {
@@ -261,24 +318,7 @@ void BlockLdlt::analyze(const Matrix& a, int threads, double parallel_min_work)
   }
   const int nb = static_cast<int>(a.rows() / 3);
   blocks_ = nb;
-  // The vertex graph, both triangles, for the ordering and the gather lists.
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(static_cast<std::size_t>(a.nonZeros() / 4 + nb));
-  for (int col = 0; col < a.outerSize(); ++col) {
-    for (Matrix::InnerIterator it(a, col); it; ++it) {
-      const int rb = static_cast<int>(it.row()) / 3;
-      const int cb = col / 3;
-      if (it.row() >= col && (rb != cb || it.row() == col)) {
-        triplets.emplace_back(rb, cb, 1.0);
-        if (rb != cb) {
-          triplets.emplace_back(cb, rb, 1.0);
-        }
-      }
-    }
-  }
-  Matrix graph(nb, nb);
-  graph.setFromTriplets(triplets.begin(), triplets.end());
-  graph.makeCompressed();
+  const Matrix graph = vertex_graph(a, nb);
   // AMD's order, or METIS's nested dissection where that needs fewer flops. METIS costs about
   // as much as one factorisation (12 ms at 5k vertices), so it is tried only on systems whose AMD
   // factorisation is expensive (the 40k cone's, where it saves 10-35 %); the 10k cone's gain

@@ -32,17 +32,19 @@ bool hinge_fixed(int h, const Hinges& hinges, const std::vector<char>& fixed)
 
 }  // namespace
 
-template <class Slot>
-void NewtonSolver::ElementScatter::build(Eigen::Index elements, int n, const Slot& slot, int split)
+template <class Slots>
+void NewtonSolver::ElementScatter::build(Eigen::Index elements, int n, const Slots& slots, int split)
 {
   for (int part = 0; part < 2; ++part) {
     start_[part].assign(1, 0);
     entries_[part].clear();
   }
+  std::vector<int> element(static_cast<std::size_t>(n) * static_cast<std::size_t>(n));
   for (Eigen::Index e = 0; e < elements; ++e) {
+    slots(e, element.data());
     for (int r = 0; r < n; ++r) {
       for (int c = 0; c < n; ++c) {
-        const int at = slot(e, r, c);
+        const int at = element[static_cast<std::size_t>(n * c + r)];
         if (at >= 0) {
           entries_[at < split ? 0 : 1].push_back({n * c + r, at});
         }
@@ -163,12 +165,23 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       }
     }
   }
-  const std::vector<double> zeros(inner.size(), 0.0);
-  hessian_ = Eigen::Map<const Eigen::SparseMatrix<double>>(
-      dofs, dofs, static_cast<Eigen::Index>(inner.size()), outer.data(), inner.data(), zeros.data());
+  // Written into the matrix's own arrays: assigning a mapped pattern copies it entry by entry.
+  hessian_.resize(dofs, dofs);
+  hessian_.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), hessian_.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), hessian_.innerIndexPtr());
+  std::fill_n(hessian_.valuePtr(), inner.size(), 0.0);
   // Slot of entry (3a + i, 3b + j) of the lower triangle (-1 above it): column 3b + j's start,
-  // then the diagonal block's rows from j, then a's place among b's couplings.
-  const auto slot = [&](int a, int i, int b, int j) {
+  // then the diagonal block's rows from j, then a's place among b's couplings (`place`, found
+  // once per block by place_of).
+  const auto place_of = [&](int a, int b) {
+    if (!is_free(a) || !is_free(b) || a <= b) {
+      return -1;
+    }
+    const auto& list = coupled[static_cast<std::size_t>(b)];
+    return static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
+  };
+  const auto slot = [&](int a, int i, int b, int j, int place) {
     if (!is_free(a) || !is_free(b) || a < b || (a == b && i < j)) {
       return -1;
     }
@@ -176,32 +189,44 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
     if (a == b) {
       return start + (i - j);
     }
-    const auto& list = coupled[static_cast<std::size_t>(b)];
-    const auto place = static_cast<int>(std::lower_bound(list.begin(), list.end(), a) - list.begin());
     return start + (3 - j) + 3 * (place - 1) + i;
+  };
+  // An element's slots, column-major over its corners' dofs.
+  const auto element_slots = [&](const auto& corners, int count, int* out) {
+    const int n = 3 * count;
+    for (int cn = 0; cn < count; ++cn) {
+      for (int rm = 0; rm < count; ++rm) {
+        const int a = corners(rm);
+        const int b = corners(cn);
+        const int place = place_of(a, b);
+        for (int j = 0; j < 3; ++j) {
+          for (int i = 0; i < 3; ++i) {
+            out[n * (3 * cn + j) + 3 * rm + i] = slot(a, i, b, j, place);
+          }
+        }
+      }
+    }
   };
   scatter_split_ = static_cast<int>(inner.size() / 2);
   triangle_scatter_.build(
       triangles_.rows(), 9,
-      [&](Eigen::Index t, int r, int c) {
-        return slot(triangles_(t, r / 3), r % 3, triangles_(t, c / 3), c % 3);
-      },
+      [&](Eigen::Index t, int* out) { element_slots([&](int m) { return triangles_(t, m); }, 3, out); },
       scatter_split_);
   hinge_scatter_.build(
       hinge_count, 12,
-      [&](Eigen::Index h, int r, int c) {
-        return slot(bending_->hinges()(h, r / 3), r % 3, bending_->hinges()(h, c / 3), c % 3);
+      [&](Eigen::Index h, int* out) {
+        element_slots([&](int m) { return bending_->hinges()(h, m); }, 4, out);
       },
       scatter_split_);
   diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
   for (int v = 0; v < vertex_count_; ++v) {
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot(v, i, v, j);
+        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot(v, i, v, j, 0);
       }
       const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
       if (row >= 0) {
-        diagonal_slots_[static_cast<std::size_t>(row)] = slot(v, i, v, i);
+        diagonal_slots_[static_cast<std::size_t>(row)] = slot(v, i, v, i, 0);
       }
     }
   }

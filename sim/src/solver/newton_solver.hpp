@@ -141,9 +141,10 @@ class NewtonSolver {
   /// into the two halves of the matrix, each value's terms in the same order as on one.
   class ElementScatter {
    public:
-    /// `slot(e, r, c)`: the value index of entry (r, c) of element e's Hessian, or -1.
-    template <class Slot>
-    void build(Eigen::Index elements, int n, const Slot& slot, int split);
+    /// `slots(e, out)` writes the value index of each entry of element e's Hessian, or -1, into
+    /// out[n * c + r] (column-major n x n).
+    template <class Slots>
+    void build(Eigen::Index elements, int n, const Slots& slots, int split);
     /// Adds element e's Hessian (`local`, column-major n x n) into `values`, its entries of `part`.
     void add(Eigen::Index e, const double* local, double* values, int part) const;
 
