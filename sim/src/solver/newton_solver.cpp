@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <optional>
 
@@ -207,44 +208,59 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       }
     }
   };
-  scatter_split_ = static_cast<int>(inner.size() / 2);
-  triangle_scatter_.build(
-      triangles_.rows(), 9,
-      [&](Eigen::Index t, int* out) { element_slots([&](int m) { return triangles_(t, m); }, 3, out); },
-      scatter_split_);
-  hinge_scatter_.build(
-      hinge_count, 12,
-      [&](Eigen::Index h, int* out) {
-        element_slots([&](int m) { return bending_->hinges()(h, m); }, 4, out);
-      },
-      scatter_split_);
-  diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
-  for (int v = 0; v < vertex_count_; ++v) {
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot(v, i, v, j, 0);
+  // The factorisation's analysis (its ordering: METIS at 40k triangles) needs only the pattern,
+  // so the slot tables are built beside it on a helper.
+  std::exception_ptr analysis_error;
+  run_two_parts(settings_.threads >= 2, [&](int part) {
+    if (part == 0) {
+      try {
+        analyze_factor();
+      } catch (...) {
+        analysis_error = std::current_exception();
       }
-      const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
-      if (row >= 0) {
-        diagonal_slots_[static_cast<std::size_t>(row)] = slot(v, i, v, i, 0);
+      return;
+    }
+    scatter_split_ = static_cast<int>(inner.size() / 2);
+    triangle_scatter_.build(
+        triangles_.rows(), 9,
+        [&](Eigen::Index t, int* out) { element_slots([&](int m) { return triangles_(t, m); }, 3, out); },
+        scatter_split_);
+    hinge_scatter_.build(
+        hinge_count, 12,
+        [&](Eigen::Index h, int* out) {
+          element_slots([&](int m) { return bending_->hinges()(h, m); }, 4, out);
+        },
+        scatter_split_);
+    diagonal_slots_.assign(static_cast<std::size_t>(dofs), -1);
+    for (int v = 0; v < vertex_count_; ++v) {
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+          vertex_slots_[static_cast<std::size_t>(9 * v + 3 * i + j)] = slot(v, i, v, j, 0);
+        }
+        const int row = dof_index_[static_cast<std::size_t>(3 * v + i)];
+        if (row >= 0) {
+          diagonal_slots_[static_cast<std::size_t>(row)] = slot(v, i, v, i, 0);
+        }
       }
     }
-  }
-  slot_row_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
-  slot_col_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
-  row_vertex_.assign(static_cast<std::size_t>(dofs), 0);
-  for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
-    if (dof_index_[static_cast<std::size_t>(dof)] >= 0) {
-      row_vertex_[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(dof)])] = dof / 3;
+    slot_row_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+    slot_col_.resize(static_cast<std::size_t>(hessian_.nonZeros()));
+    row_vertex_.assign(static_cast<std::size_t>(dofs), 0);
+    for (int dof = 0; dof < 3 * vertex_count_; ++dof) {
+      if (dof_index_[static_cast<std::size_t>(dof)] >= 0) {
+        row_vertex_[static_cast<std::size_t>(dof_index_[static_cast<std::size_t>(dof)])] = dof / 3;
+      }
     }
-  }
-  for (int col = 0; col < dofs; ++col) {
-    for (int k = hessian_.outerIndexPtr()[col]; k < hessian_.outerIndexPtr()[col + 1]; ++k) {
-      slot_row_[static_cast<std::size_t>(k)] = hessian_.innerIndexPtr()[k];
-      slot_col_[static_cast<std::size_t>(k)] = col;
+    for (int col = 0; col < dofs; ++col) {
+      for (int k = hessian_.outerIndexPtr()[col]; k < hessian_.outerIndexPtr()[col + 1]; ++k) {
+        slot_row_[static_cast<std::size_t>(k)] = hessian_.innerIndexPtr()[k];
+        slot_col_[static_cast<std::size_t>(k)] = col;
+      }
     }
+  });
+  if (analysis_error) {
+    std::rethrow_exception(analysis_error);
   }
-  analyze_factor();
   factor_held_ = false;
   ++analyses_;
 }
