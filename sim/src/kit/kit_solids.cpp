@@ -26,6 +26,8 @@
 
 #include "thermoform/sim/errors.hpp"
 
+#include "mesh/canonical_order.hpp"
+
 namespace thermoform::sim {
 namespace {
 
@@ -73,6 +75,7 @@ Solid from_cgal(const ExactMesh& mesh)
     }
     ++row;
   }
+  put_in_canonical_order(solid.vertices, solid.faces);
   return solid;
 }
 

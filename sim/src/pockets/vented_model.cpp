@@ -21,6 +21,8 @@
 
 #include "thermoform/sim/errors.hpp"
 
+#include "mesh/canonical_order.hpp"
+
 namespace thermoform::sim {
 namespace {
 
@@ -67,6 +69,7 @@ void from_cgal(const ExactMesh& mesh, Positions3& vertices, Triangles& faces)
     }
     ++row;
   }
+  put_in_canonical_order(vertices, faces);
 }
 
 // A closed prism around the segment a -> b, outward oriented; `phase` turns the
