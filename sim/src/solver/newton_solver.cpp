@@ -655,9 +655,19 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
   double shift = 0.0;
   double previous_gradient_norm = 0.0;
   double forcing = settings_.max_forcing;
+  // Without a hook nothing moves x or fixes a vertex once a step is taken, so the first trial of
+  // each line search is assembled whole: taken, it is the next iteration's system, and its energy
+  // is the same sum as the energy alone would be.
+  const bool assemble_trials = hook == nullptr;
+  bool assembled_at_x = false;
+  double energy_at_x = 0.0;
   for (;;) {
-    const double energy = evaluate(x, fixed, Derivatives::hessian);
-    ++stats.assemblies;
+    if (!assembled_at_x) {
+      energy_at_x = evaluate(x, fixed, Derivatives::hessian);
+      ++stats.assemblies;
+    }
+    assembled_at_x = false;
+    const double energy = energy_at_x;
     stats.energy = energy;
     stats.residual_n = max_residual(fixed);
     if (stats.residual_n <= settings_.residual_tolerance_n) {
@@ -729,12 +739,15 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
     bool accepted = false;
     for (int ls = 0; ls < settings_.max_line_search; ++ls) {
       trial = x + alpha * direction;
-      const double trial_energy = evaluate(trial, fixed, Derivatives::value);
-      ++stats.energy_evaluations;
+      const bool whole = assemble_trials && ls == 0;
+      const double trial_energy = evaluate(trial, fixed, whole ? Derivatives::hessian : Derivatives::value);
+      ++(whole ? stats.assemblies : stats.energy_evaluations);
       // The small absolute slack absorbs round-off in the energy sum near convergence.
       const double slack = 1e-14 * (std::abs(energy) + 1.0);
       if (trial_energy <= energy + settings_.armijo * alpha * slope + slack) {
         accepted = true;
+        assembled_at_x = whole;
+        energy_at_x = trial_energy;
         break;
       }
       alpha *= 0.5;

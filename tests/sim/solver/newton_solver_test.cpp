@@ -14,12 +14,23 @@ namespace {
 
 struct Inflation {
   double centre_deflection_mm = 0.0;
+  Positions3 x;
   NewtonStats stats;
+};
+
+// Sees every iterate and changes nothing.
+class IdleHook : public IterateHook {
+ public:
+  bool after_iterate(const Positions3& /*previous*/, Positions3& /*x*/, std::vector<char>& /*fixed*/) override
+  {
+    return false;
+  }
 };
 
 // A clamped circular membrane of radius `a`, elastic only, under pressure `p`.
 Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int threads,
-                  double bulge_mm = 0.2, int solves = 1, LinearSolve linear_solve = LinearSolve::direct)
+                  double bulge_mm = 0.2, int solves = 1, LinearSolve linear_solve = LinearSolve::direct,
+                  IterateHook* hook = nullptr)
 {
   SheetMesh sheet = make_sheet_mesh(2.0 * radius_mm + 4.0, 2.0 * radius_mm + 4.0, max_area_mm2);
   for (Eigen::Index v = 0; v < sheet.rest_mm.rows(); ++v) {
@@ -58,9 +69,10 @@ Inflation inflate(double radius_mm, double pressure_pa, double max_area_mm2, int
   const Positions3 start = x;
   for (int s = 0; s < solves; ++s) {
     x = start;
-    result.stats = solver.solve(x, fixed, {&membrane, &pressure}, {});
+    result.stats = solver.solve(x, fixed, {&membrane, &pressure}, {}, nullptr, hook);
   }
   result.centre_deflection_mm = x(centre, 2);
+  result.x = x;
   return result;
 }
 
@@ -124,12 +136,29 @@ TEST(NewtonSolver, LaggedFactorPcgReachesTheDirectSolutionWithFewerFactorisation
   EXPECT_LT(pcg.stats.factorizations, pcg.stats.iterations);
   EXPECT_EQ(direct.stats.krylov_iterations, 0);
   EXPECT_GE(direct.stats.back_solves, direct.stats.iterations);
-  // One assembly per iterate, the converged one included; the line search's trials evaluate the
-  // energy alone, at least once per step taken.
-  ASSERT_TRUE(direct.stats.converged);
-  EXPECT_EQ(direct.stats.assemblies, direct.stats.iterations + 1);
-  EXPECT_GE(direct.stats.energy_evaluations, direct.stats.iterations);
-  EXPECT_EQ(pcg.stats.assemblies, pcg.stats.iterations + 1);
+}
+
+TEST(NewtonSolver, WithoutAHookTheTakenTrialIsTheNextIteratesSystem)
+{
+  // A hook that changes nothing keeps the line search's trials to the energy alone; without a hook
+  // the first trial of each line search is assembled whole and, taken, not assembled again.
+  IdleHook idle;
+  const Inflation hooked = inflate(20.0, 50.0, 0.5, 2, 0.2, 1, LinearSolve::direct, &idle);
+  const Inflation plain = inflate(20.0, 50.0, 0.5, 2);
+  ASSERT_TRUE(plain.stats.converged) << "residual " << plain.stats.residual_n;
+  EXPECT_TRUE(plain.x == hooked.x) << "the same iterates, bit for bit";
+  EXPECT_EQ(plain.stats.iterations, hooked.stats.iterations);
+  EXPECT_EQ(plain.stats.factorizations, hooked.stats.factorizations);
+  EXPECT_EQ(plain.stats.residual_n, hooked.stats.residual_n);
+  // With the hook: one assembly per iterate, the converged one included, and at least one energy
+  // evaluation per step taken.
+  EXPECT_EQ(hooked.stats.assemblies, hooked.stats.iterations + 1);
+  EXPECT_GE(hooked.stats.energy_evaluations, hooked.stats.iterations);
+  // Without: each step's first trial moves from the energy evaluations to the assemblies, and an
+  // iterate is assembled again only after its whole trial was cut, at most once per cut.
+  EXPECT_EQ(plain.stats.energy_evaluations, hooked.stats.energy_evaluations - hooked.stats.iterations);
+  EXPECT_GE(plain.stats.assemblies, hooked.stats.assemblies);
+  EXPECT_LE(plain.stats.assemblies - hooked.stats.assemblies, plain.stats.energy_evaluations);
 }
 
 }  // namespace
