@@ -26,7 +26,7 @@
 
 #include "thermoform/sim/errors.hpp"
 
-#include "mesh/canonical_order.hpp"
+#include "mesh/cgal_surface_mesh.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -40,42 +40,13 @@ using InexactMesh = CGAL::Surface_mesh<Inexact::Point_3>;
 template <typename MeshT>
 bool to_cgal(const Solid& solid, MeshT& mesh)
 {
-  using Point = typename MeshT::Point;
-  std::vector<typename MeshT::Vertex_index> index;
-  index.reserve(static_cast<std::size_t>(solid.vertices.rows()));
-  for (Eigen::Index v = 0; v < solid.vertices.rows(); ++v) {
-    index.push_back(mesh.add_vertex(Point(solid.vertices(v, 0), solid.vertices(v, 1), solid.vertices(v, 2))));
-  }
-  for (Eigen::Index f = 0; f < solid.faces.rows(); ++f) {
-    if (mesh.add_face(index[solid.faces(f, 0)], index[solid.faces(f, 1)], index[solid.faces(f, 2)]) ==
-        MeshT::null_face()) {
-      return false;
-    }
-  }
-  return true;
+  return add_to_surface_mesh(solid.vertices, solid.faces, mesh);
 }
 
 Solid from_cgal(const ExactMesh& mesh)
 {
   Solid solid;
-  std::map<ExactMesh::Vertex_index, int> index;
-  solid.vertices.resize(static_cast<Eigen::Index>(mesh.number_of_vertices()), 3);
-  int next = 0;
-  for (auto v : mesh.vertices()) {
-    const auto& p = mesh.point(v);
-    solid.vertices.row(next) << CGAL::to_double(p.x()), CGAL::to_double(p.y()), CGAL::to_double(p.z());
-    index[v] = next++;
-  }
-  solid.faces.resize(static_cast<Eigen::Index>(mesh.number_of_faces()), 3);
-  int row = 0;
-  for (auto f : mesh.faces()) {
-    int k = 0;
-    for (auto v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
-      solid.faces(row, k++) = index.at(v);
-    }
-    ++row;
-  }
-  put_in_canonical_order(solid.vertices, solid.faces);
+  read_surface_mesh(mesh, solid.vertices, solid.faces);
   return solid;
 }
 

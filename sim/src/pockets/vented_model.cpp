@@ -21,7 +21,7 @@
 
 #include "thermoform/sim/errors.hpp"
 
-#include "mesh/canonical_order.hpp"
+#include "mesh/cgal_surface_mesh.hpp"
 
 namespace thermoform::sim {
 namespace {
@@ -35,41 +35,12 @@ using InexactMesh = CGAL::Surface_mesh<Inexact::Point_3>;
 template <typename MeshT>
 MeshT to_cgal(const Positions3& vertices, const Triangles& faces)
 {
-  using Point = typename MeshT::Point;
   MeshT mesh;
-  std::vector<typename MeshT::Vertex_index> index;
-  index.reserve(vertices.rows());
-  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
-    index.push_back(mesh.add_vertex(Point(vertices(v, 0), vertices(v, 1), vertices(v, 2))));
-  }
-  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
-    if (mesh.add_face(index[faces(f, 0)], index[faces(f, 1)], index[faces(f, 2)]) == MeshT::null_face()) {
-      throw InputError(fmt::format("face {} cannot be added (non-manifold or wrongly oriented)", f));
-    }
+  Eigen::Index bad_face = 0;
+  if (!add_to_surface_mesh(vertices, faces, mesh, &bad_face)) {
+    throw InputError(fmt::format("face {} cannot be added (non-manifold or wrongly oriented)", bad_face));
   }
   return mesh;
-}
-
-void from_cgal(const ExactMesh& mesh, Positions3& vertices, Triangles& faces)
-{
-  std::map<ExactMesh::Vertex_index, int> index;
-  vertices.resize(static_cast<Eigen::Index>(mesh.number_of_vertices()), 3);
-  int next = 0;
-  for (auto v : mesh.vertices()) {
-    const auto& p = mesh.point(v);
-    vertices.row(next) << CGAL::to_double(p.x()), CGAL::to_double(p.y()), CGAL::to_double(p.z());
-    index[v] = next++;
-  }
-  faces.resize(static_cast<Eigen::Index>(mesh.number_of_faces()), 3);
-  int row = 0;
-  for (auto f : mesh.faces()) {
-    int k = 0;
-    for (auto v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
-      faces(row, k++) = index.at(v);
-    }
-    ++row;
-  }
-  put_in_canonical_order(vertices, faces);
 }
 
 // A closed prism around the segment a -> b, outward oriented; `phase` turns the
@@ -156,7 +127,7 @@ VentedModel cut_vent_channels(const Mold& mold, const std::vector<Vent>& vents, 
   result.vented_volume_mm3 = CGAL::to_double(PMP::volume(model));
   result.mold.placement = mold.placement;
   result.mold.source_path = mold.source_path;
-  from_cgal(model, result.mold.vertices_mm, result.mold.faces);
+  read_surface_mesh(model, result.mold.vertices_mm, result.mold.faces);
   return result;
 }
 
