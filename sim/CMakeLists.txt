@@ -49,9 +49,6 @@ set_property(SOURCE src/profiles/profile_loader.cpp APPEND PROPERTY COMPILE_DEFI
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/machines ${PROJECT_SOURCE_DIR}/config/materials
         DESTINATION ${CMAKE_INSTALL_DATADIR}/thermoform/config)
 
-# A measurement of a design choice against a library the project does not use
-# (docs/notes/algebraic-multigrid.md). Off by default: it needs libhypre-dev, which tools/install-deps
-# leaves out.
 # A multifrontal factorisation measured against BlockLdlt (docs/notes/solver-speed.md, "The slope in
 # flops"). Off by default: a measurement, not a part of the system.
 option(THERMOFORM_MULTIFRONTAL_EXPERIMENT "Build multifrontal-against-block-ldlt" OFF)
@@ -60,6 +57,9 @@ if(THERMOFORM_MULTIFRONTAL_EXPERIMENT)
   target_link_libraries(multifrontal-against-block-ldlt PRIVATE thermoform::sim_internals thermoform::warnings)
 endif()
 
+# A measurement of a design choice against a library the project does not use
+# (docs/notes/algebraic-multigrid.md). Off by default: it needs libhypre-dev, which tools/install-deps
+# leaves out.
 option(THERMOFORM_AMG_EXPERIMENT "Build amg-against-block-ldlt (needs libhypre-dev and MPI)" OFF)
 if(THERMOFORM_AMG_EXPERIMENT)
   find_package(MPI REQUIRED COMPONENTS C)

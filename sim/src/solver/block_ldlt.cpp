@@ -115,9 +115,9 @@ Eigen::SparseMatrix<double> vertex_graph(const Eigen::SparseMatrix<double>& a, i
       }
     }
   }
-  const std::vector<double> ones(inner.size(), 1.0);
-  return Eigen::Map<const Eigen::SparseMatrix<double>>(nb, nb, static_cast<Eigen::Index>(inner.size()),
-                                                       outer.data(), inner.data(), ones.data());
+  Eigen::SparseMatrix<double> graph;
+  set_pattern(graph, nb, nb, outer, inner, 1.0);
+  return graph;
 }
 
 // AMD on the vertex graph (both triangles): order[k] is the vertex eliminated k-th.

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "parallel/parallel_for.hpp"
+#include "solver/sparse_slot.hpp"
 
 namespace thermoform::sim {
 
@@ -166,12 +167,7 @@ void NewtonSolver::rebuild(const std::vector<char>& fixed)
       }
     }
   }
-  // Written into the matrix's own arrays: assigning a mapped pattern copies it entry by entry.
-  hessian_.resize(dofs, dofs);
-  hessian_.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
-  std::copy(outer.begin(), outer.end(), hessian_.outerIndexPtr());
-  std::copy(inner.begin(), inner.end(), hessian_.innerIndexPtr());
-  std::fill_n(hessian_.valuePtr(), inner.size(), 0.0);
+  set_pattern(hessian_, dofs, dofs, outer, inner, 0.0);
   // Slot of entry (3a + i, 3b + j) of the lower triangle (-1 above it): column 3b + j's start,
   // then the diagonal block's rows from j, then a's place among b's couplings (`place`, found
   // once per block by place_of).
