@@ -813,9 +813,11 @@ void BlockLdlt::solve_by_columns(const Eigen::VectorXd& b, Eigen::VectorXd& x) c
     Columns::gather(z.data(), rows, lx, column_start_[static_cast<std::size_t>(k)],
                     column_start_[static_cast<std::size_t>(k) + 1], at(k));
   };
-  // Small factors solve faster in one sweep (the split costs them a quarter
-  // more on one thread); the choice does not depend on the thread count.
-  if (!split_.parallel() || row_index_.size() < kParallelSolveMinBlocks) {
+  // A split factor is solved by its split, each group's columns on the thread that factorised
+  // them: a sweep on one thread would pull the other group's columns into its own core's cache,
+  // and the next factorisation would wait for them to come back (docs/notes/block-factorisation.md,
+  // "The back-solve on two threads"). The choice does not depend on the thread count.
+  if (!split_.parallel()) {
     for (int k = 0; k < nb; ++k) {
       forward_column(k);
     }

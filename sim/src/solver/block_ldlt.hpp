@@ -50,9 +50,9 @@ class BlockLdlt {
   /// as one is not (or is not finite), and then the factors must not be used.
   bool factorize_positive(const Matrix& a);
 
-  /// x = A^-1 b with the last successful factorisation. On a large split
-  /// factor the two groups' parts of the triangular solves run on two threads;
-  /// the sums are the same on one.
+  /// x = A^-1 b with the last successful factorisation. On a split factor the
+  /// two groups' parts of the triangular solves run on the two threads that
+  /// factorised them; the sums are the same on one.
   void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
 
   [[nodiscard]] Eigen::Index rows() const { return 3 * static_cast<Eigen::Index>(blocks_); }
@@ -112,8 +112,6 @@ class BlockLdlt {
   static constexpr std::chrono::microseconds kTopRowWait{50};
   // A top row's progress once it is done: past every column.
   static constexpr int kTopRowDone = std::numeric_limits<int>::max();
-  // Factor blocks from which the solve uses the split (below it, one sweep is faster).
-  static constexpr std::size_t kParallelSolveMinBlocks = 200000;
 
   int blocks_ = 0;
   Ordering ordering_ = Ordering::minimum_degree;

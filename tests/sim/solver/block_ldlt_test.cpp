@@ -258,15 +258,17 @@ TEST(BlockLdlt, TwoThreadsGiveTheSerialFactorsBitForBit)
   EXPECT_EQ(x_serial, x_parallel);
 }
 
-TEST(BlockLdlt, TwoThreadsGiveTheSerialSolutionBitForBitOnALargeFactor)
+TEST(BlockLdlt, EverySplitFactorIsSolvedByItsSplitOnBothThreads)
 {
-  // Large enough that the solve runs the groups' parts on two threads too.
-  const Matrix a = sheet_matrix(200, 1e-3, 37);
+  // A small split factor (well under the 10k cone's) is solved by the split too, each group's
+  // columns on the thread that factorised them: repeated two-thread solves give the one-thread
+  // bits every time.
+  const Matrix a = sheet_matrix(40, 1e-3, 37);
   const Eigen::VectorXd b = random_vector(a.rows(), 7);
   BlockLdlt serial;
   BlockLdlt parallel;
   ASSERT_NO_FATAL_FAILURE(factorise_on_one_and_two_threads(a, serial, parallel));
-  ASSERT_GE(parallel.factor_blocks(), 200000U);
+  ASSERT_LT(parallel.factor_blocks(), 20000U);
   Eigen::VectorXd x_serial;
   Eigen::VectorXd x_parallel;
   serial.solve(b, x_serial);
@@ -282,9 +284,9 @@ TEST(BlockLdlt, TheFusedKernelSolvesAsThePortableOneDoesOnEveryPartOfTheSplit)
   if (fastest_block_kernel() != BlockKernel::avx2_fma) {
     GTEST_SKIP() << "this processor has no AVX2 and FMA: only the portable kernel runs here";
   }
-  // Split (groups, their shares of the top rows and the top rows all use the kernel) and large
-  // enough for the two-thread solve; each kernel on two threads gives its own one-thread bits.
-  const Matrix a = sheet_matrix(200, 1e-3, 41);
+  // Split (groups, their shares of the top rows and the top rows all use the kernel, and so does
+  // the split solve); each kernel on two threads gives its own one-thread bits.
+  const Matrix a = sheet_matrix(60, 1e-3, 41);
   const Eigen::VectorXd b = random_vector(a.rows(), 9);
   Eigen::VectorXd x[2];
   const BlockKernel kernels[2] = {BlockKernel::portable, BlockKernel::avx2_fma};
