@@ -130,6 +130,7 @@ void add_bench_command(CLI::App& app, int& exit_code)
       check_bench_options(bench);
       const std::filesystem::path config =
           options->config_dir.empty() ? default_config_dir() : std::filesystem::path(options->config_dir);
+      fmt::print("{}", core_round_trip_line(options->settings.threads));
       if (options->factorizations_only) {
         fmt::print("{}", factorization_table_header());
         std::fflush(stdout);

@@ -19,6 +19,7 @@
 #include "mesh/mold_shapes.hpp"
 #include "mesh/sheet_mesher.hpp"
 #include "output/output_file.hpp"
+#include "parallel/core_round_trip.hpp"
 #include "pattern/pattern.hpp"
 #include "pipeline/markdown_table.hpp"
 #include "pipeline/plan_pipeline.hpp"
@@ -255,6 +256,16 @@ std::string bench_growth_lines(const std::vector<int>& sizes, const std::vector<
         slope(static_cast<double>(a.assemblies), static_cast<double>(b.assemblies)));
   }
   return lines.empty() ? lines : "\n" + lines;  // a blank line after the table
+}
+
+std::string core_round_trip_line(int threads)
+{
+  if (threads < 2) {
+    return {};
+  }
+  const CoreRoundTrip trip = measure_core_round_trip();
+  return fmt::format("a cache line from this thread to the helper's core and back: {:.0f} ns ({} round trips)\n\n",
+                     trip.nanoseconds, trip.round_trips);
 }
 
 std::string bench_table_header(const BenchOptions& bench)

@@ -116,6 +116,16 @@ TEST(BenchTable, PrintsTheGrowthBetweenSuccessiveSizes)
   EXPECT_EQ(bench_growth_lines({10000}, {rows[0]}), "");
 }
 
+// The line before the table that tells how far apart the two threads' cores are: none for one thread.
+TEST(BenchTable, TheRoundTripLineIsPrintedForTwoThreadsOnly)
+{
+  EXPECT_EQ(core_round_trip_line(1), "");
+  const std::string line = core_round_trip_line(2);
+  EXPECT_EQ(line.rfind("a cache line from this thread to the helper's core and back: ", 0), 0U) << line;
+  EXPECT_NE(line.find(" ns ("), std::string::npos) << line;
+  EXPECT_NE(line.find(" round trips)\n\n"), std::string::npos) << line;
+}
+
 // The model's numbers: a value outside the range, or not a finite number (CLI11's own range checks let
 // nan through), is one line naming the option, before anything runs.
 TEST(BenchCli, ModelNumbersOutsideTheirRangeOrNotFiniteAreOneLineAndExit2)
