@@ -264,8 +264,9 @@ std::string core_round_trip_line(int threads)
     return {};
   }
   const CoreRoundTrip trip = measure_core_round_trip();
-  return fmt::format("a cache line from this thread to the helper's core and back: {:.0f} ns ({} round trips)\n\n",
-                     trip.nanoseconds, trip.round_trips);
+  return fmt::format(
+      "a cache line from this thread to the helper's core and back: {:.0f} ns ({} round trips)\n\n",
+      trip.nanoseconds, trip.round_trips);
 }
 
 std::string bench_table_header(const BenchOptions& bench)
