@@ -1,6 +1,7 @@
 #include "parallel/helper_threads.hpp"
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <thread>
@@ -10,16 +11,22 @@ namespace thermoform::sim::detail {
 
 namespace {
 
-// Spins this long before blocking, where the next piece usually comes within
-// microseconds (consecutive fork-joins of one Newton iteration).
-constexpr int kSpinChecks = 4000;
+// Spins this long before blocking. The pieces of one Newton iteration come tens of microseconds apart
+// (the serial work between fork-joins), and a blocked thread costs a futex wake, which on a virtual
+// machine is an interrupt to the other virtual core: 4000 checks (about 1 us) left 2372 futex calls in
+// a 2.5k cone's run, 100 us leaves about 800 (docs/notes/solver-speed.md, "The helpers' spin").
+constexpr std::chrono::microseconds kSpinTime{100};
 
 // Returns once `value` no longer holds `old`: spins, then blocks in an atomic wait.
 template <class T>
 void wait_while_equal(const std::atomic<T>& value, T old)
 {
-  for (int checks = 0; value.load(std::memory_order_acquire) == old; ++checks) {
-    if (checks >= kSpinChecks) {
+  if (value.load(std::memory_order_acquire) != old) {
+    return;
+  }
+  const auto started = std::chrono::steady_clock::now();
+  for (int checks = 1; value.load(std::memory_order_acquire) == old; ++checks) {
+    if (checks % 256 == 0 && std::chrono::steady_clock::now() - started >= kSpinTime) {
       value.wait(old, std::memory_order_acquire);
     }
   }
