@@ -13,8 +13,8 @@ namespace {
 
 // Spins this long before blocking. The pieces of one Newton iteration come tens of microseconds apart
 // (the serial work between fork-joins), and a blocked thread costs a futex wake, which on a virtual
-// machine is an interrupt to the other virtual core: 4000 checks (about 1 us) left 2372 futex calls in
-// a 2.5k cone's run, 100 us leaves about 800 (docs/notes/solver-speed.md, "The helpers' spin").
+// machine is an interrupt to the other virtual core: 4000 checks (about 1 us) left about 3000 futex
+// calls in a 2.5k cone's run, 100 us leaves about 850 (docs/notes/solver-speed.md, "The helpers' spin").
 constexpr std::chrono::microseconds kSpinTime{100};
 
 // Returns once `value` no longer holds `old`: spins, then blocks in an atomic wait.
