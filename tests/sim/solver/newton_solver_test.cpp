@@ -101,8 +101,8 @@ TEST(NewtonSolver, ThreadCountDoesNotChangeTheResult)
 
 TEST(NewtonSolver, ThreadCountDoesNotChangeTheResultOnALargeSheet)
 {
-  // About 14k free vertices: the Hessian's scatter (from 1e5 values) and the
-  // back-solve (from 2e5 factor blocks) then run on two threads too.
+  // About 14k free vertices: the Hessian's scatter (from 1e5 values) then runs
+  // on two threads too, as do the split factorisation and back-solve.
   const Inflation one = inflate(20.0, 50.0, 0.045, 1);
   const Inflation two = inflate(20.0, 50.0, 0.045, 2);
   ASSERT_TRUE(one.stats.converged);
