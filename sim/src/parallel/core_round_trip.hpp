@@ -1,8 +1,8 @@
 #pragma once
 // How far apart the calling thread and the helper thread are: the time a cache line takes to go to
 // the helper's core and back. On a virtual machine whose two cores the host moves around it tells
-// the states apart: on the AMD EPYC machine of docs/sim.md ("The machine's two states") 100-145 ns
-// when they are close, 340-430 ns when they are far apart, and a split factorisation whose data
+// the states apart: on the AMD EPYC machine of docs/sim.md ("The machine's two states") 90-145 ns
+// when they are close, 290-430 ns when they are far apart, and a split factorisation whose data
 // crosses between them slows down with it.
 
 #include <chrono>

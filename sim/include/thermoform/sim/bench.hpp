@@ -184,8 +184,8 @@ std::vector<SolverComparisonRow> run_solver_comparison(
 
 /// The line bench prints before its table: how long a cache line takes from the calling thread
 /// to the helper thread's core and back. It tells a virtual machine's states apart: on the AMD
-/// EPYC machine of docs/sim.md the 10k cone runs 25-35 % slower when it is 340-430 ns than at
-/// 100-145 ns. Empty for one thread.
+/// EPYC machine of docs/sim.md the 10k cone runs 25-40 % slower when it is 290-430 ns than at
+/// 90-145 ns. Empty for one thread.
 [[nodiscard]] std::string core_round_trip_line(int threads);
 
 /// The table header and one line per row, aligned, for the terminal and the
