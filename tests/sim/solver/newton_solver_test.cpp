@@ -106,6 +106,7 @@ TEST(NewtonSolver, ThreadCountDoesNotChangeTheResultOnALargeSheet)
   const Inflation one = inflate(20.0, 50.0, 0.045, 1);
   const Inflation two = inflate(20.0, 50.0, 0.045, 2);
   ASSERT_TRUE(one.stats.converged);
+  EXPECT_TRUE(one.x == two.x) << "the sheet must come out the same to the bit";
   EXPECT_EQ(one.centre_deflection_mm, two.centre_deflection_mm);
   EXPECT_EQ(one.stats.iterations, two.stats.iterations);
   EXPECT_EQ(one.stats.residual_n, two.stats.residual_n);
