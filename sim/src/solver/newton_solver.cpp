@@ -655,15 +655,14 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
   // each line search is assembled whole: taken, it is the next iteration's system, and its energy
   // is the same sum as the energy alone would be.
   const bool assemble_trials = hook == nullptr;
-  bool assembled_at_x = false;
-  double energy_at_x = 0.0;
+  std::optional<double> assembled_energy;  // set when the taken trial's system is assembled already
   for (;;) {
-    if (!assembled_at_x) {
-      energy_at_x = evaluate(x, fixed, Derivatives::hessian);
+    if (!assembled_energy) {
+      assembled_energy = evaluate(x, fixed, Derivatives::hessian);
       ++stats.assemblies;
     }
-    assembled_at_x = false;
-    const double energy = energy_at_x;
+    const double energy = *assembled_energy;
+    assembled_energy.reset();
     stats.energy = energy;
     stats.residual_n = max_residual(fixed);
     if (stats.residual_n <= settings_.residual_tolerance_n) {
@@ -742,8 +741,9 @@ NewtonStats NewtonSolver::solve(Positions3& x, std::vector<char>& fixed,
       const double slack = 1e-14 * (std::abs(energy) + 1.0);
       if (trial_energy <= energy + settings_.armijo * alpha * slope + slack) {
         accepted = true;
-        assembled_at_x = whole;
-        energy_at_x = trial_energy;
+        if (whole) {
+          assembled_energy = trial_energy;
+        }
         break;
       }
       alpha *= 0.5;
